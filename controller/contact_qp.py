@@ -1,0 +1,225 @@
+"""Contact forces that realize the MPC's body force inside the friction cones (transport
+paper, Sec. IV-A, eq. 18-21).
+
+The grasp is n = 8 contact points, the corners of the two end-effector pads. Each contact i
+has an inward unit normal n_i (pointing into the box) and tangents o_i, t_i; its force f_i
+(exerted by the pad on the box) must lie in the linearized friction pyramid of eq. 18:
+
+    mu n_i.f_i -+ o_i.f_i >= 0,   mu n_i.f_i -+ t_i.f_i >= 0,   f_L <= n_i.f_i <= f_U
+
+(the four facets, then the normal-force bounds). The design coefficient mu_qp = margin * mu
+leaves a safety margin to the physical mu. The paper's objective (eq. 19), min ||f_c - G f||^2,
+has a whole set of minimizers when the demand is feasible; the solver would then stop
+anywhere in it, and a lightly regularized version misses the demand by ~1e-3. So the QP is
+solved in two phases:
+
+1. min ||f||^2  s.t.  G f = f_c  and eq. 18:  the demand exactly, with the least squeeze;
+2. only if (1) is infeasible: min ||G f - f_c||^2 + eps ||f||^2  s.t.  eq. 18 (eq. 19-20),
+   and the result is flagged ``saturated``.
+
+ProxQP (the default backend) does not converge on demands very close to zero (|f_c| below
+~1e-5 N), where the lower normal-force bounds of both pads are active with zero multipliers
+(strict complementarity fails). When the primary backend does not report an optimum, the
+phase is solved again by the ``fallback`` backend (DAQP, an active-set method that is exact
+there) and ``status`` says so.
+
+G holds the force rows of the grasp matrix (sum of the contact forces, in {b}); with
+``moment_rows=True`` it adds the moment rows (sum of r_i x f_i about the box origin), and the
+demand is then a 6-vector.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .qp import make_solver
+
+
+@dataclass(frozen=True)
+class ContactQPParams:
+    """Friction, margins and bounds of eq. 18-20 (defaults from the transport paper)."""
+
+    mu: float = 0.18
+    margin: float = 0.9  # mu_qp = margin * mu
+    f_lower: float = 0.25  # N, per contact point
+    f_upper: float = 15.0  # N, per contact point
+    moment_rows: bool = False
+    ls_regularization: float = 1e-6  # eps of phase 2
+    backend: str = "proxsuite"
+    fallback: str | None = "daqp"  # second backend for phases the first does not solve
+    tolerance: float = 1e-7  # demand residual below which phase 1 counts as exact
+
+    def __post_init__(self):
+        if not (math.isfinite(self.mu) and self.mu > 0):
+            raise ValueError(f"contact_qp mu must be positive, got {self.mu}")
+        if not 0 < self.margin <= 1:
+            raise ValueError(f"contact_qp margin must be in (0, 1], got {self.margin}")
+        if not 0 <= self.f_lower < self.f_upper:
+            raise ValueError("contact_qp needs 0 <= f_lower < f_upper, got "
+                             f"{self.f_lower}, {self.f_upper}")
+
+    @property
+    def mu_qp(self) -> float:
+        return self.margin * self.mu
+
+
+@dataclass(frozen=True)
+class Grasp:
+    """Contact points, inward normals and tangents (each (n, 3), in {b}) of one grasp."""
+
+    points: np.ndarray
+    normals: np.ndarray
+    tangents_o: np.ndarray
+    tangents_t: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return len(self.points)
+
+
+def pad_corners(center, R_pad, size=(0.08, 0.05)) -> np.ndarray:
+    """The 4 corners (4, 3) of a rectangular pad centred at ``center`` with axes ``R_pad``.
+
+    The pad's local x and y span the rectangle (``size`` = extent along x, y); its local z is
+    the face normal. All in the frame ``center`` and ``R_pad`` are given in.
+    """
+    a, b = size[0] / 2.0, size[1] / 2.0
+    local = np.array([[a, b, 0], [-a, b, 0], [-a, -b, 0], [a, -b, 0]], dtype=float)
+    return np.asarray(center, float) + local @ np.asarray(R_pad, float).T
+
+
+def grasp_from_pads(pads, size=(0.08, 0.05)) -> Grasp:
+    """Grasp of all pads: each pad is (center, R_pad) in {b}, its local z pointing into the box."""
+    pts, nrm, to, tt = [], [], [], []
+    for center, R_pad in pads:
+        R_pad = np.asarray(R_pad, float)
+        c = pad_corners(center, R_pad, size)
+        pts.append(c)
+        nrm.append(np.tile(R_pad[:, 2], (4, 1)))
+        to.append(np.tile(R_pad[:, 0], (4, 1)))
+        tt.append(np.tile(R_pad[:, 1], (4, 1)))
+    return Grasp(np.vstack(pts), np.vstack(nrm), np.vstack(to), np.vstack(tt))
+
+
+def grasp_matrix(grasp: Grasp, moment_rows: bool = False) -> np.ndarray:
+    """Grasp matrix G (3 x 3n, or 6 x 3n with moment rows): f_c = G f (transport paper, Sec. IV-A)."""
+    F = np.tile(np.eye(3), (1, grasp.n))
+    if not moment_rows:
+        return F
+    x, y, z = np.asarray(grasp.points, float).T
+    M = np.zeros((3, grasp.n, 3))
+    M[0, :, 1], M[0, :, 2] = -z, y
+    M[1, :, 0], M[1, :, 2] = z, -x
+    M[2, :, 0], M[2, :, 1] = -y, x
+    return np.vstack([F, M.reshape(3, -1)])
+
+
+def friction_pyramid(grasp: Grasp, mu: float, f_lower: float, f_upper: float):
+    """Rows C (5n x 3n) and bounds l, u of eq. 18: four facets, then the normal-force bounds."""
+    n = grasp.n
+    nn, o, t = grasp.normals, grasp.tangents_o, grasp.tangents_t
+    blocks = np.stack([mu * nn - o, mu * nn + o, mu * nn - t, mu * nn + t, nn], axis=1)
+    C = np.zeros((5 * n, 3 * n))
+    rows, cols = _block_index(n)
+    C[rows, cols] = blocks.reshape(-1)
+    lo = np.zeros((n, 5))
+    hi = np.full((n, 5), np.inf)
+    lo[:, 4] = f_lower
+    hi[:, 4] = f_upper
+    return C, lo.reshape(-1), hi.reshape(-1)
+
+
+_BLOCK_INDEX: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _block_index(n: int):
+    """Row and column indices of the (5 x 3) diagonal blocks of the pyramid matrix."""
+    if n not in _BLOCK_INDEX:
+        i, k, j = np.meshgrid(np.arange(n), np.arange(5), np.arange(3), indexing="ij")
+        _BLOCK_INDEX[n] = ((5 * i + k).reshape(-1), (3 * i + j).reshape(-1))
+    return _BLOCK_INDEX[n]
+
+
+def sensor_wrench(forces, points_s, R_sb) -> np.ndarray:
+    """Equivalent wrench in the sensor frame of one pad's contact forces (transport paper, eq. 21).
+
+    ``forces`` (k, 3) are the forces the pad exerts on the box, in {b}; ``points_s`` (k, 3) the
+    contact points in the sensor frame; ``R_sb`` rotates {b} into the sensor frame. Returns the
+    wrench [force; moment about the sensor origin] that the pad applies, in the sensor frame,
+    i.e. A_k(r_k,c) f_k. A wrist sensor that reports the wrench the environment exerts on the
+    tool reads the negative of it.
+    """
+    f_s = np.asarray(forces, float) @ np.asarray(R_sb, float).T
+    return np.concatenate([f_s.sum(axis=0), np.cross(points_s, f_s).sum(axis=0)])
+
+
+@dataclass
+class ContactResult:
+    """Contact forces (n, 3) in {b}, what they produce, and whether the demand was met."""
+
+    forces: np.ndarray
+    achieved: np.ndarray  # G f
+    saturated: bool
+    residual: float  # ||G f - demand||
+    objective: float
+    status: str
+
+
+class ContactQP:
+    """Solver of eq. 18-20 for a fixed number of contact points (default 8)."""
+
+    def __init__(self, params: ContactQPParams | None = None, n_contacts: int = 8):
+        self.p = params or ContactQPParams()
+        self.n = n_contacts
+        m = 6 if self.p.moment_rows else 3
+        self.m = m
+        nv = 3 * n_contacts
+        self._exact = [make_solver(b, nv, m, 5 * n_contacts, False) for b in self._backends]
+        self._ls = [make_solver(b, nv, 0, 5 * n_contacts, False) for b in self._backends]
+        self._eye = np.eye(nv)
+        self._zeros = np.zeros(nv)
+        self._G = None if self.p.moment_rows else np.tile(np.eye(3), (1, n_contacts))
+
+    @property
+    def _backends(self):
+        fb = self.p.fallback
+        return [self.p.backend] + ([fb] if fb and fb != self.p.backend else [])
+
+    @staticmethod
+    def _first_solved(solvers, *args):
+        """Result of the first solver that reports an optimum (else the last result)."""
+        for k, s in enumerate(solvers):
+            res = s.solve(*args)
+            if res.solved:
+                if k:
+                    res.status = f"{res.status} (fallback after {first})"
+                return res
+            if k == 0:
+                first = res.status
+        return res
+
+    def solve(self, demand, grasp: Grasp) -> ContactResult:
+        """Contact forces for the body demand f_c ({b}); never raises on an unreachable one."""
+        d = np.asarray(demand, dtype=float)
+        if d.shape != (self.m,) or not math.isfinite(d @ d):
+            raise ValueError(f"contact_qp: demand must be {self.m} finite values, got {d}")
+        if grasp.n != self.n:
+            raise ValueError(f"contact_qp: grasp has {grasp.n} contacts, solver built for {self.n}")
+        G = self._G if self._G is not None else grasp_matrix(grasp, True)
+        C, lo, hi = friction_pyramid(grasp, self.p.mu_qp, self.p.f_lower, self.p.f_upper)
+        res = self._first_solved(self._exact, 2.0 * self._eye, self._zeros, G, d, C, lo, hi)
+        if res.solved:
+            ach = G @ res.x
+            r = float(np.linalg.norm(ach - d))
+            if r <= self.p.tolerance:
+                return ContactResult(res.x.reshape(-1, 3), ach, False, r, res.objective,
+                                     res.status)
+        eps = self.p.ls_regularization
+        H = 2.0 * (G.T @ G + eps * self._eye)
+        res = self._first_solved(self._ls, H, -2.0 * G.T @ d, None, None, C, lo, hi)
+        ach = G @ res.x
+        return ContactResult(res.x.reshape(-1, 3), ach, True, float(np.linalg.norm(ach - d)),
+                             res.objective, res.status)

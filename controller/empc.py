@@ -1,0 +1,78 @@
+"""EMPC baseline: the contact forces of every stage as the MPC's decision variables
+(transport paper, end of Sec. IV-A; the comparison of its Sec. V-B).
+
+One QP over F = [f_0; ...; f_{N-1}] (3n per stage, 24 for the 8 contact points) with the
+MPC's cost and prediction model, u_i = G f_i in the dynamics, and the friction pyramid of
+eq. 18 at every stage. With Gbar = I_N (x) G and the MPC's condensed QP (H, g; velocity rows
+C; input box lb <= U <= ub):
+
+    min 1/2 F' (Gbar' H Gbar + eps I) F + (Gbar' g)' F
+    s.t. l <= C Gbar F <= u,  lb <= Gbar F <= ub,  friction pyramid of every f_i
+
+eps picks one of the force distributions with the same body forces; without it the Hessian
+is singular (rank 3N of 3nN) and ProxQP needs hundreds of iterations. With eps = 1e-6 the
+body forces move by ~5e-7 N. When no friction row binds, the body forces are those of the
+MPC followed by the contact QP.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .contact_qp import ContactQPParams, Grasp, friction_pyramid, grasp_matrix
+from .mpc import MPC, MPCParams
+from .qp import make_solver
+
+
+@dataclass
+class EMPCResult:
+    """First-stage body force and contact forces, the whole plan, and the solver's status."""
+
+    u: np.ndarray  # G f_0, {b}
+    forces: np.ndarray  # (n, 3): f_0
+    plan: np.ndarray  # (N, n, 3)
+    solved: bool
+    status: str
+
+
+class EMPC:
+    """Single-QP MPC over contact forces for a grasp of ``n_contacts`` points."""
+
+    def __init__(self, mpc: MPCParams | None = None, contact: ContactQPParams | None = None,
+                 n_contacts: int = 8, regularization: float = 1e-6, backend: str | None = None):
+        self.mpc = MPC(mpc)
+        self.cp = contact or ContactQPParams()
+        self.n = n_contacts
+        self.N = self.mpc.p.horizon
+        self.reg = regularization
+        self.nv = self.N * 3 * n_contacts
+        self.n_rows = 3 * self.N + 3 * self.N + 5 * n_contacts * self.N
+        self._solver = make_solver(backend or self.mpc.p.backend, self.nv, 0, self.n_rows, False,
+                                   max_iter=500)
+
+    @property
+    def size(self) -> dict:
+        """QP dimensions: decision variables and constraint rows."""
+        return {"variables": self.nv, "constraints": self.n_rows}
+
+    def solve(self, x0, xref, grasp: Grasp, f_e=(0.0, 0.0, 0.0), R_wb=None,
+              u_prev=None) -> EMPCResult:
+        """Solve the EMPC QP and return the first stage (receding horizon)."""
+        if grasp.n != self.n:
+            raise ValueError(f"empc: grasp has {grasp.n} contacts, solver built for {self.n}")
+        qp = self.mpc.condensed(x0, xref, f_e, R_wb, u_prev)
+        G = grasp_matrix(grasp)
+        Gbar = np.kron(np.eye(self.N), G)
+        Cp, lp, up = friction_pyramid(grasp, self.cp.mu_qp, self.cp.f_lower, self.cp.f_upper)
+        H = Gbar.T @ qp["H"] @ Gbar + self.reg * np.eye(self.nv)
+        g = Gbar.T @ qp["g"]
+        C = np.vstack([qp["C"] @ Gbar, Gbar, np.kron(np.eye(self.N), Cp)])
+        lo = np.concatenate([qp["l"], qp["lb"], np.tile(lp, self.N)])
+        hi = np.concatenate([qp["u"], qp["ub"], np.tile(up, self.N)])
+        res = self._solver.solve(H, g, None, None, C, lo, hi)
+        F = res.x.reshape(self.N, self.n, 3)
+        u0 = G @ res.x[:3 * self.n]
+        self.mpc.u_prev = u0
+        return EMPCResult(u0, F[0].copy(), F, res.solved, res.status)

@@ -1,0 +1,221 @@
+"""Model predictive control of the box's translation (transport paper, Sec. III-C, eq. 11-17).
+
+Prediction model (eq. 9 and 13), linearized with w = 0 (the paper assumes no significant
+angular velocity) about the measured orientation R = R_wb:
+
+    x_{i+1} = A x_i + B u_i + c + E f_e,   A = [[I, Ts R], [0, I]],  B = E = [[0], [Ts/m I]],
+    c = [0; Ts R^T g]                        (gravity, known; f_e the NESO estimate, held)
+
+with x = [p^w; v^b] and u = f_c in {b}. Cost (eq. 11), over i = 0 .. N-1:
+
+    sum ||x_{i+1} - x_ref,i+1||_Q^2 + ||u_i - u_ref,i||_R^2 + ||u_i - u_{i-1}||_P^2
+
+where u_{-1} is the previously applied input (eq. 14) and u_ref,i the input that moves the
+model exactly along the reference (m a_ref - m R^T g - f_e; eq. 10 linearizes about it). The
+paper writes ||u||_R; penalizing u itself makes the optimum sag under gravity, so the
+deviation is penalized by default (``input_weight_about="reference"``; ``"zero"`` gives the
+literal form). Constraints: |v^b_i| <= v_max per axis for i = 1..N (eq. 16; relaxed to what
+the acceleration bound can reach when the current speed is already above it), and the
+body acceleration |(u_i + f_e + m R^T g)/m| <= a_max per axis (eq. 17), which is a box on u.
+
+Weights (Table I, garbled in the text: Q is printed with 11 values, R and P with 6 for a
+3-dimensional input): Q = diag(4, 4, 4.5, 2, 2, 2) takes the first six values (position,
+velocity), R = 0.002 I3 and P = 0.0002 I3 keep the paper's magnitudes. All are parameters.
+
+The condensed QP (3N variables) is generated once with casadi and evaluated through
+``Function.buffer()``; it is solved with ProxQP dense (box constraints on), or DAQP.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .box_model import GRAVITY
+from .casadi_call import BufferedFunction, dense_function
+from .qp import make_solver
+
+
+@dataclass(frozen=True)
+class MPCParams:
+    """Horizon, sampling time, weights and bounds of eq. 11-17."""
+
+    horizon: int = 10
+    ts: float = 0.1
+    mass: float = 0.28
+    q: tuple[float, ...] = (4.0, 4.0, 4.5, 2.0, 2.0, 2.0)
+    r: tuple[float, float, float] = (0.002, 0.002, 0.002)
+    p: tuple[float, float, float] = (0.0002, 0.0002, 0.0002)
+    v_max: float = 0.5
+    a_max: float = 2.0
+    gravity: tuple[float, float, float] = tuple(GRAVITY)
+    input_weight_about: str = "reference"
+    backend: str = "proxsuite"
+
+    def __post_init__(self):
+        if int(self.horizon) != self.horizon or self.horizon < 1:
+            raise ValueError(f"mpc horizon must be a positive integer, got {self.horizon}")
+        for name in ("ts", "mass", "v_max", "a_max"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"mpc {name} must be positive and finite, got {v}")
+        for name, n in (("q", 6), ("r", 3), ("p", 3)):
+            w = np.asarray(getattr(self, name), dtype=float)
+            if w.shape != (n,) or np.any(w < 0) or not np.all(np.isfinite(w)):
+                raise ValueError(f"mpc weight {name} must be {n} non-negative numbers, got {w}")
+        if min(self.r) <= 0:
+            raise ValueError("mpc weight r must be positive (it keeps the QP strictly convex)")
+        if self.input_weight_about not in ("reference", "zero"):
+            raise ValueError("mpc input_weight_about must be 'reference' or 'zero', "
+                             f"got {self.input_weight_about!r}")
+
+
+def prediction_matrices(p: MPCParams) -> tuple[np.ndarray, np.ndarray]:
+    """Scalar condensing matrices of the prediction model (eq. 9, 13) for w = 0.
+
+    With a = f_e + m R^T g the known and estimated non-input forces, unrolling eq. 9 gives
+    v_j = v_0 + Ts/m sum_{l<j} (u_l + a) and p_i = p_0 + Ts R sum_{j<i} v_j, hence
+    dv_j/du_l = Lv[j-1, l] I and dp_i/du_l = Kp[i-1, l] R for i, j = 1..N, l = 0..N-1:
+    Lv[j-1, l] = Ts/m [l < j],  Kp[i-1, l] = Ts^2/m max(0, i-1-l).
+    """
+    N, ts, m = p.horizon, p.ts, p.mass
+    i = np.arange(1, N + 1)[:, None]
+    l = np.arange(N)[None, :]
+    Lv = ts / m * (l < i).astype(float)
+    Kp = ts * ts / m * np.maximum(0, i - 1 - l).astype(float)
+    return Kp, Lv
+
+
+def build_condensed_qp(p: MPCParams) -> ca.Function:
+    """casadi Function of the condensed MPC QP of eq. 11-17 (see module docstring).
+
+    Decision U = [u_0; ...; u_{N-1}]. With the matrices of :func:`prediction_matrices` the
+    Hessian is 2 [ (Kp'Kp) (x) R'Q_p R + (Lv'Lv) (x) Q_v + I (x) R_w + (D'D) (x) P_w ] with
+    (x) the Kronecker product and D the first-difference operator; only the first term depends
+    on the orientation R. Inputs: x0 (6), xref (6 x (N+1), columns k .. k+N), u_prev (3),
+    fe (3, {b}), R (3x3). Outputs: H (3N x 3N), g (3N), C (3N x 3N: predicted velocities),
+    l, u (3N: their bounds), lb, ub (3N: the input box of eq. 17).
+    """
+    N, ts, m = p.horizon, p.ts, p.mass
+    Kp, Lv = prediction_matrices(p)
+    Dm = np.eye(N) - np.eye(N, k=-1)
+    x0 = ca.SX.sym("x0", 6)
+    xref = ca.SX.sym("xref", 6, N + 1)
+    u_prev = ca.SX.sym("u_prev", 3)
+    fe = ca.SX.sym("fe", 3)
+    R = ca.SX.sym("R", 3, 3)
+    g = ca.DM(p.gravity)
+    Qp, Qv = ca.diag(ca.DM(p.q[:3])), ca.diag(ca.DM(p.q[3:]))
+    Rw, Pw = ca.diag(ca.DM(p.r)), ca.diag(ca.DM(p.p))
+    W = ca.mtimes([R.T, Qp, R])
+    H = 2 * (ca.kron(ca.DM(Kp.T @ Kp), W)
+             + ca.DM(np.kron(Lv.T @ Lv, np.diag(p.q[3:])) + np.kron(np.eye(N), np.diag(p.r))
+                     + np.kron(Dm.T @ Dm, np.diag(p.p))))
+
+    gw = ca.mtimes(R.T, m * g)
+    a = fe + gw  # non-input force on the box, {b}
+    p0, v0 = x0[0:3], x0[3:6]
+    # Free response (U = 0): v_j = v0 + j Ts/m a;  p_i = p0 + Ts R (i v0 + Ts/m a i(i-1)/2).
+    Ev = ca.horzcat(*[v0 + j * ts / m * a - xref[3:6, j] for j in range(1, N + 1)])
+    Ep = ca.horzcat(*[p0 + ts * ca.mtimes(R, i * v0 + ts / m * a * (i * (i - 1) / 2))
+                      - xref[0:3, i] for i in range(1, N + 1)])
+    if p.input_weight_about == "reference":
+        Uref = ca.horzcat(*[m * (xref[3:6, i + 1] - xref[3:6, i]) / ts - a for i in range(N)])
+    else:
+        Uref = ca.SX.zeros(3, N)
+    Dd0 = ca.horzcat(-u_prev, ca.SX.zeros(3, N - 1))  # D U - d0 with d0 = (u_prev, 0, ...)
+    G3 = (ca.mtimes([R.T, Qp, Ep, ca.DM(Kp)]) + ca.mtimes([Qv, Ev, ca.DM(Lv)])
+          - ca.mtimes(Rw, Uref) + ca.mtimes([Pw, Dd0, ca.DM(Dm)]))
+    gvec = 2 * ca.reshape(G3, 3 * N, 1)
+    # Velocity rows (eq. 16): v_j = v_j^free + (Lv (x) I) U.
+    Cv = ca.DM(np.kron(Lv, np.eye(3)))
+    v_free = ca.reshape(Ev + xref[3:6, 1:], 3 * N, 1)
+    bounds = []
+    for i in range(N):
+        for k in range(3):
+            reach = ca.fabs(v0[k]) - (i + 1) * ts * p.a_max
+            bounds.append(ca.fmax(p.v_max, reach + 1e-9))
+    vb = ca.vertcat(*bounds)
+    # Acceleration bound (eq. 17) as a box on u.
+    lb = ca.repmat(-m * p.a_max * ca.DM.ones(3) - a, N, 1)
+    ub = ca.repmat(m * p.a_max * ca.DM.ones(3) - a, N, 1)
+    return dense_function("mpc_qp", [x0, xref, u_prev, fe, R],
+                          [H, gvec, Cv, -vb - v_free, vb - v_free, lb, ub],
+                          ["x0", "xref", "u_prev", "fe", "R"],
+                          ["H", "g", "C", "l", "u", "lb", "ub"])
+
+
+@dataclass
+class MPCResult:
+    """First input (the body force to apply), the whole plan and the solver's status."""
+
+    u: np.ndarray
+    plan: np.ndarray  # (N, 3): u_0 .. u_{N-1}
+    solved: bool
+    status: str
+    qp: dict = field(repr=False, default_factory=dict)
+
+    def active_constraints(self, tol: float = 1e-7) -> int:
+        """Number of velocity rows and input bounds active at the solution."""
+        U = self.plan.ravel()
+        cu = self.qp["C"] @ U
+        return int(np.count_nonzero((cu <= self.qp["l"] + tol) | (cu >= self.qp["u"] - tol))
+                   + np.count_nonzero((U <= self.qp["lb"] + tol) | (U >= self.qp["ub"] - tol)))
+
+
+def _finite(*arrays) -> bool:
+    """True when every entry is finite (one dot product per array: cheap in the hot loop)."""
+    return all(math.isfinite(a @ a) for a in arrays)
+
+
+class MPC:
+    """Receding-horizon controller: ``solve(...)`` returns the first input of the optimum."""
+
+    def __init__(self, params: MPCParams | None = None):
+        self.p = params or MPCParams()
+        N = self.p.horizon
+        self._qp = BufferedFunction(build_condensed_qp(self.p))
+        self._solver = make_solver(self.p.backend, 3 * N, 0, 3 * N, True)
+        self._eye = np.eye(3)
+        self.reset()
+
+    def reset(self, u_prev=None) -> None:
+        """Forget the previous input (eq. 14's u_0); default: gravity compensation."""
+        self.u_prev = (-self.p.mass * np.asarray(self.p.gravity) if u_prev is None
+                       else np.asarray(u_prev, dtype=float).copy())
+
+    def _evaluate(self, x0, xref, f_e, R_wb, u_prev):
+        N = self.p.horizon
+        x0 = np.asarray(x0, dtype=float)
+        xref = np.asarray(xref, dtype=float)
+        f_e = np.asarray(f_e, dtype=float)
+        R = self._eye if R_wb is None else np.asarray(R_wb, dtype=float)
+        up = self.u_prev if u_prev is None else np.asarray(u_prev, dtype=float)
+        if x0.shape != (6,) or xref.shape != (N + 1, 6) or f_e.shape != (3,) or \
+                R.shape != (3, 3) or up.shape != (3,):
+            raise ValueError(f"mpc: expected x0 (6,), xref ({N + 1}, 6) (x_ref at k .. k+N), "
+                             f"f_e (3,), R (3, 3), u_prev (3,); got {x0.shape}, {xref.shape}, "
+                             f"{f_e.shape}, {R.shape}, {up.shape}")
+        if not _finite(x0, xref.ravel(), f_e, R.ravel(), up):
+            raise ValueError("mpc: non-finite value in x0, xref, f_e, R or u_prev")
+        return self._qp(x0, xref.T, up, f_e, R)
+
+    def condensed(self, x0, xref, f_e=(0.0, 0.0, 0.0), R_wb=None, u_prev=None) -> dict:
+        """The condensed QP of eq. 11-17 as views of internal buffers (valid until next call)."""
+        H, g, C, lo, hi, lb, ub = self._evaluate(x0, xref, f_e, R_wb, u_prev)
+        return {"H": H, "g": g.ravel(), "C": C, "l": lo.ravel(), "u": hi.ravel(),
+                "lb": lb.ravel(), "ub": ub.ravel()}
+
+    def solve(self, x0, xref, f_e=(0.0, 0.0, 0.0), R_wb=None, u_prev=None) -> MPCResult:
+        """Solve eq. 12-17 and return the first input u_0 (receding horizon)."""
+        qp = self.condensed(x0, xref, f_e, R_wb, u_prev)
+        H, C = qp["H"], qp["C"]
+        res = self._solver.solve(H, qp["g"], None, None, C, qp["l"], qp["u"], qp["lb"],
+                                 qp["ub"])
+        U = res.x
+        u0 = U[:3].copy()
+        self.u_prev = u0
+        return MPCResult(u0, U.reshape(self.p.horizon, 3), res.solved, res.status, qp)

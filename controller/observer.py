@@ -1,0 +1,187 @@
+"""Extended state observers of the box's external force (transport paper, Sec. III-B).
+
+In world coordinates the box's translational dynamics decouple (eq. 6): for each axis,
+xddot = u_known + d, with u_known the acceleration of the known forces (contact forces and
+gravity, i.e. the applied body force over the model mass) and d the unknown one. Because
+x1 = p^w and x2 = R v^b, H(x1, x2) of eq. 6 is R S(w) v - R S(w) v = 0 exactly.
+
+Each axis carries the observer of eq. 7, stepped by explicit Euler at its own period h:
+
+    e   = z1 - y
+    z1 += h (z2 - beta1 e)
+    z2 += h (z3 + U - beta2 gamma(e, alpha1, delta))
+    z3 += h (-beta3 gamma(e, alpha2, delta))
+
+and the estimated external force is f_e = B^-1 z3 = m R^T z3 in {b} (m z3 in {w}).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .casadi_call import BufferedFunction, dense_function
+
+
+def fal(e, alpha: float, delta: float):
+    """Han's nonlinear gain gamma(e, alpha, delta) (transport paper, function under eq. 7)."""
+    e = np.asarray(e, dtype=float)
+    lin = e / abs(delta) ** (1.0 - alpha)
+    return np.where(np.abs(e) <= delta, lin, np.abs(e) ** alpha * np.sign(e))
+
+
+@dataclass
+class ESOParams:
+    """Gains of eq. 7; Table I of the transport paper gives the defaults."""
+
+    beta: tuple[float, float, float] = (10.0, 50.0, 100.0)
+    alpha: tuple[float, float] = (0.5, 0.25)
+    delta: float = 0.1
+    mass: float = 0.28  # model mass m in B^-1 = m R^T
+    period: float = 1e-3  # discrete update period h, s
+
+    def __post_init__(self):
+        if len(self.beta) != 3 or any((not np.isfinite(b)) or b <= 0 for b in self.beta):
+            raise ValueError(f"observer beta must be three positive gains, got {self.beta}")
+        if len(self.alpha) != 2 or any(not 0.0 <= a <= 1.0 for a in self.alpha):
+            raise ValueError(f"observer alpha must be two values in [0, 1], got {self.alpha}")
+        if not self.delta > 0:
+            raise ValueError(f"observer delta must be positive, got {self.delta}")
+        if not self.mass > 0:
+            raise ValueError(f"observer mass must be positive, got {self.mass}")
+        if not self.period > 0:
+            raise ValueError(f"observer period must be positive, got {self.period}")
+
+
+def observer_step_function(beta, alpha, delta: float, h: float, linear: bool,
+                           axes: int) -> ca.Function:
+    """casadi Function of one explicit-Euler step of eq. 7 for all axes: (z, y, u) -> z+."""
+    z = ca.SX.sym("z", 3, axes)
+    y = ca.SX.sym("y", axes)
+    u = ca.SX.sym("u", axes)
+    e = z[0, :].T - y
+
+    def gain(ev, a):
+        if linear:
+            return ev
+        lin = ev / abs(delta) ** (1.0 - a)
+        return ca.if_else(ca.fabs(ev) <= delta, lin, ca.fabs(ev) ** a * ca.sign(ev))
+
+    b1, b2, b3 = beta
+    z1n = z[0, :].T + h * (z[1, :].T - b1 * e)
+    z2n = z[1, :].T + h * (z[2, :].T + u - b2 * gain(e, alpha[0]))
+    z3n = z[2, :].T + h * (-b3 * gain(e, alpha[1]))
+    return dense_function("eso_step", [z, y, u], [ca.horzcat(z1n, z2n, z3n).T],
+                          ["z", "y", "u"], ["z_next"])
+
+
+class NESO:
+    """Nonlinear extended state observer, one per world axis (transport paper, eq. 7).
+
+    ``update(y, f_applied_w)`` takes the measured position y (w) and the known applied force
+    in {w} (contact forces plus gravity, as the controller commanded or measured them) and
+    advances the observer by one period. ``force_world`` / ``force_body(R)`` give f_e.
+    """
+
+    def __init__(self, params: ESOParams | None = None, axes: int = 3):
+        self.p = params or ESOParams()
+        self.axes = axes
+        self.z = np.zeros((3, axes))
+        self._initialized = False
+        self._linear = False
+        self._f = None
+
+    def _step_function(self) -> BufferedFunction:
+        if self._f is None:
+            self._f = BufferedFunction(observer_step_function(
+                self.p.beta, self.p.alpha, self.p.delta, self.p.period, self._linear,
+                self.axes))
+        return self._f
+
+    def reset(self, y0=None, v0=None, d0=None) -> None:
+        """Start at position y0, velocity v0 and disturbance acceleration d0 (zeros default)."""
+        self.z[:] = 0.0
+        if y0 is not None:
+            self.z[0] = y0
+            self._initialized = True
+        else:
+            self._initialized = False
+        if v0 is not None:
+            self.z[1] = v0
+        if d0 is not None:
+            self.z[2] = d0
+
+    def _gains(self, e):
+        """Nonlinear output-error injections (beta2 gamma(e, a1), beta3 gamma(e, a2))."""
+        b1, b2, b3 = self.p.beta
+        a1, a2 = self.p.alpha
+        return b1 * e, b2 * fal(e, a1, self.p.delta), b3 * fal(e, a2, self.p.delta)
+
+    def _check(self, y, f_applied_w):
+        y = np.asarray(y, dtype=float)
+        u = np.asarray(f_applied_w, dtype=float) / self.p.mass
+        if y.shape != (self.axes,) or not math.isfinite(y @ y):
+            raise ValueError(f"observer: measured position must be {self.axes} finite values")
+        if u.shape != (self.axes,) or not math.isfinite(u @ u):
+            raise ValueError(f"observer: applied force must be {self.axes} finite values")
+        if not self._initialized:
+            self.z[0] = y
+            self._initialized = True
+        return y, u
+
+    def update(self, y, f_applied_w) -> np.ndarray:
+        """One explicit-Euler step of eq. 7 (generated code); returns z3 (w)."""
+        y, u = self._check(y, f_applied_w)
+        self.z = self._step_function()(self.z, y, u)[0].copy()
+        return self.z[2]
+
+    def update_reference(self, y, f_applied_w) -> np.ndarray:
+        """The same step as :meth:`update` in plain numpy (the readable reference)."""
+        y, u = self._check(y, f_applied_w)
+        h = self.p.period
+        z1, z2, z3 = self.z
+        e = z1 - y
+        g1, g2, g3 = self._gains(e)
+        self.z = np.stack([z1 + h * (z2 - g1), z2 + h * (z3 + u - g2), z3 + h * (-g3)])
+        return self.z[2]
+
+    @property
+    def position(self) -> np.ndarray:
+        return self.z[0].copy()
+
+    @property
+    def velocity(self) -> np.ndarray:
+        return self.z[1].copy()
+
+    @property
+    def force_world(self) -> np.ndarray:
+        """Estimated external force in {w}: m z3."""
+        return self.p.mass * self.z[2]
+
+    def force_body(self, R_wb) -> np.ndarray:
+        """Estimated external force in {b}: f_e = B^-1 z3 = m R^T z3."""
+        return np.asarray(R_wb).T @ self.force_world
+
+
+class LinearESO(NESO):
+    """Linear extended state observer of the same structure (gamma(e) = e).
+
+    By default the gains are placed by bandwidth, beta = (3 w0, 3 w0^2, w0^3): all three
+    observer poles at -w0.
+    """
+
+    def __init__(self, omega0: float = 10.0, params: ESOParams | None = None, axes: int = 3):
+        if not omega0 > 0:
+            raise ValueError(f"linear ESO bandwidth omega0 must be positive, got {omega0}")
+        base = params or ESOParams()
+        super().__init__(ESOParams(beta=(3 * omega0, 3 * omega0**2, omega0**3),
+                                   alpha=(1.0, 1.0), delta=base.delta, mass=base.mass,
+                                   period=base.period), axes)
+        self._linear = True
+
+    def _gains(self, e):
+        b1, b2, b3 = self.p.beta
+        return b1 * e, b2 * e, b3 * e

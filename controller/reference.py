@@ -1,0 +1,61 @@
+"""The desired box trajectory of the transport paper (Sec. V-B) and the MPC's preview of it.
+
+Per axis a constant-velocity ramp from p_i that stops at p_e and holds there (the paper
+writes p_d(t) = p_i + v t; its axes reach p_e at different times, and without the clamp the
+ramp would leave the arms' reach), starting after a preload time t0:
+
+    p_d(t) = p_i + clip(v (t - t0)^+, between 0 and p_e - p_i),
+    v_d(t) = v on an axis while it is still moving (t0 <= t < t0 + (p_e - p_i)/v), else 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Ramp:
+    """Clamped per-axis ramp from ``start`` to ``end`` at ``speed`` (m/s per axis), from ``t0``."""
+
+    start: tuple[float, float, float]
+    end: tuple[float, float, float]
+    speed: tuple[float, float, float]
+    t0: float = 0.0
+
+    def __post_init__(self):
+        for name in ("start", "end", "speed"):
+            v = np.asarray(getattr(self, name), float)
+            if v.shape != (3,) or not np.all(np.isfinite(v)):
+                raise ValueError(f"reference {name} must be 3 finite values, got {v}")
+        if np.any(np.asarray(self.speed) < 0):
+            raise ValueError("reference speed must be non-negative per axis (magnitudes)")
+        if not np.isfinite(self.t0) or self.t0 < 0:
+            raise ValueError(f"reference t0 must be a non-negative time, got {self.t0}")
+
+    def _durations(self):
+        d = np.asarray(self.end, float) - np.asarray(self.start, float)
+        sp = np.asarray(self.speed, float)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            T = np.where(sp > 0, np.abs(d) / np.where(sp > 0, sp, 1.0), 0.0)
+        return d, np.sign(d), T
+
+    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Desired position and velocity in {w} at time t."""
+        d, sgn, T = self._durations()
+        tau = np.clip(t - self.t0, 0.0, T)
+        p = np.asarray(self.start, float) + sgn * np.asarray(self.speed, float) * tau
+        moving = (t >= self.t0) & (t - self.t0 < T)
+        v = np.where(moving, sgn * np.asarray(self.speed, float), 0.0)
+        return p, v
+
+    def preview(self, t: float, horizon: int, ts: float, R_wb=None) -> np.ndarray:
+        """The MPC's reference x_ref = [p^w, v^b] at t, t + ts, .., t + N ts: ((N+1), 6)."""
+        R = np.eye(3) if R_wb is None else np.asarray(R_wb, float)
+        out = np.empty((horizon + 1, 6))
+        for i in range(horizon + 1):
+            p, v = self.sample(t + i * ts)
+            out[i, :3] = p
+            out[i, 3:] = R.T @ v
+        return out

@@ -1,0 +1,60 @@
+"""Small spatial-algebra helpers shared by the laws: skew matrices, rotations, wrench maps."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def skew(v) -> np.ndarray:
+    """Skew-symmetric matrix S(v) with S(v) @ w == cross(v, w) (transport paper, eq. 1)."""
+    x, y, z = v
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def rot_axis(axis, angle: float) -> np.ndarray:
+    """Rotation matrix about a unit axis by ``angle`` (Rodrigues' formula)."""
+    a = np.asarray(axis, dtype=float)
+    a = a / np.linalg.norm(a)
+    K = skew(a)
+    return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * (K @ K)
+
+
+def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """URDF roll-pitch-yaw rotation, R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    return rot_axis((0, 0, 1), yaw) @ rot_axis((0, 1, 0), pitch) @ rot_axis((1, 0, 0), roll)
+
+
+def homogeneous(R, p) -> np.ndarray:
+    """4x4 homogeneous transform from a rotation and a translation."""
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = p
+    return T
+
+
+def wrench_transform(R_ab, p_ab) -> np.ndarray:
+    """6x6 map of a wrench (force, moment about the origin) from frame b to frame a.
+
+    ``R_ab`` rotates b-coordinates into a; ``p_ab`` is b's origin in a. This is the block
+    matrix [[R, 0], [S(p) R, R]] of the estimation paper's eq. 1 and of the transport paper's
+    gravity-wrench map.
+    """
+    R_ab = np.asarray(R_ab, dtype=float)
+    X = np.zeros((6, 6))
+    X[:3, :3] = R_ab
+    X[3:, 3:] = R_ab
+    X[3:, :3] = skew(p_ab) @ R_ab
+    return X
+
+
+def twist_transform(R_ab, p_ab) -> np.ndarray:
+    """6x6 map of a twist (velocity of the origin, angular velocity) from frame b to frame a.
+
+    Same conventions as :func:`wrench_transform`; the two are dual: w_a . t_a == w_b . t_b.
+    """
+    R_ab = np.asarray(R_ab, dtype=float)
+    X = np.zeros((6, 6))
+    X[:3, :3] = R_ab
+    X[3:, 3:] = R_ab
+    X[:3, 3:] = skew(p_ab) @ R_ab
+    return X

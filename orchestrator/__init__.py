@@ -1,0 +1,1 @@
+"""The multi-rate co-simulation master: run configuration, scheduling, recording, timing, CLI."""

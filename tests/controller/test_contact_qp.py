@@ -1,0 +1,88 @@
+"""Contact-force QP (eq. 18-21): exact demands, cones, saturation, two solvers."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from controller.contact_qp import (
+    ContactQP,
+    ContactQPParams,
+    friction_pyramid,
+    grasp_matrix,
+    sensor_wrench,
+)
+
+from .conftest import box_grasp
+
+GRASP = box_grasp()
+PRM = ContactQPParams()
+PROX = ContactQP(PRM)
+DAQP = ContactQP(ContactQPParams(backend="daqp"))
+C, LO, HI = friction_pyramid(GRASP, PRM.mu_qp, PRM.f_lower, PRM.f_upper)
+G = grasp_matrix(GRASP)
+
+# Feasible set of body forces for this grasp: |f_x| <= mu_qp (N_l + N_r) ... bounded by
+# the pyramid; demands inside a safe inner box are feasible.
+CAP = 8 * PRM.mu_qp * PRM.f_upper  # largest tangential force along x or z
+feasible = st.tuples(st.floats(-0.4 * CAP, 0.4 * CAP), st.floats(-5.0, 5.0),
+                     st.floats(-0.4 * CAP, 0.4 * CAP)).map(np.array)
+
+
+def assert_in_cones(f, tol=1e-8):
+    r = C @ f.ravel()
+    assert np.all(r >= LO - tol) and np.all(r <= HI + tol)
+
+
+@settings(max_examples=1000, deadline=None)
+@given(feasible)
+def test_feasible_demand_is_met_exactly_inside_the_cones(d):
+    a = PROX.solve(d, GRASP)
+    assert not a.saturated
+    np.testing.assert_allclose(G @ a.forces.ravel(), d, atol=1e-6)
+    assert_in_cones(a.forces)
+    b = DAQP.solve(d, GRASP)
+    np.testing.assert_allclose(G @ a.forces.ravel(), G @ b.forces.ravel(), atol=1e-6)
+    assert a.objective == pytest.approx(b.objective, abs=1e-8)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.tuples(st.floats(-60.0, 60.0), st.floats(-60.0, 60.0), st.floats(-60.0, 60.0))
+       .map(np.array).filter(lambda d: abs(d[0]) > 1.05 * CAP or abs(d[2]) > 1.05 * CAP))
+def test_unreachable_demand_is_flagged_and_stays_in_the_cones(d):
+    a = PROX.solve(d, GRASP)
+    assert a.saturated and np.all(np.isfinite(a.forces))
+    assert_in_cones(a.forces)
+    b = DAQP.solve(d, GRASP)
+    assert b.saturated
+    np.testing.assert_allclose(a.achieved, b.achieved, atol=1e-3)
+
+
+def test_gravity_hold_squeezes_exactly_enough():
+    m, g = 0.28, 9.81
+    res = PROX.solve(np.array([0.0, 0.0, m * g]), GRASP)
+    fn = np.einsum("ij,ij->i", res.forces, GRASP.normals)
+    np.testing.assert_allclose(fn, m * g / 8 / PRM.mu_qp, rtol=1e-6)
+
+
+def test_moment_rows_are_met_too():
+    qp = ContactQP(ContactQPParams(moment_rows=True))
+    d = np.array([0.1, 0.0, 2.7, 0.0, 0.01, 0.02])
+    res = qp.solve(d, GRASP)
+    assert not res.saturated
+    np.testing.assert_allclose(grasp_matrix(GRASP, True) @ res.forces.ravel(), d, atol=1e-6)
+
+
+def test_sensor_wrench_balances_the_contact_forces():
+    f = np.array([[0.0, 2.0, 0.3], [0.0, 2.0, 0.4], [0.1, 2.0, 0.3], [0.0, 2.0, 0.3]])
+    pts_s = GRASP.points[:4] - np.array([0.0, -0.2, 0.0])  # sensor 75 mm behind the pad
+    w = sensor_wrench(f, pts_s, np.eye(3))
+    np.testing.assert_allclose(w[:3], f.sum(axis=0))
+    np.testing.assert_allclose(w[3:], sum(np.cross(p, fi) for p, fi in zip(pts_s, f)))
+
+
+def test_bad_demand_is_named():
+    with pytest.raises(ValueError, match="demand"):
+        PROX.solve(np.array([np.nan, 0.0, 1.0]), GRASP)
+    with pytest.raises(ValueError, match="mu"):
+        ContactQPParams(mu=-0.1)
