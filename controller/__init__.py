@@ -1,1 +1,1 @@
-"""The control and estimation laws of both papers (box model, NESO, MPC, contact QP, EMPC, admittance, kinematics, contact and CoG estimation)."""
+"""The laws of both papers: box model, NESO, MPC, contact QP, EMPC, admittance, estimation."""

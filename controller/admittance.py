@@ -22,7 +22,6 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-
 from .casadi_call import BufferedFunction, dense_function
 from .kinematics import SerialChain
 from .spatial import twist_transform
@@ -142,7 +141,8 @@ def arm_step_function(chain: SerialChain, p: AdmittanceParams) -> ca.Function:
     R = T[:3, :3]
     twist_b = ca.vertcat(ca.mtimes(R, tw_new[:3]), ca.mtimes(R, tw_new[3:]))
     JJt = ca.mtimes(J, J.T)
-    L = _cholesky_sx(JJt, 6)
+    # det(J J') from a Cholesky factor; the 1e-12 shift keeps it defined at singular poses.
+    L = _cholesky_sx(JJt + 1e-12 * ca.SX.eye(6), 6)
     w = 1
     for i in range(6):
         w = w * L[i][i]

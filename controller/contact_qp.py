@@ -105,7 +105,7 @@ def grasp_from_pads(pads, size=(0.08, 0.05)) -> Grasp:
 
 
 def grasp_matrix(grasp: Grasp, moment_rows: bool = False) -> np.ndarray:
-    """Grasp matrix G (3 x 3n, or 6 x 3n with moment rows): f_c = G f (transport paper, Sec. IV-A)."""
+    """Grasp matrix G (3 x 3n; 6 x 3n with moment rows): f_c = G f (transport paper, IV-A)."""
     F = np.tile(np.eye(3), (1, grasp.n))
     if not moment_rows:
         return F
@@ -191,14 +191,14 @@ class ContactQP:
     @staticmethod
     def _first_solved(solvers, *args):
         """Result of the first solver that reports an optimum (else the last result)."""
-        for k, s in enumerate(solvers):
+        first = None
+        for s in solvers:
             res = s.solve(*args)
             if res.solved:
-                if k:
+                if first is not None:
                     res.status = f"{res.status} (fallback after {first})"
                 return res
-            if k == 0:
-                first = res.status
+            first = first or res.status
         return res
 
     def solve(self, demand, grasp: Grasp) -> ContactResult:

@@ -7,10 +7,10 @@ Problem form (both backends):
 
 ProxQP settings follow what its 0.8.0 release needs for exact answers: absolute tolerance
 1e-9 with no relative part, the duality-gap check on with a tight gap tolerance (otherwise
-x can be off by 1e-5), and the default initial guess (WARM_START_WITH_PREVIOUS_RESULT returns
-wrong "solved" results when H changes, and COLD_START_WITH_PREVIOUS_RESULT was seen
-to stall for minutes after an infeasible problem). DAQP (a dual active-set solver) is the independent
-second backend that the tests compare against.
+x can be off by 1e-5), and the default initial guess (WARM_START_WITH_PREVIOUS_RESULT
+returns wrong "solved" results when H changes, and COLD_START_WITH_PREVIOUS_RESULT was seen
+to stall for a minute after an infeasible problem). DAQP (a dual active-set solver) is the
+independent second backend that the tests compare against.
 """
 
 from __future__ import annotations

@@ -1,1 +1,1 @@
-"""The DART plant: two velocity-commanded Gen3 arms, wrist F/T sensors, the box, friction contacts and disturbances."""
+"""The DART plant: two velocity-commanded Gen3 arms, F/T sensors, the box, disturbances."""

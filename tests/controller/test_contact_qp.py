@@ -78,7 +78,7 @@ def test_sensor_wrench_balances_the_contact_forces():
     pts_s = GRASP.points[:4] - np.array([0.0, -0.2, 0.0])  # sensor 75 mm behind the pad
     w = sensor_wrench(f, pts_s, np.eye(3))
     np.testing.assert_allclose(w[:3], f.sum(axis=0))
-    np.testing.assert_allclose(w[3:], sum(np.cross(p, fi) for p, fi in zip(pts_s, f)))
+    np.testing.assert_allclose(w[3:], sum(np.cross(p, fi) for p, fi in zip(pts_s, f, strict=True)))
 
 
 def test_bad_demand_is_named():
