@@ -66,7 +66,8 @@ def sensor_reference_twist(v_ref_b, w_ref_b, R_bs, p_bs) -> np.ndarray:
 def damped_pinv_velocity(J, twist, damping_max: float, w0: float) -> np.ndarray:
     """qdot = J# twist with manipulability-scheduled damping (transport paper, eq. 25)."""
     JJt = J @ J.T
-    w2 = np.linalg.det(JJt)
+    # Manipulability w = sqrt(det J J'), with the same 1e-12 shift as the generated code.
+    w2 = np.linalg.det(JJt + 1e-12 * np.eye(JJt.shape[0]))
     w = math.sqrt(w2) if w2 > 0 else 0.0
     if w < w0:
         lam2 = damping_max * damping_max * (1.0 - (w / w0) ** 2)
@@ -186,7 +187,7 @@ class ArmAdmittance:
         """Joint velocity command for this period (eq. 23-25); returns a new array."""
         qd, tw, xe, _T, w = self._f(q, self.twist, self.x_err, wrench_meas, wrench_des,
                                     twist_des)
-        self.twist = tw[:, 0].copy()
-        self.x_err = xe[:, 0].copy()
-        self.manipulability = w[0, 0]
-        return qd[:, 0].copy()
+        self.twist = tw.copy()
+        self.x_err = xe.copy()
+        self.manipulability = float(w[0])
+        return qd.copy()

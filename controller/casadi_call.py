@@ -21,7 +21,8 @@ class BufferedFunction:
     """A casadi Function evaluated through preallocated Fortran-ordered numpy buffers.
 
     ``f(*values)`` copies the values into the input buffers, evaluates, and returns the list of
-    output arrays, which are overwritten by the next call (copy what you keep).
+    output arrays, which are overwritten by the next call (copy what you keep). Column vectors
+    are 1-D arrays, matrices 2-D (Fortran order).
     """
 
     def __init__(self, f: ca.Function):
@@ -34,17 +35,19 @@ class BufferedFunction:
                                  "sparse; build it with dense_function()")
         self.f = f
         self._buf, self._trigger = f.buffer()
-        self.args = [np.zeros((f.size1_in(i), f.size2_in(i)), order="F")
-                     for i in range(f.n_in())]
-        self.res = [np.zeros((f.size1_out(i), f.size2_out(i)), order="F")
-                    for i in range(f.n_out())]
+        self.args = [self._alloc(f.size1_in(i), f.size2_in(i)) for i in range(f.n_in())]
+        self.res = [self._alloc(f.size1_out(i), f.size2_out(i)) for i in range(f.n_out())]
         for i, a in enumerate(self.args):
             self._buf.set_arg(i, memoryview(a.reshape(-1, order="F")))
         for i, r in enumerate(self.res):
             self._buf.set_res(i, memoryview(r.reshape(-1, order="F")))
 
+    @staticmethod
+    def _alloc(rows: int, cols: int) -> np.ndarray:
+        return np.zeros(rows) if cols == 1 else np.zeros((rows, cols), order="F")
+
     def __call__(self, *values):
         for a, v in zip(self.args, values, strict=True):
-            a[...] = np.reshape(v, a.shape)
+            a[...] = v
         self._trigger()
         return self.res

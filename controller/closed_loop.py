@@ -98,3 +98,57 @@ def run_closed_loop(cfg: LoopConfig, grasp: Grasp | None = None) -> LoopLog:
         log["fe_hat"][k] = obs.force_world
     return LoopLog(t_arr + cfg.dt, log["p"], log["p_ref"], log["fe"], log["fe_hat"], saturated,
                    instances)
+
+
+def experiment_a_like(use_estimate: bool = True, duration: float = 12.0,
+                      push: float = 2.0) -> LoopConfig:
+    """Experiment A's schedule on the box model alone: ramp from t = 1 s, pushes of ``push`` N
+    down along z at 4-6 s and along x at 8-10 s (the transport paper, Sec. V-B), each rising
+    and falling over ``rise`` seconds like a person's push.
+
+    Without arms the box floats on the MPC's force alone, bounded to |a| <= 2 m/s^2: a step
+    push of 2 N on 0.28 kg drops it by a metre before the NESO has converged.
+    """
+    rise = 0.5
+
+    def envelope(t, t1, t2):
+        return float(np.clip(min(t - t1, t2 - t) / rise, 0.0, 1.0))
+
+    def force(t):
+        return push * (envelope(t, 4.0, 6.0) * np.array([0.0, 0.0, -1.0])
+                       + envelope(t, 8.0, 10.0) * np.array([1.0, 0.0, 0.0]))
+
+    ref = Ramp((-1.3, 0.3, -0.5), (-1.3, 0.8, -0.45), (0.0, 0.4, 0.1), t0=1.0)
+    return LoopConfig(duration=duration, reference=ref, disturbance=force,
+                      use_estimate=use_estimate)
+
+
+def main() -> None:
+    """Temporary main job of ``make run``: experiment A's schedule on the box model alone."""
+    from .contact_qp import grasp_from_pads
+
+    def pad(normal):
+        n = np.asarray(normal, float)
+        x = np.array([1.0, 0.0, 0.0])
+        return np.column_stack([x, np.cross(n, x), n])
+
+    grasp = grasp_from_pads([((0.0, -0.125, 0.0), pad((0, 1, 0))),
+                             ((0.0, 0.125, 0.0), pad((0, -1, 0)))])
+    print("Duet controller-only closed loop (box model, no robots; temporary until the")
+    print("orchestrator runs the DART plant): ramp from t = 1 s, pushes along z at 4-6 s and")
+    print("along x at 8-10 s, each rising over 0.5 s. Without arms the box floats on the MPC's")
+    print("force alone, which eq. 17 bounds to |a| <= 2 m/s^2 about the estimated hold force.\n")
+    print(f"{'push [N]':>9}  {'mode':<14}{'rms err [mm]':>14}{'max err [mm]':>14}"
+          f"{'f_e err end [N]':>17}{'saturated QPs':>15}")
+    for push in (0.5, 1.0, 2.0):
+        for use in (True, False):
+            log = run_closed_loop(experiment_a_like(use, push=push), grasp)
+            err = np.linalg.norm(log.p - log.p_ref, axis=1) * 1e3
+            fe_err = np.linalg.norm(log.f_e_hat[-1] - log.f_e_true[-1])
+            name = "MPC+NESO" if use else "MPC (no f_e)"
+            print(f"{push:>9.1f}  {name:<14}{np.sqrt(np.mean(err**2)):>14.2f}{err.max():>14.2f}"
+                  f"{fe_err:>17.4f}{log.saturated:>15d}")
+
+
+if __name__ == "__main__":
+    main()

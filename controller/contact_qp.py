@@ -30,6 +30,7 @@ demand is then a 6-vector.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -120,27 +121,32 @@ def grasp_matrix(grasp: Grasp, moment_rows: bool = False) -> np.ndarray:
 def friction_pyramid(grasp: Grasp, mu: float, f_lower: float, f_upper: float):
     """Rows C (5n x 3n) and bounds l, u of eq. 18: four facets, then the normal-force bounds."""
     n = grasp.n
-    nn, o, t = grasp.normals, grasp.tangents_o, grasp.tangents_t
-    blocks = np.stack([mu * nn - o, mu * nn + o, mu * nn - t, mu * nn + t, nn], axis=1)
+    cn = np.array([mu, mu, mu, mu, 1.0])[None, :, None]
+    blocks = (cn * grasp.normals[:, None, :] + _CO * grasp.tangents_o[:, None, :]
+              + _CT * grasp.tangents_t[:, None, :])
+    flat, lo, hi = _pyramid_layout(n, float(f_lower), float(f_upper))
     C = np.zeros((5 * n, 3 * n))
-    rows, cols = _block_index(n)
-    C[rows, cols] = blocks.reshape(-1)
+    C.ravel()[flat] = blocks.ravel()
+    return C, lo, hi
+
+
+_CO = np.array([-1.0, 1.0, 0.0, 0.0, 0.0])[None, :, None]
+_CT = np.array([0.0, 0.0, -1.0, 1.0, 0.0])[None, :, None]
+
+
+@functools.lru_cache(maxsize=32)
+def _pyramid_layout(n: int, f_lower: float, f_upper: float):
+    """Flat indices of the (5 x 3) diagonal blocks in C, and the row bounds (read-only)."""
+    i, k, j = np.meshgrid(np.arange(n), np.arange(5), np.arange(3), indexing="ij")
+    flat = ((5 * i + k) * (3 * n) + 3 * i + j).reshape(-1)
     lo = np.zeros((n, 5))
     hi = np.full((n, 5), np.inf)
     lo[:, 4] = f_lower
     hi[:, 4] = f_upper
-    return C, lo.reshape(-1), hi.reshape(-1)
-
-
-_BLOCK_INDEX: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-
-
-def _block_index(n: int):
-    """Row and column indices of the (5 x 3) diagonal blocks of the pyramid matrix."""
-    if n not in _BLOCK_INDEX:
-        i, k, j = np.meshgrid(np.arange(n), np.arange(5), np.arange(3), indexing="ij")
-        _BLOCK_INDEX[n] = ((5 * i + k).reshape(-1), (3 * i + j).reshape(-1))
-    return _BLOCK_INDEX[n]
+    lo, hi = lo.reshape(-1), hi.reshape(-1)
+    for a in (flat, lo, hi):
+        a.flags.writeable = False
+    return flat, lo, hi
 
 
 def sensor_wrench(forces, points_s, R_sb) -> np.ndarray:

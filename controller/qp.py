@@ -71,45 +71,47 @@ class ProxQPSolver:
 
 
 class DAQPSolver:
-    """DAQP through its Python API, with the same call signature as :class:`ProxQPSolver`."""
+    """DAQP through its Python API, with the same call signature as :class:`ProxQPSolver`.
+
+    Rows are stacked as [box; A (equalities); C]; infinite bounds become +-1e20 (DAQP wants
+    finite numbers). The stacked matrix and bound vectors are preallocated.
+    """
+
+    BIG = 1e20
 
     def __init__(self, n: int, n_eq: int, n_in: int, box: bool, eps: float = 1e-10,
                  eps_prox: float = 0.0):
         self.n, self.n_eq, self.n_in, self.box = n, n_eq, n_in, box
         self.eps, self.eps_prox = eps, eps_prox
+        nb = n if box else 0
+        self._nb = nb
+        self._A = np.zeros((n_eq + n_in, n))
+        self._lo = np.zeros(nb + n_eq + n_in)
+        self._hi = np.zeros(nb + n_eq + n_in)
+        self._sense = np.zeros(nb + n_eq + n_in, dtype=np.int32)
+        self._sense[nb:nb + n_eq] = 5
 
     def solve(self, H, g, A=None, b=None, C=None, l=None, u=None, lb=None, ub=None) -> QPResult:
-        rows, lo, hi, sense = [], [], [], []
-        if self.box:
-            lo.append(np.asarray(lb, float))
-            hi.append(np.asarray(ub, float))
-            sense.append(np.zeros(self.n, dtype=np.int32))
-        if self.n_eq:
-            rows.append(np.asarray(A, float))
-            lo.append(np.asarray(b, float))
-            hi.append(np.asarray(b, float))
-            sense.append(np.full(self.n_eq, 5, dtype=np.int32))
+        nb, ne = self._nb, self.n_eq
+        if nb:
+            self._lo[:nb], self._hi[:nb] = lb, ub
+        if ne:
+            self._A[:ne] = A
+            self._lo[nb:nb + ne] = b
+            self._hi[nb:nb + ne] = b
         if self.n_in:
-            rows.append(np.asarray(C, float))
-            lo.append(np.asarray(l, float))
-            hi.append(np.asarray(u, float))
-            sense.append(np.zeros(self.n_in, dtype=np.int32))
-        Amat = np.vstack(rows) if rows else np.zeros((0, self.n))
-        lo_v = np.concatenate(lo) if lo else np.zeros(0)
-        hi_v = np.concatenate(hi) if hi else np.zeros(0)
-        # DAQP wants finite bounds: replace infinities by a large number.
-        big = 1e20
-        lo_v = np.clip(lo_v, -big, big)
-        hi_v = np.clip(hi_v, -big, big)
+            self._A[ne:] = C
+            self._lo[nb + ne:] = l
+            self._hi[nb + ne:] = u
+        np.clip(self._lo, -self.BIG, self.BIG, out=self._lo)
+        np.clip(self._hi, -self.BIG, self.BIG, out=self._hi)
         x, fval, flag, info = daqp.solve(np.ascontiguousarray(H, float),
-                                         np.ascontiguousarray(g, float),
-                                         np.ascontiguousarray(Amat), hi_v, lo_v,
-                                         np.concatenate(sense) if sense else None,
-                                         primal_tol=self.eps, dual_tol=self.eps,
-                                         eps_prox=self.eps_prox)
+                                         np.ascontiguousarray(g, float), self._A, self._hi,
+                                         self._lo, self._sense, primal_tol=self.eps,
+                                         dual_tol=self.eps, eps_prox=self.eps_prox)
         x = np.asarray(x, float)
-        obj = float(0.5 * x @ H @ x + g @ x)
-        return QPResult(x, obj, flag == 1, f"DAQP_EXIT_{flag}", int(info.get("iterations", 0)))
+        return QPResult(x, float(fval), flag == 1, f"DAQP_EXIT_{flag}",
+                        int(info.get("iterations", 0)))
 
 
 def make_solver(backend: str, n: int, n_eq: int, n_in: int, box: bool,

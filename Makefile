@@ -1,0 +1,40 @@
+# Duet: `make run` and `make test` work on a fresh machine with Python 3.11 and make.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed-stamp
+
+.PHONY: setup run test test-slow bench lint clean
+
+setup: $(STAMP)
+
+# (Re)create the virtual environment and install the project with its extras whenever
+# pyproject.toml changes.
+$(STAMP): pyproject.toml
+	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "Duet needs Python >= 3.11, found " + sys.version.split()[0]'
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[dev,sweep]'
+	@touch $(STAMP)
+
+# Main job. Temporary: the controller laws in closed loop on the box model alone, until the
+# orchestrator runs experiment A on the DART plant.
+run: $(STAMP)
+	$(BIN)/python -m controller.closed_loop
+
+test: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/python -m pytest -q
+
+# Suites too long for CI (pytest -m slow).
+test-slow: $(STAMP)
+	$(BIN)/python -m pytest -q -m slow
+
+bench: $(STAMP)
+	$(BIN)/python bench/controller.py
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+
+clean:
+	rm -rf $(VENV) build .pytest_cache .hypothesis .ruff_cache

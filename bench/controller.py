@@ -1,0 +1,158 @@
+"""Controller benchmark: wall time of each law per call, on instances from a closed loop.
+
+Instances are logged from a closed-loop run of the laws on the box model under experiment
+A's pushes (0.5-1 N: stronger pushes drop the floating box) plus a run with a weak grip in
+which the friction constraints bind, so both free and constrained problems are timed.
+``python bench/controller.py`` prints a table with the paper's numbers beside ours;
+``--json`` prints one JSON object and nothing else (times in microseconds).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+# Run as ``python bench/controller.py``, this file's folder comes first on sys.path and its
+# name would shadow the ``controller`` package: drop the folder.
+_HERE = Path(__file__).resolve().parent
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
+
+import numpy as np  # noqa: E402
+
+from controller.admittance import AdmittanceParams, ArmAdmittance  # noqa: E402
+from controller.closed_loop import experiment_a_like, run_closed_loop  # noqa: E402
+from controller.contact_qp import ContactQP, ContactQPParams, grasp_from_pads  # noqa: E402
+from controller.empc import EMPC  # noqa: E402
+from controller.kinematics import gen3_urdf_path, load_chain  # noqa: E402
+from controller.mpc import MPC, MPCParams  # noqa: E402
+from controller.observer import NESO  # noqa: E402
+
+PAPER_MS = {"mpc_plus_qp": 76.4, "empc": 857}
+
+
+def _pad(normal):
+    n = np.asarray(normal, float)
+    x = np.array([1.0, 0.0, 0.0])
+    return np.column_stack([x, np.cross(n, x), n])
+
+
+GRASP = grasp_from_pads([((0.0, -0.125, 0.0), _pad((0, 1, 0))),
+                         ((0.0, 0.125, 0.0), _pad((0, -1, 0)))])
+
+
+def stats(samples_s) -> dict:
+    a = np.asarray(samples_s) * 1e6
+    return {"median": float(np.median(a)), "p99": float(np.percentile(a, 99))}
+
+
+def timed(fn, *args):
+    t = time.perf_counter()
+    out = fn(*args)
+    return out, time.perf_counter() - t
+
+
+def log_instances() -> list[dict]:
+    inst = []
+    for push in (0.5, 1.0):
+        cfg = experiment_a_like(True, push=push)
+        cfg.log_instances = True
+        inst += run_closed_loop(cfg, GRASP).instances
+    return inst
+
+
+def bench(backend: str, instances, empc_every: int) -> dict:
+    mpc = MPC(MPCParams(backend=backend))
+    cqp = ContactQP(ContactQPParams(backend=backend))
+    weak = ContactQP(ContactQPParams(backend=backend, f_upper=2.5))
+    empc = EMPC(MPCParams(backend=backend))
+    t_mpc, t_qp, t_both, t_empc, active = [], [], [], [], 0
+    for k, ins in enumerate(instances):
+        args = (ins["x0"], ins["xref"], ins["f_e"], None, ins["u_prev"])
+        res, dm = timed(mpc.solve, *args)
+        active += res.active_constraints() > 0
+        qp = weak if k % 4 == 3 else cqp  # a quarter with a weak grip: cones bind
+        _, dq = timed(qp.solve, res.u, GRASP)
+        t_mpc.append(dm)
+        t_qp.append(dq)
+        t_both.append(dm + dq)
+        if k % empc_every == 0:
+            _, de = timed(empc.solve, ins["x0"], ins["xref"], GRASP, ins["f_e"], None,
+                          ins["u_prev"])
+            t_empc.append(de)
+    return {"mpc_us": stats(t_mpc), "contact_qp_us": stats(t_qp),
+            "mpc_plus_qp_us": stats(t_both), "empc_us": stats(t_empc),
+            "empc_qp_size": empc.size, "active_constraint_share": active / len(instances)}
+
+
+def bench_fast_loops(n: int = 5000) -> dict:
+    chain = load_chain(gen3_urdf_path(), "base_link", "end_effector_link")
+    prm = AdmittanceParams(joint_velocity_limits=tuple(chain.velocity_limits))
+    arms = [ArmAdmittance(chain, prm), ArmAdmittance(chain, prm)]
+    q = [np.array([0.3, 0.6, -0.2, 1.7, 0.3, 1.1, -0.4]),
+         np.array([-0.3, 0.6, 0.2, 1.7, -0.3, 1.1, 0.4])]
+    neso = NESO()
+    rng = np.random.default_rng(0)
+    t_neso, t_adm = [], []
+    # Inputs prepared beforehand, so only the laws are timed.
+    ys = np.array([-1.3, 0.5, -0.45]) + 1e-4 * rng.normal(size=(n, 3))
+    fs = np.array([0.0, 0.0, 2.75]) + 0.1 * rng.normal(size=(n, 3))
+    wms = np.array([0.0, -4.0, -1.4, 0.0, 0.0, 0.0]) + 0.05 * rng.normal(size=(n, 2, 6))
+    wd = np.array([0.0, -4.2, -1.37, 0.0, 0.0, 0.0])
+    qs = np.array(q)[None] + 1e-3 * np.sin(np.arange(n) * 1e-3)[:, None, None]
+    zero = np.zeros(6)
+    for k in range(n):
+        _, dn = timed(neso.update, ys[k], fs[k])
+        t_neso.append(dn)
+        t = time.perf_counter()
+        arms[0].step(qs[k, 0], wms[k, 0], wd, zero)
+        arms[1].step(qs[k, 1], wms[k, 1], wd, zero)
+        t_adm.append(time.perf_counter() - t)
+    return {"neso_us": stats(t_neso), "admittance_us": stats(t_adm)}
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", action="store_true", help="print one JSON object only")
+    ap.add_argument("--empc-every", type=int, default=4, help="time EMPC on every k-th instance")
+    args = ap.parse_args(argv)
+    instances = log_instances()
+    main_res = bench("proxsuite", instances, args.empc_every)
+    fast = bench_fast_loops()
+    out = {**{k: main_res[k] for k in ("mpc_us", "contact_qp_us", "mpc_plus_qp_us",
+                                        "empc_us")},
+           **fast, "empc_qp_size": main_res["empc_qp_size"],
+           "active_constraint_share": main_res["active_constraint_share"],
+           "paper_ms": PAPER_MS}
+    if args.json:
+        json.dump(out, sys.stdout)
+        print()
+        return
+    alt = bench("daqp", instances, args.empc_every)
+    print(f"Controller benchmark: {len(instances)} MPC instances from closed loops under "
+          f"pushes; {out['active_constraint_share']:.0%} with active MPC constraints.\n")
+    print(f"{'law':<26}{'ProxQP median':>14}{'p99':>9}{'DAQP median':>13}{'p99':>9}"
+          f"{'target':>12}")
+    for key, target in (("mpc_us", ""), ("contact_qp_us", ""),
+                        ("mpc_plus_qp_us", "<=300/1500"), ("empc_us", "")):
+        a, b = out[key], alt[key]
+        print(f"{key:<26}{a['median']:>14.0f}{a['p99']:>9.0f}{b['median']:>13.0f}"
+              f"{b['p99']:>9.0f}{target:>12}")
+    fl = out["neso_us"]["median"] + out["admittance_us"]["median"]
+    print(f"{'neso_us':<26}{out['neso_us']['median']:>14.1f}{out['neso_us']['p99']:>9.1f}")
+    print(f"{'admittance_us (2 arms)':<26}{out['admittance_us']['median']:>14.1f}"
+          f"{out['admittance_us']['p99']:>9.1f}")
+    print(f"{'neso + admittance':<26}{fl:>14.1f}{'':>9}{'':>13}{'':>9}{'<=100':>12}")
+    ratio = out["empc_us"]["median"] / out["mpc_plus_qp_us"]["median"]
+    paper = PAPER_MS["empc"] / PAPER_MS["mpc_plus_qp"]
+    print(f"\nEMPC QP: {out['empc_qp_size']['variables']} variables, "
+          f"{out['empc_qp_size']['constraints']} constraints.")
+    print(f"EMPC / (MPC + QP), medians: {ratio:.0f}x here (ProxQP), "
+          f"{alt['empc_us']['median'] / alt['mpc_plus_qp_us']['median']:.0f}x with DAQP; "
+          f"paper {paper:.1f}x ({PAPER_MS['empc']} ms vs {PAPER_MS['mpc_plus_qp']} ms, MATLAB).")
+
+
+if __name__ == "__main__":
+    main()
