@@ -2,9 +2,16 @@
 
 The numbers are those of ``shared/data/kinova_gen3_7dof.md`` (Kinova's ``ros_kortex``
 description). Each body is placed in its parent's frame by a position and a (w, x, y, z)
-quaternion; every joint turns about the child's local z axis. The URDF written here is the
-controller's own model (``controller/models/kinova_gen3.urdf``): kinematics, inertia, limits
-and the tool flange. Run ``python tools/gen3_urdf.py`` to regenerate it.
+quaternion; every joint turns about the child's local z axis. Two variants are written:
+
+* ``controller``: the controller's own model (``controller/models/kinova_gen3.urdf``):
+  kinematics, inertia, limits and the tool flange;
+* ``plant``: the simulated arm (``plant_dart/urdf/kinova_gen3_pad.urdf``): the same chain
+  with collision cylinders along each link, a 6-axis F/T sensor welded to the flange, and the
+  flat gripper pad on a prismatic joint along the tool z axis (the pad's normal compliance:
+  the plant applies its spring and damper, since URDF cannot state a joint stiffness).
+
+Run ``python tools/gen3_urdf.py`` to regenerate both.
 """
 
 from __future__ import annotations
@@ -45,6 +52,13 @@ EFFORT = (39, 39, 39, 39, 9, 9, 9)  # N m
 VELOCITY = (1.39, 1.39, 1.39, 1.39, 1.22, 1.22, 1.22)  # rad/s
 FLANGE_OFFSET = (0.0, 0.0, -0.061525)  # then a rotation of pi about x
 CONTINUOUS_LIMIT = 2 * math.pi  # a continuous joint gets a wide position limit for simulators
+LINK_RADIUS = 0.04  # collision cylinders of the plant variant, m
+
+# Tool of the plant variant, along the flange's z axis (values of a Robotiq FT 300-class
+# sensor and a light flat pad; parameters of the generator).
+SENSOR = {"length": 0.0375, "radius": 0.0375, "mass": 0.3}
+PAD_BASE = {"length": 0.02, "size": (0.08, 0.05), "mass": 0.1}
+PAD = {"thickness": 0.01, "size": (0.08, 0.05), "mass": 0.05, "travel": 0.02}
 
 
 def quat_to_matrix(q):
@@ -78,19 +92,92 @@ def inertia_tensor(quat, moments):
             for i in range(3)]
 
 
-def urdf_text(prefix: str = "") -> str:
-    """The URDF of one Gen3 arm with link names prefixed by ``prefix``."""
+def _segment_collision(end) -> list[str]:
+    """A collision cylinder from the link origin to ``end`` (the next joint, link frame)."""
+    L = math.sqrt(sum(e * e for e in end))
+    if L < 1e-9:
+        return []
+    d = [e / L for e in end]
+    # Rotate z onto d: axis z x d, angle acos(d_z).
+    ax = (-d[1], d[0], 0.0)
+    n = math.hypot(ax[0], ax[1])
+    if n < 1e-12:
+        R = ((1, 0, 0), (0, 1, 0), (0, 0, 1)) if d[2] > 0 else ((1, 0, 0), (0, -1, 0), (0, 0, -1))
+    else:
+        ang = math.acos(max(-1.0, min(1.0, d[2])))
+        half = ang / 2
+        q = (math.cos(half), ax[0] / n * math.sin(half), ax[1] / n * math.sin(half), 0.0)
+        R = quat_to_matrix(q)
+    mid = [e / 2 for e in end]
+    return ["    <collision>", f'      <origin xyz="{_f(mid)}" rpy="{_f(matrix_to_rpy(R))}"/>',
+            f'      <geometry><cylinder radius="{LINK_RADIUS}" length="{L!r}"/></geometry>',
+            "    </collision>"]
+
+
+def _box_inertia(m, a, b, c):
+    return (m * (b * b + c * c) / 12, m * (a * a + c * c) / 12, m * (a * a + b * b) / 12)
+
+
+def _inertial(com, mass, I) -> list[str]:
+    return ["    <inertial>", f'      <origin xyz="{_f(com)}" rpy="0 0 0"/>',
+            f'      <mass value="{mass!r}"/>',
+            f'      <inertia ixx="{I[0][0]!r}" ixy="{I[0][1]!r}" ixz="{I[0][2]!r}" '
+            f'iyy="{I[1][1]!r}" iyz="{I[1][2]!r}" izz="{I[2][2]!r}"/>', "    </inertial>"]
+
+
+def _tool_text(prefix: str) -> list[str]:
+    """F/T sensor, pad base and compliant pad of the plant variant, along the flange z."""
+    s, pb, pd = SENSOR, PAD_BASE, PAD
+    Is = _box_inertia(s["mass"], 2 * s["radius"], 2 * s["radius"], s["length"])
+    Ib = _box_inertia(pb["mass"], *pb["size"], pb["length"])
+    Ip = _box_inertia(pd["mass"], *pd["size"], pd["thickness"])
+    diag = lambda I: [[I[0], 0, 0], [0, I[1], 0], [0, 0, I[2]]]  # noqa: E731
+    half_s, half_b, half_p = s["length"] / 2, pb["length"] / 2, pd["thickness"] / 2
+    return [
+        # The sensor's measuring frame is its link frame, at the flange face.
+        f'  <link name="{prefix}ft_sensor_link">', *_inertial((0, 0, half_s), s["mass"], diag(Is)),
+        "    <collision>", f'      <origin xyz="0 0 {half_s!r}" rpy="0 0 0"/>',
+        f'      <geometry><cylinder radius="{s["radius"]}" length="{s["length"]}"/></geometry>',
+        "    </collision>", "  </link>",
+        f'  <joint name="{prefix}ft_sensor_mount" type="fixed">',
+        f'    <parent link="{prefix}end_effector_link"/>',
+        f'    <child link="{prefix}ft_sensor_link"/>', '    <origin xyz="0 0 0" rpy="0 0 0"/>',
+        "  </joint>",
+        f'  <link name="{prefix}pad_base_link">', *_inertial((0, 0, half_b), pb["mass"], diag(Ib)),
+        "    <collision>", f'      <origin xyz="0 0 {half_b!r}" rpy="0 0 0"/>',
+        f'      <geometry><box size="{pb["size"][0]} {pb["size"][1]} {pb["length"]}"/></geometry>',
+        "    </collision>", "  </link>",
+        f'  <joint name="{prefix}pad_base_mount" type="fixed">',
+        f'    <parent link="{prefix}ft_sensor_link"/>',
+        f'    <child link="{prefix}pad_base_link"/>',
+        f'    <origin xyz="0 0 {s["length"]!r}" rpy="0 0 0"/>', "  </joint>",
+        # The pad's frame is at the centre of its contact face; q = 0: the face is
+        # `travel` beyond the pad base.
+        f'  <link name="{prefix}pad_link">', *_inertial((0, 0, -half_p), pd["mass"], diag(Ip)),
+        "    <collision>", f'      <origin xyz="0 0 {-half_p!r}" rpy="0 0 0"/>',
+        f'      <geometry><box size="{pd["size"][0]} {pd["size"][1]} {pd["thickness"]}"/>'
+        "</geometry>", "    </collision>", "  </link>",
+        f'  <joint name="{prefix}pad_slide" type="prismatic">',
+        f'    <parent link="{prefix}pad_base_link"/>', f'    <child link="{prefix}pad_link"/>',
+        f'    <origin xyz="0 0 {pb["length"] + pd["travel"]!r}" rpy="0 0 0"/>',
+        '    <axis xyz="0 0 1"/>',
+        f'    <limit lower="{-pd["travel"]!r}" upper="{pd["travel"]!r}" effort="1000" '
+        'velocity="10"/>', "  </joint>"]
+
+
+def urdf_text(prefix: str = "", plant: bool = False) -> str:
+    """The URDF of one Gen3 arm (link names prefixed by ``prefix``); ``plant`` adds the tool."""
     out = ['<?xml version="1.0"?>',
            "<!-- Generated by tools/gen3_urdf.py from Kinova's published Gen3 7-DoF data. -->",
            f'<robot name="{prefix}kinova_gen3">']
-    for name, _pos, _quat, com, iquat, mass, moments, _rng in BODIES:
+    ends = [b[1] for b in BODIES[1:]] + [FLANGE_OFFSET]
+    for (name, _pos, _quat, com, iquat, mass, moments, _rng), end in zip(BODIES, ends,
+                                                                          strict=True):
         I = inertia_tensor(iquat, moments)
-        out += [f'  <link name="{prefix}{name}">', "    <inertial>",
-                f'      <origin xyz="{_f(com)}" rpy="0 0 0"/>',
-                f'      <mass value="{mass!r}"/>',
-                f'      <inertia ixx="{I[0][0]!r}" ixy="{I[0][1]!r}" ixz="{I[0][2]!r}" '
-                f'iyy="{I[1][1]!r}" iyz="{I[1][2]!r}" izz="{I[2][2]!r}"/>',
-                "    </inertial>", "  </link>"]
+        out += [f'  <link name="{prefix}{name}">', *_inertial(com, mass, I)]
+        if plant:
+            out += _segment_collision(end)
+        out += ["  </link>"]
     for i, (name, pos, quat, *_rest, rng) in enumerate(BODIES[1:], start=1):
         parent = BODIES[i - 1][0]
         rpy = matrix_to_rpy(quat_to_matrix(quat))
@@ -106,17 +193,24 @@ def urdf_text(prefix: str = "") -> str:
             f'    <parent link="{prefix}bracelet_link"/>',
             f'    <child link="{prefix}end_effector_link"/>',
             f'    <origin xyz="{_f(FLANGE_OFFSET)}" rpy="{math.pi!r} 0.0 0.0"/>',
-            "  </joint>", "</robot>", ""]
+            "  </joint>"]
+    if plant:
+        out += _tool_text(prefix)
+    out += ["</robot>", ""]
     return "\n".join(out)
 
 
 def main(argv=None) -> None:
     root = Path(__file__).resolve().parent.parent
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--out", type=Path, default=root / "controller" / "models" / "kinova_gen3.urdf")
+    p.add_argument("--root", type=Path, default=root, help="repository root")
     args = p.parse_args(argv)
-    args.out.write_text(urdf_text())
-    print(f"wrote {args.out}")
+    for rel, plant in (("controller/models/kinova_gen3.urdf", False),
+                       ("plant_dart/urdf/kinova_gen3_pad.urdf", True)):
+        out = args.root / rel
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(urdf_text(plant=plant))
+        print(f"wrote {out}")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,81 @@
+"""Parameters of the transport scene, read from a plain mapping (the keys a run configuration
+uses), each checked with an error that names it."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+
+@dataclass
+class PlantParams:
+    """Every tunable of the plant; see the field comments for units and meaning."""
+
+    time_step: float = 1e-3  # s, DART step
+    substeps: int = 1  # DART steps per plant step
+    gravity: float = 9.81  # m/s^2, along -z
+    lcp_solver: str = "dantzig"  # DART's Dantzig boxed LCP (the only one dartpy constructs)
+    box_mass: float = 0.28  # kg
+    box_size: tuple = (0.210, 0.250, 0.110)  # m; the pads grip the faces normal to y
+    box_position: tuple = (0.45, 0.0, 0.30)  # m, initial centre in the world
+    mu: float = 0.18  # pad-box friction coefficient
+    table: bool = True  # a table under the box at the start
+    table_mu: float = 0.5
+    pad_size: tuple = (0.08, 0.05)  # m, contact rectangle (along box x, along z)
+    pad_stiffness: float = 5000.0  # N/m, normal compliance of each pad
+    pad_damping: float = 30.0  # N s/m
+    pad_preload: float = 0.0  # N, spring force at the start with the pad on the box face
+    base_offset: float = 0.40  # m, each arm base at (0, +-base_offset, 0)
+    ft_force_noise: float = 0.0  # N, std of each force channel
+    ft_torque_noise: float = 0.0  # N m
+    ft_bias: tuple = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # added to every reading
+    camera_rate: float = 30.0  # Hz
+    camera_noise: float = 0.0  # m, std of each position channel
+    drop_slip: float = 0.02  # m, slip relative to a pad that counts as dropped
+    events: list = field(default_factory=list)  # disturbance events, see plant_dart.events
+
+    @classmethod
+    def from_mapping(cls, values: dict | None) -> PlantParams:
+        """Build from a mapping; unknown keys and bad values raise ValueError naming the key."""
+        values = dict(values or {})
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ValueError(f"plant: unknown parameter(s) {', '.join(unknown)}; "
+                             f"known: {', '.join(sorted(known))}")
+        p = cls(**values)
+        p.validate()
+        return p
+
+    def validate(self) -> None:
+        def positive(name):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise ValueError(f"plant parameter {name} must be a positive number, got {v!r}")
+
+        def non_negative(name):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"plant parameter {name} must be >= 0, got {v!r}")
+
+        for n in ("time_step", "gravity", "box_mass", "pad_stiffness", "camera_rate",
+                  "drop_slip", "base_offset"):
+            positive(n)
+        for n in ("mu", "table_mu", "pad_damping", "pad_preload", "ft_force_noise",
+                  "ft_torque_noise", "camera_noise"):
+            non_negative(n)
+        if int(self.substeps) != self.substeps or self.substeps < 1:
+            raise ValueError(f"plant parameter substeps must be an integer >= 1, "
+                             f"got {self.substeps!r}")
+        if self.lcp_solver != "dantzig":
+            raise ValueError(f"plant parameter lcp_solver must be 'dantzig', "
+                             f"got {self.lcp_solver!r}")
+        for n, k in (("box_size", 3), ("box_position", 3), ("pad_size", 2), ("ft_bias", 6)):
+            v = np.asarray(getattr(self, n), dtype=float)
+            if v.shape != (k,) or not np.all(np.isfinite(v)):
+                raise ValueError(f"plant parameter {n} must be {k} finite numbers, "
+                                 f"got {getattr(self, n)!r}")
+        if np.any(np.asarray(self.box_size) <= 0) or np.any(np.asarray(self.pad_size) <= 0):
+            raise ValueError("plant parameters box_size and pad_size must be positive")

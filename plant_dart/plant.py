@@ -1,0 +1,305 @@
+"""The transport plant: what an adapter (in-process or FMU) steps.
+
+``Plant(params)`` builds the scene (:mod:`plant_dart.scene`); ``reset(seed)`` rebuilds it
+and seeds the sensor noise; ``step(commands, dt)`` applies the joint velocity commands of both
+arms for ``dt`` (a whole number of DART steps) and returns the outputs. Inputs and outputs are
+named signals with sizes and units (``INPUTS``, ``OUTPUTS``), numpy in and out.
+
+Pad compliance: each pad slides on a prismatic joint along its normal with a spring
+k (q_rest - q) - d qdot applied as an explicit joint force every DART step. (DART's own joint
+spring, integrated implicitly, passed only ~60 % of its force into a static contact in a probe
+with these numbers, which breaks the slip threshold.) q_rest is set so that the spring holds
+``pad_preload`` at the start.
+
+F/T sensors (sensor frame = the flange face, force then moment about its origin): the wrench
+the environment exerts on the tool (sensor, pad base, pad), from the sensor link's body force
+(the wrench the arm passes to it) minus the tool's own gravity, as a tared sensor reads it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import dartpy as dart
+import numpy as np
+
+from .events import parse_events
+from .params import PlantParams
+from .scene import ARM_JOINTS, TOOL_LINKS, build_world
+
+SIDES = ("l", "r")
+_WORLD = dart.dynamics.Frame.World()
+INPUTS = {f"qd_{s}": (7, "rad/s", f"joint velocity command, {n} arm")
+          for s, n in (("l", "left"), ("r", "right"))}
+OUTPUTS = {
+    **{f"q_{s}": (7, "rad", "joint positions") for s in SIDES},
+    **{f"qd_meas_{s}": (7, "rad/s", "joint velocities") for s in SIDES},
+    **{f"ft_{s}": (6, "N|N.m", "wrist F/T wrench on the tool, sensor frame") for s in SIDES},
+    "box_pose_cam": (7, "m|1", "camera: box position and quaternion (w, x, y, z), world"),
+    "box_pos": (3, "m", "true box position, world"),
+    "box_quat": (4, "1", "true box orientation (w, x, y, z)"),
+    "box_twist": (6, "m/s|rad/s", "true box linear and angular velocity, world"),
+    **{f"pad_force_{s}": (3, "N", "true force of the pad on the box, world") for s in SIDES},
+    **{f"slip_{s}": (1, "mm", "box slip relative to the pad since the start") for s in SIDES},
+    **{f"cone_margin_{s}": (1, "N", "mu N - |F_t| of the pad's total contact force")
+       for s in SIDES},
+    "dropped": (1, "1", "1 once the box slipped more than drop_slip or left the pads"),
+    "external_force": (3, "N", "applied disturbance force, world"),
+    "added_mass": (1, "kg", "mass added to the box so far"),
+}
+
+
+def _cross(a, b) -> np.ndarray:
+    """Cross product of two 3-vectors (numpy's cross costs ~30 us a call here)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
+def _quat_wxyz(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method)."""
+    t = np.trace(R)
+    if t > 0:
+        s = math.sqrt(t + 1.0) * 2
+        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+    else:
+        i = int(np.argmax(np.diag(R)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = math.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k]) * 2
+        q = [0.0] * 4
+        q[0] = (R[k, j] - R[j, k]) / s
+        q[i + 1] = 0.25 * s
+        q[j + 1] = (R[j, i] + R[i, j]) / s
+        q[k + 1] = (R[k, i] + R[i, k]) / s
+    q = np.array(q)
+    return q if q[0] >= 0 else -q
+
+
+class Plant:
+    """Two velocity-commanded Gen3 arms holding the transport box in DART."""
+
+    inputs = INPUTS
+    outputs = OUTPUTS
+
+    def __init__(self, params: dict | PlantParams | None = None):
+        self.p = params if isinstance(params, PlantParams) else PlantParams.from_mapping(params)
+        self.force_events, self.mass_events = parse_events(self.p.events)
+        self.reset(0)
+
+    # -- lifecycle -------------------------------------------------------------------------
+    def reset(self, seed: int = 0) -> dict:
+        """Rebuild the scene at its start state; ``seed`` seeds all sensor noise."""
+        h = build_world(self.p)
+        self.world, self.box_bn, self.arms = h["world"], h["box_bn"], h["arms"]
+        self.box_skel = h["box"]
+        self.rng = np.random.default_rng(seed)
+        self.time = 0.0
+        self.steps = 0
+        k = self.p.pad_stiffness
+        self._pad_rest = self.p.pad_preload / k
+        self._tool = {s: [self.arms[n].getBodyNode(b) for b in TOOL_LINKS]
+                      for s, n in zip(SIDES, ("left", "right"), strict=True)}
+        self._sensor = {s: self.arms[n].getBodyNode("ft_sensor_link")
+                        for s, n in zip(SIDES, ("left", "right"), strict=True)}
+        self._pad = {s: self.arms[n].getBodyNode("pad_link")
+                     for s, n in zip(SIDES, ("left", "right"), strict=True)}
+        self._pad_joint = {s: self.arms[n].getJoint("pad_slide")
+                           for s, n in zip(SIDES, ("left", "right"), strict=True)}
+        self._vlim = np.array([self.arms["left"].getJoint(j).getVelocityUpperLimit(0)
+                               for j in ARM_JOINTS])
+        self._qlo = np.array([self.arms["left"].getJoint(j).getPositionLowerLimit(0)
+                              for j in ARM_JOINTS])
+        self._qhi = np.array([self.arms["left"].getJoint(j).getPositionUpperLimit(0)
+                              for j in ARM_JOINTS])
+        self._box_in_pad0 = {s: self._box_in_pad(s) for s in SIDES}
+        self._mass_added = 0.0
+        self._next_mass = 0
+        self.clipped = 0
+        self.limit_hits = 0
+        self.dropped_at = None
+        self._cam = None
+        self._cam_next = 0.0
+        self._pad_force = {s: np.zeros(3) for s in SIDES}
+        self._ext = np.zeros(3)
+        self._commands = {n: np.zeros(8) for n in ("left", "right")}
+        self._contact_pairs()
+        return self.read()
+
+    def _contact_pairs(self):
+        self._pad_names = {self._pad[s].getShapeNodes()[0].getName(): s for s in SIDES}
+        self._box_name = self.box_bn.getShapeNodes()[0].getName()
+
+    # -- stepping --------------------------------------------------------------------------
+    def _check_commands(self, commands) -> dict:
+        out = {}
+        for name, (size, _u, _d) in INPUTS.items():
+            if name not in commands:
+                raise ValueError(f"plant: input signal {name!r} missing")
+            v = np.asarray(commands[name], dtype=float)
+            if v.shape != (size,):
+                raise ValueError(f"plant: input signal {name!r} must have {size} values, "
+                                 f"got shape {v.shape}")
+            if not np.all(np.isfinite(v)):
+                raise ValueError(f"plant: input signal {name!r} contains NaN or inf")
+            out[name] = v
+        extra = sorted(set(commands) - set(INPUTS))
+        if extra:
+            raise ValueError(f"plant: unknown input signal(s) {', '.join(extra)}")
+        return out
+
+    def step(self, commands: dict, dt: float | None = None) -> dict:
+        """Apply the commands for ``dt`` seconds (default one step) and return the outputs."""
+        cmd = self._check_commands(commands)
+        h = self.p.time_step
+        n = 1 if dt is None else dt / h
+        if dt is not None and (not math.isfinite(dt) or dt <= 0 or abs(n - round(n)) > 1e-9):
+            raise ValueError(f"plant: dt must be a positive multiple of time_step {h}, got {dt}")
+        n = int(round(n)) * int(self.p.substeps)
+        for s, name in zip(SIDES, ("left", "right"), strict=True):
+            v = cmd[f"qd_{s}"]
+            over = np.abs(v) > self._vlim
+            if np.any(over):
+                self.clipped += int(np.count_nonzero(over))
+                v = np.clip(v, -self._vlim, self._vlim)
+            self._commands[name] = np.concatenate([v, [0.0]])
+        for _ in range(n):
+            self._substep()
+        return self.read()
+
+    def _substep(self) -> None:
+        t = self.time
+        while (self._next_mass < len(self.mass_events)
+               and self.mass_events[self._next_mass].start <= t + 1e-12):
+            self._add_mass(self.mass_events[self._next_mass])
+            self._next_mass += 1
+        f = np.zeros(3)
+        R = self.box_bn.getWorldTransform().rotation()
+        for ev in self.force_events:
+            fe = ev.force(t)
+            f += R @ fe if ev.frame == "box" else fe
+        self._ext = f
+        self.box_bn.setExtForce(f, np.zeros(3), False, True)
+        k, d = self.p.pad_stiffness, self.p.pad_damping
+        for s, name in zip(SIDES, ("left", "right"), strict=True):
+            # Commands: 7 joint velocities, then the pad joint's force (spring and damper).
+            # DART clears them after each step.
+            j = self._pad_joint[s]
+            cmd = self._commands[name]
+            cmd[7] = k * (self._pad_rest - j.getPosition(0)) - d * j.getVelocity(0)
+            self.arms[name].setCommands(cmd)
+        self.world.step()
+        self.box_bn.clearExternalForces()
+        self.steps += 1
+        self.time = self.steps * self.p.time_step / self.p.substeps
+        self._after_step()
+
+    def _add_mass(self, ev) -> None:
+        """Add a point-like mass to the box (its inertia grows as a point mass's)."""
+        ine = self.box_bn.getInertia()
+        m0 = ine.getMass()
+        c0 = np.asarray(ine.getLocalCOM())
+        m1 = m0 + ev.mass
+        c1 = (m0 * c0 + ev.mass * ev.offset) / m1
+        I = np.asarray(ine.getMoment())
+        for m, c in ((m0, c0), (ev.mass, ev.offset)):
+            r = c - c1
+            I = I + m * ((r @ r) * np.eye(3) - np.outer(r, r))
+        new = dart.dynamics.Inertia(m1, c1, I)
+        self.box_bn.setInertia(new)
+        self._mass_added += ev.mass
+
+    def _box_in_pad(self, s: str) -> np.ndarray:
+        Tp = self._pad[s].getWorldTransform()
+        return Tp.rotation().T @ (self.box_bn.getWorldTransform().translation()
+                                  - Tp.translation())
+
+    def _after_step(self) -> None:
+        forces = {s: np.zeros(3) for s in SIDES}
+        box, pads = self._box_name, self._pad_names
+        for c in self.world.getLastCollisionResult().getContacts():
+            a = c.collisionObject1.getShapeFrame().getName()
+            b = c.collisionObject2.getShapeFrame().getName()
+            # DART's contact force acts on collision object 1.
+            if a == box and b in pads:
+                forces[pads[b]] += np.asarray(c.force)
+            elif b == box and a in pads:
+                forces[pads[a]] -= np.asarray(c.force)
+        self._pad_force = forces
+        if self.dropped_at is None:
+            for s in SIDES:
+                d = self._box_in_pad(s) - self._box_in_pad0[s]
+                if math.hypot(d[0], d[1]) > self.p.drop_slip or d[2] > self.p.drop_slip:
+                    self.dropped_at = self.time
+        for name in ("left", "right"):
+            q = self.arms[name].getPositions()[:7]
+            self.limit_hits += int(np.count_nonzero((q <= self._qlo + 1e-6)
+                                                    | (q >= self._qhi - 1e-6)))
+
+    # -- outputs ---------------------------------------------------------------------------
+    def ft_reading(self, s: str) -> np.ndarray:
+        """Tared wrench of the environment on the tool, sensor frame: [force; moment]."""
+        T = self._sensor[s].getWorldTransform()
+        R, o = T.rotation(), T.translation()
+        bf = np.asarray(self._sensor[s].getBodyForce())  # DART order: moment, force
+        w_arm = np.concatenate([bf[3:], bf[:3]])
+        g = np.array([0.0, 0.0, -self.p.gravity])
+        wg = np.zeros(6)
+        for bn in self._tool[s]:
+            fg = bn.getMass() * g
+            c = np.asarray(bn.getCOM()) - o
+            wg[:3] += fg
+            wg[3:] += _cross(c, fg)
+        wg = np.concatenate([R.T @ wg[:3], R.T @ wg[3:]])
+        return -w_arm - wg
+
+    def read(self) -> dict:
+        """All outputs at the current time."""
+        out = {}
+        p = self.p
+        for s, name in zip(SIDES, ("left", "right"), strict=True):
+            sk = self.arms[name]
+            out[f"q_{s}"] = sk.getPositions()[:7].copy()
+            out[f"qd_meas_{s}"] = sk.getVelocities()[:7].copy()
+            ft = self.ft_reading(s) + np.asarray(p.ft_bias, float)
+            if p.ft_force_noise > 0 or p.ft_torque_noise > 0:
+                ft = ft + self.rng.normal(0.0, 1.0, 6) * np.repeat(
+                    [p.ft_force_noise, p.ft_torque_noise], 3)
+            out[f"ft_{s}"] = ft
+        T = self.box_bn.getWorldTransform()
+        pos, quat = T.translation().copy(), _quat_wxyz(T.rotation())
+        if self._cam is None or self.time >= self._cam_next - 1e-12:
+            noisy = pos + (self.rng.normal(0.0, p.camera_noise, 3) if p.camera_noise > 0
+                           else 0.0)
+            self._cam = np.concatenate([noisy, quat])
+            self._cam_next = self.time + 1.0 / p.camera_rate
+        out["box_pose_cam"] = self._cam.copy()
+        out["box_pos"], out["box_quat"] = pos, quat
+        sv = np.asarray(self.box_bn.getSpatialVelocity(_WORLD, _WORLD))
+        out["box_twist"] = np.concatenate([sv[3:], sv[:3]])
+        for s in SIDES:
+            f = self._pad_force[s]
+            n = self._pad[s].getWorldTransform().rotation()[:, 2]
+            fn = f @ n
+            ft = np.linalg.norm(f - fn * n)
+            d = self._box_in_pad(s) - self._box_in_pad0[s]
+            out[f"pad_force_{s}"] = f.copy()
+            out[f"slip_{s}"] = np.array([1e3 * math.hypot(d[0], d[1])])
+            out[f"cone_margin_{s}"] = np.array([p.mu * max(fn, 0.0) - ft])
+        out["dropped"] = np.array([0.0 if self.dropped_at is None else 1.0])
+        out["external_force"] = self._ext.copy()
+        out["added_mass"] = np.array([self._mass_added])
+        return out
+
+    # -- kinematics exposed for tests and the estimator -------------------------------------
+    def sensor_pose(self, side: str) -> np.ndarray:
+        """4x4 pose of the F/T sensor frame (the tool flange) of an arm, world frame."""
+        return np.asarray(self._sensor[side].getWorldTransform().matrix())
+
+    def sensor_jacobian(self, side: str) -> np.ndarray:
+        """6x7 Jacobian [v; w] of the sensor frame, world frame, for the 7 arm joints."""
+        J = np.asarray(self._sensor[side].getWorldJacobian(np.zeros(3)))[:, :7]
+        return np.vstack([J[3:], J[:3]])
+
+    def base_pose(self, side: str) -> np.ndarray:
+        """4x4 pose of an arm's base in the world."""
+        name = "left" if side == "l" else "right"
+        return np.asarray(self.arms[name].getBodyNode("base_link").getWorldTransform().matrix())

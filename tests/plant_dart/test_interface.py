@@ -1,0 +1,85 @@
+"""The plant's interface: parameters, events, commands, kinematics against the data table."""
+
+import dartpy as dart
+import numpy as np
+import pytest
+
+from plant_dart.plant import INPUTS, OUTPUTS, Plant
+from plant_dart.scene import arm_urdf_path
+
+
+def test_generated_urdf_tool_flange_at_the_zero_pose():
+    loader = dart.utils.DartLoader()
+    sk = loader.parseSkeleton(str(arm_urdf_path()))
+    sk.setPositions(np.zeros(sk.getNumDofs()))
+    T = sk.getBodyNode("end_effector_link").getWorldTransform()
+    np.testing.assert_allclose(T.translation(), [0.0, -0.02485, 1.18738], atol=1e-5)
+    np.testing.assert_allclose(T.rotation(), np.eye(3), atol=1e-12)
+
+
+def test_pads_start_on_the_box_faces():
+    pl = Plant()
+    for s, side in (("l", 1), ("r", -1)):
+        T = pl._pad[s].getWorldTransform()
+        np.testing.assert_allclose(T.translation(), [0.45, side * 0.125, 0.30], atol=1e-6)
+
+
+def test_signals_have_sizes_and_units():
+    out = Plant().read()
+    for name, (size, unit, _desc) in OUTPUTS.items():
+        assert np.asarray(out[name]).shape == (size,), name
+        assert unit
+    assert set(INPUTS) == {"qd_l", "qd_r"}
+
+
+@pytest.mark.parametrize("params, match", [
+    ({"no_such_key": 1}, "no_such_key"),
+    ({"box_mass": -1.0}, "box_mass"),
+    ({"mu": -0.1}, "mu"),
+    ({"events": [{"type": "force", "direction": [0, 0, 1], "magnitude": 2, "start": -1,
+                  "duration": 1}]}, "start"),
+    ({"events": [{"type": "mass", "mass": 0.1, "start": float("nan")}]}, "start"),
+    ({"events": [{"type": "push"}]}, "type"),
+])
+def test_bad_parameters_are_named(params, match):
+    with pytest.raises(ValueError, match=match):
+        Plant(params)
+
+
+@pytest.mark.parametrize("cmd, match", [
+    ({"qd_l": np.zeros(6), "qd_r": np.zeros(7)}, "qd_l"),
+    ({"qd_l": np.zeros(7), "qd_r": np.array([0, 0, np.nan, 0, 0, 0, 0])}, "qd_r"),
+    ({"qd_l": np.zeros(7)}, "qd_r"),
+])
+def test_bad_commands_are_named(cmd, match):
+    with pytest.raises(ValueError, match=match):
+        Plant().step(cmd)
+
+
+def test_events_after_the_run_never_happen():
+    pl = Plant({"events": [{"type": "mass", "mass": 0.2, "start": 100.0}]})
+    for _ in range(10):
+        out = pl.step({"qd_l": np.zeros(7), "qd_r": np.zeros(7)})
+    assert out["added_mass"][0] == 0.0
+
+
+def test_sensor_jacobian_matches_finite_differences():
+    pl = Plant()
+    sk = pl.arms["left"]
+    q0 = sk.getPositions().copy()
+    J = pl.sensor_jacobian("l")
+    h = 1e-6
+    for i in range(7):
+        dq = np.zeros(8)
+        dq[i] = h
+        sk.setPositions(q0 + dq)
+        Tp = pl.sensor_pose("l")
+        sk.setPositions(q0 - dq)
+        Tm = pl.sensor_pose("l")
+        sk.setPositions(q0)
+        T0 = pl.sensor_pose("l")
+        v = (Tp[:3, 3] - Tm[:3, 3]) / (2 * h)
+        dR = (Tp[:3, :3] - Tm[:3, :3]) / (2 * h) @ T0[:3, :3].T
+        w = np.array([dR[2, 1], dR[0, 2], dR[1, 0]])
+        np.testing.assert_allclose(J[:3, i], v, atol=1e-6)
+        np.testing.assert_allclose(J[3:, i], w, atol=1e-6)
