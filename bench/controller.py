@@ -24,7 +24,7 @@ import numpy as np  # noqa: E402
 
 from controller.admittance import AdmittanceParams, ArmAdmittance  # noqa: E402
 from controller.closed_loop import experiment_a_like, run_closed_loop  # noqa: E402
-from controller.contact_qp import ContactQP, ContactQPParams, grasp_from_pads  # noqa: E402
+from controller.contact_qp import ContactQP, ContactQPParams, two_pad_grasp  # noqa: E402
 from controller.empc import EMPC  # noqa: E402
 from controller.kinematics import gen3_urdf_path, load_chain  # noqa: E402
 from controller.mpc import MPC, MPCParams  # noqa: E402
@@ -33,14 +33,7 @@ from controller.observer import NESO  # noqa: E402
 PAPER_MS = {"mpc_plus_qp": 76.4, "empc": 857}
 
 
-def _pad(normal):
-    n = np.asarray(normal, float)
-    x = np.array([1.0, 0.0, 0.0])
-    return np.column_stack([x, np.cross(n, x), n])
-
-
-GRASP = grasp_from_pads([((0.0, -0.125, 0.0), _pad((0, 1, 0))),
-                         ((0.0, 0.125, 0.0), _pad((0, -1, 0)))])
+GRASP = two_pad_grasp(0.125)
 
 
 def stats(samples_s) -> dict:

@@ -125,15 +125,9 @@ def experiment_a_like(use_estimate: bool = True, duration: float = 12.0,
 
 def main() -> None:
     """Temporary main job of ``make run``: experiment A's schedule on the box model alone."""
-    from .contact_qp import grasp_from_pads
+    from .contact_qp import two_pad_grasp
 
-    def pad(normal):
-        n = np.asarray(normal, float)
-        x = np.array([1.0, 0.0, 0.0])
-        return np.column_stack([x, np.cross(n, x), n])
-
-    grasp = grasp_from_pads([((0.0, -0.125, 0.0), pad((0, 1, 0))),
-                             ((0.0, 0.125, 0.0), pad((0, -1, 0)))])
+    grasp = two_pad_grasp(0.125)
     print("Duet controller-only closed loop (box model, no robots; temporary until the")
     print("orchestrator runs the DART plant): ramp from t = 1 s, pushes along z at 4-6 s and")
     print("along x at 8-10 s, each rising over 0.5 s. Without arms the box floats on the MPC's")

@@ -92,6 +92,22 @@ def pad_corners(center, R_pad, size=(0.08, 0.05)) -> np.ndarray:
     return np.asarray(center, float) + local @ np.asarray(R_pad, float).T
 
 
+def pad_axes(normal, along=(1.0, 0.0, 0.0)) -> np.ndarray:
+    """Pad axes (columns x, y, z) whose z is ``normal`` (into the box) and x is ``along``."""
+    n = np.asarray(normal, float)
+    n = n / np.linalg.norm(n)
+    a = np.asarray(along, float)
+    x = a - (a @ n) * n
+    x = x / np.linalg.norm(x)
+    return np.column_stack([x, np.cross(n, x), n])
+
+
+def two_pad_grasp(half_width: float, size=(0.08, 0.05)) -> Grasp:
+    """Pads centred on the box's -y and +y faces (at +-half_width), pressing inwards."""
+    return grasp_from_pads([((0.0, -half_width, 0.0), pad_axes((0, 1, 0))),
+                            ((0.0, half_width, 0.0), pad_axes((0, -1, 0)))], size)
+
+
 def grasp_from_pads(pads, size=(0.08, 0.05)) -> Grasp:
     """Grasp of all pads: each pad is (center, R_pad) in {b}, its local z pointing into the box."""
     pts, nrm, to, tt = [], [], [], []
