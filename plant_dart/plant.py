@@ -110,6 +110,20 @@ class Plant:
                               for j in ARM_JOINTS])
         self._qhi = np.array([self.arms["left"].getJoint(j).getPositionUpperLimit(0)
                               for j in ARM_JOINTS])
+        self._tool_mass, self._tool_mc0 = {}, {}
+        for sd in SIDES:  # tool mass and first moment in the sensor frame at pad slide 0
+            T = np.asarray(self._sensor[sd].getWorldTransform().matrix())
+            q = self._pad_joint[sd].getPosition(0)
+            mass, mc = 0.0, np.zeros(3)
+            for bn in self._tool[sd]:
+                c = T[:3, :3].T @ (np.asarray(bn.getCOM()) - T[:3, 3])
+                if bn.getName() == "pad_link":
+                    c = c - np.array([0.0, 0.0, q])
+                mass += bn.getMass()
+                mc += bn.getMass() * c
+            self._pad_mass = self._pad[sd].getMass()
+            self._tool_mass[sd], self._tool_mc0[sd] = mass, mc
+        self._cache_frames()
         self._box_in_pad0 = {s: self._box_in_pad(s) for s in SIDES}
         self._mass_added = 0.0
         self._next_mass = 0
@@ -125,8 +139,32 @@ class Plant:
         return self.read()
 
     def _contact_pairs(self):
-        self._pad_names = {self._pad[s].getShapeNodes()[0].getName(): s for s in SIDES}
-        self._box_name = self.box_bn.getShapeNodes()[0].getName()
+        self._pad_half = np.array([self.p.pad_size[0] / 2, self.p.pad_size[1] / 2]) + 1e-3
+
+    def _pad_contact_forces(self) -> dict:
+        """Force of each pad on the box (world), summed over the contacts on its face.
+
+        A contact belongs to a pad when its point lies on the pad's face rectangle (within
+        2 mm of the face plane); its force is taken as pushing into the box (contacts only
+        push), whichever of the two bodies DART lists first. Reading shape names instead costs
+        ~12 us per call in dartpy.
+        """
+        contacts = self.world.getLastCollisionResult().getContacts()
+        forces = {s: np.zeros(3) for s in SIDES}
+        if not contacts:
+            return forces
+        P = np.array([c.point for c in contacts])
+        F = np.array([c.force for c in contacts])
+        for s in SIDES:
+            T = self._T_pad[s]
+            r = (P - T[:3, 3]) @ T[:3, :3]
+            on = ((np.abs(r[:, 2]) < 2e-3) & (np.abs(r[:, 0]) <= self._pad_half[0])
+                  & (np.abs(r[:, 1]) <= self._pad_half[1]))
+            if np.any(on):
+                f = F[on]
+                sign = np.where(f @ T[:3, 2] >= 0.0, 1.0, -1.0)
+                forces[s] = (sign[:, None] * f).sum(axis=0)
+        return forces
 
     # -- stepping --------------------------------------------------------------------------
     def _check_commands(self, commands) -> dict:
@@ -163,6 +201,10 @@ class Plant:
             self._commands[name] = np.concatenate([v, [0.0]])
         for _ in range(n):
             self._substep()
+        for name in ("left", "right"):  # joint-limit contacts, counted once per plant step
+            q = self.arms[name].getPositions()[:7]
+            self.limit_hits += int(np.count_nonzero((q <= self._qlo + 1e-6)
+                                                    | (q >= self._qhi - 1e-6)))
         return self.read()
 
     def _substep(self) -> None:
@@ -172,7 +214,7 @@ class Plant:
             self._add_mass(self.mass_events[self._next_mass])
             self._next_mass += 1
         f = np.zeros(3)
-        R = self.box_bn.getWorldTransform().rotation()
+        R = self._T_box[:3, :3]
         for ev in self.force_events:
             fe = ev.force(t)
             f += R @ fe if ev.frame == "box" else fe
@@ -207,49 +249,40 @@ class Plant:
         self.box_bn.setInertia(new)
         self._mass_added += ev.mass
 
+    def _cache_frames(self) -> None:
+        """World poses read once per step: box, pads and sensors (4x4 arrays)."""
+        self._T_box = np.asarray(self.box_bn.getWorldTransform().matrix())
+        self._T_pad = {s: np.asarray(self._pad[s].getWorldTransform().matrix()) for s in SIDES}
+        self._T_sensor = {s: np.asarray(self._sensor[s].getWorldTransform().matrix())
+                          for s in SIDES}
+
     def _box_in_pad(self, s: str) -> np.ndarray:
-        Tp = self._pad[s].getWorldTransform()
-        return Tp.rotation().T @ (self.box_bn.getWorldTransform().translation()
-                                  - Tp.translation())
+        Tp = self._T_pad[s]
+        return Tp[:3, :3].T @ (self._T_box[:3, 3] - Tp[:3, 3])
 
     def _after_step(self) -> None:
-        forces = {s: np.zeros(3) for s in SIDES}
-        box, pads = self._box_name, self._pad_names
-        for c in self.world.getLastCollisionResult().getContacts():
-            a = c.collisionObject1.getShapeFrame().getName()
-            b = c.collisionObject2.getShapeFrame().getName()
-            # DART's contact force acts on collision object 1.
-            if a == box and b in pads:
-                forces[pads[b]] += np.asarray(c.force)
-            elif b == box and a in pads:
-                forces[pads[a]] -= np.asarray(c.force)
-        self._pad_force = forces
+        self._cache_frames()
+        self._pad_force = self._pad_contact_forces()
         if self.dropped_at is None:
             for s in SIDES:
                 d = self._box_in_pad(s) - self._box_in_pad0[s]
                 if math.hypot(d[0], d[1]) > self.p.drop_slip or d[2] > self.p.drop_slip:
                     self.dropped_at = self.time
-        for name in ("left", "right"):
-            q = self.arms[name].getPositions()[:7]
-            self.limit_hits += int(np.count_nonzero((q <= self._qlo + 1e-6)
-                                                    | (q >= self._qhi - 1e-6)))
 
     # -- outputs ---------------------------------------------------------------------------
     def ft_reading(self, s: str) -> np.ndarray:
-        """Tared wrench of the environment on the tool, sensor frame: [force; moment]."""
-        T = self._sensor[s].getWorldTransform()
-        R, o = T.rotation(), T.translation()
+        """Tared wrench of the environment on the tool, sensor frame: [force; moment].
+
+        -(wrench of the arm on the sensor link) - (tool gravity), with the tool's centre of
+        mass following the pad slide.
+        """
+        R = self._T_sensor[s][:3, :3]
         bf = np.asarray(self._sensor[s].getBodyForce())  # DART order: moment, force
-        w_arm = np.concatenate([bf[3:], bf[:3]])
-        g = np.array([0.0, 0.0, -self.p.gravity])
-        wg = np.zeros(6)
-        for bn in self._tool[s]:
-            fg = bn.getMass() * g
-            c = np.asarray(bn.getCOM()) - o
-            wg[:3] += fg
-            wg[3:] += _cross(c, fg)
-        wg = np.concatenate([R.T @ wg[:3], R.T @ wg[3:]])
-        return -w_arm - wg
+        fg = self._tool_mass[s] * (R[2] * -self.p.gravity)  # R^T (0, 0, -g) m
+        mc = self._tool_mc0[s].copy()
+        mc[2] += self._pad_mass * self._pad_joint[s].getPosition(0)
+        tg = _cross(mc / self._tool_mass[s], fg)
+        return np.concatenate([-bf[3:] - fg, -bf[:3] - tg])
 
     def read(self) -> dict:
         """All outputs at the current time."""
@@ -264,8 +297,7 @@ class Plant:
                 ft = ft + self.rng.normal(0.0, 1.0, 6) * np.repeat(
                     [p.ft_force_noise, p.ft_torque_noise], 3)
             out[f"ft_{s}"] = ft
-        T = self.box_bn.getWorldTransform()
-        pos, quat = T.translation().copy(), _quat_wxyz(T.rotation())
+        pos, quat = self._T_box[:3, 3].copy(), _quat_wxyz(self._T_box[:3, :3])
         if self._cam is None or self.time >= self._cam_next - 1e-12:
             noisy = pos + (self.rng.normal(0.0, p.camera_noise, 3) if p.camera_noise > 0
                            else 0.0)
@@ -277,7 +309,7 @@ class Plant:
         out["box_twist"] = np.concatenate([sv[3:], sv[:3]])
         for s in SIDES:
             f = self._pad_force[s]
-            n = self._pad[s].getWorldTransform().rotation()[:, 2]
+            n = self._T_pad[s][:3, 2]
             fn = f @ n
             ft = np.linalg.norm(f - fn * n)
             d = self._box_in_pad(s) - self._box_in_pad0[s]
@@ -292,7 +324,7 @@ class Plant:
     # -- kinematics exposed for tests and the estimator -------------------------------------
     def sensor_pose(self, side: str) -> np.ndarray:
         """4x4 pose of the F/T sensor frame (the tool flange) of an arm, world frame."""
-        return np.asarray(self._sensor[side].getWorldTransform().matrix())
+        return np.asarray(self._sensor[side].getWorldTransform().matrix()).copy()
 
     def sensor_jacobian(self, side: str) -> np.ndarray:
         """6x7 Jacobian [v; w] of the sensor frame, world frame, for the 7 arm joints."""
