@@ -27,12 +27,18 @@ class PlantParams:
     pad_stiffness: float = 5000.0  # N/m, normal compliance of each pad
     pad_damping: float = 30.0  # N s/m
     pad_preload: float = 0.0  # N, spring force at the start with the pad on the box face
-    base_offset: float = 0.40  # m, each arm base at (0, +-base_offset, 0)
+    base_offset: float = 0.40  # m, each arm base at (base_x, +-base_offset, base_z)
+    base_x: float = 0.0  # m
+    base_z: float = 0.0  # m
+    base_pitch: float = 0.0  # rad, rotation of both bases about the world y axis
     ft_force_noise: float = 0.0  # N, std of each force channel
     ft_torque_noise: float = 0.0  # N m
     ft_bias: tuple = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # added to every reading
+    ft_rate: float = 1000.0  # Hz; readings are held between samples
+    encoder_noise: float = 0.0  # rad, std of each joint position reading
     camera_rate: float = 30.0  # Hz
     camera_noise: float = 0.0  # m, std of each position channel
+    camera_latency: float = 0.0  # s, from capture to the frame being available
     drop_slip: float = 0.02  # m, slip relative to a pad that counts as dropped
     events: list = field(default_factory=list)  # disturbance events, see plant_dart.events
 
@@ -61,10 +67,14 @@ class PlantParams:
                 raise ValueError(f"plant parameter {name} must be >= 0, got {v!r}")
 
         for n in ("time_step", "gravity", "box_mass", "pad_stiffness", "camera_rate",
-                  "drop_slip", "base_offset"):
+                  "ft_rate", "drop_slip", "base_offset"):
             positive(n)
+        for n in ("base_x", "base_z", "base_pitch"):
+            v = getattr(self, n)
+            if not (isinstance(v, int | float) and math.isfinite(v)):
+                raise ValueError(f"plant parameter {n} must be a finite number, got {v!r}")
         for n in ("mu", "table_mu", "pad_damping", "pad_preload", "ft_force_noise",
-                  "ft_torque_noise", "camera_noise"):
+                  "ft_torque_noise", "camera_noise", "camera_latency", "encoder_noise"):
             non_negative(n)
         if int(self.substeps) != self.substeps or self.substeps < 1:
             raise ValueError(f"plant parameter substeps must be an integer >= 1, "

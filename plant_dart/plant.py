@@ -19,6 +19,7 @@ the environment exerts on the tool (sensor, pad base, pad), from the sensor link
 from __future__ import annotations
 
 import math
+import time
 
 import dartpy as dart
 import numpy as np
@@ -79,6 +80,7 @@ class Plant:
 
     inputs = INPUTS
     outputs = OUTPUTS
+    dart_step_times: list | None = None  # set to [] to record each DART step's wall time
 
     def __init__(self, params: dict | PlantParams | None = None):
         self.p = params if isinstance(params, PlantParams) else PlantParams.from_mapping(params)
@@ -131,23 +133,27 @@ class Plant:
         self.limit_hits = 0
         self.dropped_at = None
         self._cam = None
-        self._cam_next = 0.0
+        self._cam_frames = 0  # frame k is captured at the first step at or after k / rate
+        self._cam_queue = []  # frames captured but not yet delivered: (deliver time, pose)
+        self._ft = {}
+        self._ft_samples = 0
         self._pad_force = {s: np.zeros(3) for s in SIDES}
         self._ext = np.zeros(3)
         self._commands = {n: np.zeros(8) for n in ("left", "right")}
         self._contact_pairs()
+        self._measure()
         return self.read()
 
     def _contact_pairs(self):
-        self._pad_half = np.array([self.p.pad_size[0] / 2, self.p.pad_size[1] / 2]) + 1e-3
+        self._box_half_y = self.p.box_size[1] / 2.0
 
     def _pad_contact_forces(self) -> dict:
-        """Force of each pad on the box (world), summed over the contacts on its face.
+        """Force of each pad on the box (world), summed over the contacts on the box's y faces.
 
-        A contact belongs to a pad when its point lies on the pad's face rectangle (within
-        2 mm of the face plane); its force is taken as pushing into the box (contacts only
-        push), whichever of the two bodies DART lists first. Reading shape names instead costs
-        ~12 us per call in dartpy.
+        A contact on the box face at +y (within 2 mm of the face plane) is the left pad's, at
+        -y the right pad's; its force is taken as pushing into the box (contacts only push),
+        whichever body DART lists first. (Telling the bodies apart by shape name costs ~12 us
+        per dartpy call.) An arm link touching a y face would be counted with the pad.
         """
         contacts = self.world.getLastCollisionResult().getContacts()
         forces = {s: np.zeros(3) for s in SIDES}
@@ -155,15 +161,17 @@ class Plant:
             return forces
         P = np.array([c.point for c in contacts])
         F = np.array([c.force for c in contacts])
-        for s in SIDES:
-            T = self._T_pad[s]
-            r = (P - T[:3, 3]) @ T[:3, :3]
-            on = ((np.abs(r[:, 2]) < 2e-3) & (np.abs(r[:, 0]) <= self._pad_half[0])
-                  & (np.abs(r[:, 1]) <= self._pad_half[1]))
+        R, o = self._T_box[:3, :3], self._T_box[:3, 3]
+        yb = (P - o) @ R[:, 1]
+        fy = F @ R[:, 1]
+        near = np.abs(np.abs(yb) - self._box_half_y) < 2e-3
+        for s, sign in (("l", 1.0), ("r", -1.0)):
+            on = near & (sign * yb > 0)
             if np.any(on):
                 f = F[on]
-                sign = np.where(f @ T[:3, 2] >= 0.0, 1.0, -1.0)
-                forces[s] = (sign[:, None] * f).sum(axis=0)
+                # The left pad pushes the box towards -y (and the right one towards +y).
+                flip = np.where(-sign * fy[on] >= 0.0, 1.0, -1.0)
+                forces[s] = flip @ f
         return forces
 
     # -- stepping --------------------------------------------------------------------------
@@ -205,6 +213,7 @@ class Plant:
             q = self.arms[name].getPositions()[:7]
             self.limit_hits += int(np.count_nonzero((q <= self._qlo + 1e-6)
                                                     | (q >= self._qhi - 1e-6)))
+        self._measure()
         return self.read()
 
     def _substep(self) -> None:
@@ -221,14 +230,19 @@ class Plant:
         self._ext = f
         self.box_bn.setExtForce(f, np.zeros(3), False, True)
         k, d = self.p.pad_stiffness, self.p.pad_damping
-        for s, name in zip(SIDES, ("left", "right"), strict=True):
+        for name in ("left", "right"):
             # Commands: 7 joint velocities, then the pad joint's force (spring and damper).
             # DART clears them after each step.
-            j = self._pad_joint[s]
+            sk = self.arms[name]
             cmd = self._commands[name]
-            cmd[7] = k * (self._pad_rest - j.getPosition(0)) - d * j.getVelocity(0)
-            self.arms[name].setCommands(cmd)
-        self.world.step()
+            cmd[7] = k * (self._pad_rest - sk.getPositions()[7]) - d * sk.getVelocities()[7]
+            sk.setCommands(cmd)
+        if self.dart_step_times is None:
+            self.world.step()
+        else:
+            t0 = time.perf_counter()
+            self.world.step()
+            self.dart_step_times.append(time.perf_counter() - t0)
         self.box_bn.clearExternalForces()
         self.steps += 1
         self.time = self.steps * self.p.time_step / self.p.substeps
@@ -285,24 +299,48 @@ class Plant:
         return np.concatenate([-bf[3:] - fg, -bf[:3] - tg])
 
     def read(self) -> dict:
-        """All outputs at the current time."""
+        """All outputs at the current time (copies; reading twice gives the same values)."""
+        return {k: v.copy() for k, v in self._out.items()}
+
+    def _due(self, count: int, rate: float) -> bool:
+        """Whether sample ``count`` of a sensor at ``rate`` is due at the current step."""
+        return self.time >= count / rate - 1e-9
+
+    def _measure(self) -> None:
+        """Sample every sensor and the ground truth once per plant step (seeded noise)."""
         out = {}
         p = self.p
+        sample_ft = self._due(self._ft_samples, p.ft_rate)
+        if sample_ft:
+            while self._due(self._ft_samples, p.ft_rate):
+                self._ft_samples += 1
         for s, name in zip(SIDES, ("left", "right"), strict=True):
             sk = self.arms[name]
-            out[f"q_{s}"] = sk.getPositions()[:7].copy()
+            q = sk.getPositions()[:7].copy()
+            if p.encoder_noise > 0:
+                q = q + self.rng.normal(0.0, p.encoder_noise, 7)
+            out[f"q_{s}"] = q
             out[f"qd_meas_{s}"] = sk.getVelocities()[:7].copy()
-            ft = self.ft_reading(s) + np.asarray(p.ft_bias, float)
-            if p.ft_force_noise > 0 or p.ft_torque_noise > 0:
-                ft = ft + self.rng.normal(0.0, 1.0, 6) * np.repeat(
-                    [p.ft_force_noise, p.ft_torque_noise], 3)
-            out[f"ft_{s}"] = ft
+            if sample_ft:
+                ft = self.ft_reading(s) + np.asarray(p.ft_bias, float)
+                if p.ft_force_noise > 0 or p.ft_torque_noise > 0:
+                    ft = ft + self.rng.normal(0.0, 1.0, 6) * np.repeat(
+                        [p.ft_force_noise, p.ft_torque_noise], 3)
+                self._ft[s] = ft
+            out[f"ft_{s}"] = self._ft[s].copy()
         pos, quat = self._T_box[:3, 3].copy(), _quat_wxyz(self._T_box[:3, :3])
-        if self._cam is None or self.time >= self._cam_next - 1e-12:
+        # Camera: frames captured at camera_rate, each available camera_latency later; the
+        # last available frame is held (the first frame is available from the start).
+        if self._due(self._cam_frames, p.camera_rate):
+            while self._due(self._cam_frames, p.camera_rate):
+                self._cam_frames += 1
             noisy = pos + (self.rng.normal(0.0, p.camera_noise, 3) if p.camera_noise > 0
                            else 0.0)
-            self._cam = np.concatenate([noisy, quat])
-            self._cam_next = self.time + 1.0 / p.camera_rate
+            self._cam_queue.append((self.time + p.camera_latency,
+                                    np.concatenate([noisy, quat])))
+        while self._cam_queue and (self._cam is None
+                                   or self._cam_queue[0][0] <= self.time + 1e-12):
+            self._cam = self._cam_queue.pop(0)[1]
         out["box_pose_cam"] = self._cam.copy()
         out["box_pos"], out["box_quat"] = pos, quat
         sv = np.asarray(self.box_bn.getSpatialVelocity(_WORLD, _WORLD))
@@ -319,7 +357,7 @@ class Plant:
         out["dropped"] = np.array([0.0 if self.dropped_at is None else 1.0])
         out["external_force"] = self._ext.copy()
         out["added_mass"] = np.array([self._mass_added])
-        return out
+        self._out = out
 
     # -- kinematics exposed for tests and the estimator -------------------------------------
     def sensor_pose(self, side: str) -> np.ndarray:

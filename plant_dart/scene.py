@@ -62,8 +62,9 @@ def _box_skeleton(name: str, size, mass: float, free: bool):
     return sk, j, bn
 
 
-def load_arm(name: str, base_xyz) -> dart.dynamics.Skeleton:
-    """One arm: fixed base at ``base_xyz``, VELOCITY actuators on the 7 joints."""
+def load_arm(name: str, base_xyz, base_pitch: float = 0.0) -> dart.dynamics.Skeleton:
+    """One arm: fixed base at ``base_xyz`` pitched by ``base_pitch`` about world y,
+    VELOCITY actuators on the 7 joints."""
     loader = dart.utils.DartLoader()
     opts = dart.utils.DartLoaderOptions()
     opts.mDefaultRootJointType = dart.utils.DartLoaderRootJointType.FIXED
@@ -72,7 +73,9 @@ def load_arm(name: str, base_xyz) -> dart.dynamics.Skeleton:
     if sk is None:
         raise ValueError(f"plant: cannot load arm URDF {arm_urdf_path()}")
     sk.setName(name)
-    sk.getRootJoint().setTransformFromParentBodyNode(_iso(p=base_xyz))
+    c, s = np.cos(base_pitch), np.sin(base_pitch)
+    R = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    sk.getRootJoint().setTransformFromParentBodyNode(_iso(R, base_xyz))
     for jn in ARM_JOINTS:
         j = sk.getJoint(jn)
         j.setActuatorType(dart.dynamics.ActuatorType.VELOCITY)
@@ -163,7 +166,7 @@ def build_world(p: PlantParams):
              (-1.2, 0.8, 0.0, 1.8, 0.0, 0.6, 0.0), (1.57, 0.3, 0.0, 2.0, 0.0, 0.9, 1.57),
              (-1.57, 0.3, 0.0, 2.0, 0.0, 0.9, -1.57)]
     for name, side in (("left", 1), ("right", -1)):
-        sk = load_arm(name, (0.0, side * p.base_offset, 0.0))
+        sk = load_arm(name, (p.base_x, side * p.base_offset, p.base_z), p.base_pitch)
         for i in range(sk.getNumBodyNodes()):  # unique shape names: contacts are told apart
             for k, sn in enumerate(sk.getBodyNode(i).getShapeNodes()):
                 sn.setName(f"{name}/{sk.getBodyNode(i).getName()}/{k}")

@@ -83,3 +83,25 @@ def test_sensor_jacobian_matches_finite_differences():
         w = np.array([dR[2, 1], dR[0, 2], dR[1, 0]])
         np.testing.assert_allclose(J[:3, i], v, atol=1e-6)
         np.testing.assert_allclose(J[3:, i], w, atol=1e-6)
+
+
+def test_camera_frames_are_held_at_their_rate_and_delayed_by_the_latency():
+    pl = Plant({"camera_rate": 50.0, "camera_latency": 0.005, "table": False})
+    hold = {"qd_l": np.zeros(7), "qd_r": np.zeros(7)}
+    cams, truth = [], []
+    for _ in range(100):
+        o = pl.step(hold)  # the box falls: its pose changes every step
+        cams.append(o["box_pose_cam"][2])
+        truth.append(o["box_pos"][2])
+    cams, truth = np.array(cams), np.array(truth)
+    changes = np.flatnonzero(np.diff(cams)) + 1  # step indices (t = (i+1) ms) of new frames
+    np.testing.assert_array_equal(changes + 1, [25, 45, 65, 85])  # captured at 20k ms + 5 ms
+    k = changes[0]
+    assert cams[k] == truth[k - 5]  # the frame shows the pose captured 5 ms earlier
+
+
+def test_reading_twice_gives_the_same_noisy_values():
+    pl = Plant({"ft_force_noise": 0.1, "encoder_noise": 1e-4})
+    a, b = pl.read(), pl.read()
+    np.testing.assert_array_equal(a["ft_l"], b["ft_l"])
+    np.testing.assert_array_equal(a["q_r"], b["q_r"])
