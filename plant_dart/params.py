@@ -29,7 +29,7 @@ class PlantParams:
     pad_preload: float = 0.0  # N, spring force at the start with the pad on the box face
     base_offset: float = 0.40  # m, each arm base at (base_x, +-base_offset, base_z)
     base_x: float = 0.0  # m
-    base_z: float = 0.0  # m
+    base_z: float = 0.1  # m
     base_pitch: float = 0.0  # rad, rotation of both bases about the world y axis
     ft_force_noise: float = 0.0  # N, std of each force channel
     ft_torque_noise: float = 0.0  # N m

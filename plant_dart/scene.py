@@ -1,10 +1,15 @@
 """Building the transport scene in DART: two Gen3 arms with F/T sensors and compliant pads,
 the box between the pads, a table under it.
 
-Arm bases stand like a dual-arm torso at (0, +-base_offset, 0), z up (left arm at +y). The
-box starts on the table with its y faces towards the arms; each arm is put by inverse
-kinematics so that its pad face touches the box face, pad z axis into the box, pad x along
-the box x and pad y up (the contact QP's pad frame).
+Arm bases stand like a dual-arm torso at (base_x, +-base_offset, base_z) = (0, +-0.40, 0.10)
+m by default, z up (left arm at +y). The box starts on the table with its y faces towards the
+arms; each arm is put by inverse kinematics so that its pad face touches the box face, pad z
+axis into the box, pad x along the box x and pad y up (the contact QP's pad frame).
+
+Workspace (checked by ``tests/plant_dart/test_workspace.py``): with the pads on the box faces
+the box centre can travel continuously from (0.30, 0, 0.30) to (0.72, 0, 0.35) (0.42 m,
+experiment A's direction) and from (0.55, 0, 0.25) to (0.30, 0, 0.50) (experiment B's), with
+every joint at least 0.2 rad from its limits. Beyond x = 0.75 m the pads cannot face +-y.
 
 Friction: DART takes the smaller coefficient of the two shapes in contact, so the box gets a
 large one and each contact pair's coefficient is that of the pad (mu) or the table.
