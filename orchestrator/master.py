@@ -1,0 +1,182 @@
+"""The multi-rate master: steps components at their own periods on an integer tick clock.
+
+Time. The base step is h0 seconds; time is the integer tick n, t = n h0 (10 000 ticks of
+1 ms end at exactly 10.0 s because n is counted, never t accumulated). Component c has the
+period P_c = p_c h0 with p_c a whole number of ticks; it steps at the ticks n = 0, p_c,
+2 p_c, ... < N, i.e. N/p_c times over a run of N ticks. Rates that do not divide each other
+(e.g. 3 and 7 ticks) are exact for the same reason: each component's ticks are multiples
+of its own integer period.
+
+Value transfer, default (Jacobi, as libcosim's fixed-step algorithm). Let y_c(n) be the
+value of output y of component c *visible* at tick n, and u the input it feeds through a
+connection with delay d ticks. At each tick n, every component due at n reads
+
+    u(n) = y(n - d)                         (y(m) = y_init for m < 0)
+
+then all due components step over [t_n, t_n + P_c]; c's new outputs become visible at
+n + p_c and are held (zero-order hold) until its next update:
+
+    y_c(m) = y_c,k    for n_k + p_c <= m < n_{k+1} + p_c,   y_c(m) = y_c,init before n_0 + p_c
+
+where n_k is c's k-th step tick and y_c,k its outputs after that step. So a 1 ms plant's
+outputs after the step [t, t + 1 ms] are read at t + 1 ms, and a 100 ms controller's
+command computed from the state at t is applied over [t + 100 ms, t + 200 ms].
+
+Options (per component):
+* ``visible="next_tick"``: outputs visible at n + 1 instead of n + p_c (zero-latency
+  visibility of a slow controller's output from the next base tick);
+* ``latency`` (whole ticks L): visible at n + p_c + L (a fixed computational latency,
+  e.g. an MPC that runs on another computer);
+* Gauss-Seidel (``order=[...]``): components due at the same tick step one after the other
+  in that order, and each one's outputs are visible at once (at n) to those after it; the
+  others keep the Jacobi rule.
+"""
+
+from __future__ import annotations
+
+import heapq
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fmu.component import Component
+
+
+@dataclass
+class Connection:
+    """``source.output`` feeds ``target.input`` with a delay of ``delay`` ticks."""
+
+    source: str
+    output: str
+    target: str
+    input: str
+    delay: int = 0
+
+
+@dataclass
+class Slot:
+    """A component as the master runs it: its integer period and visibility options."""
+
+    name: str
+    component: Component
+    period: int  # ticks
+    visible: str = "period"  # "period" or "next_tick"
+    latency: int = 0  # ticks
+    calls: int = 0
+    step_times: list = field(default_factory=list)
+
+    def delay_of_outputs(self) -> int:
+        base = 1 if self.visible == "next_tick" else self.period
+        return base + self.latency
+
+
+class Master:
+    """Steps the slots tick by tick; see the module docstring for the semantics."""
+
+    def __init__(self, base_step: float, slots: list[Slot], connections: list[Connection],
+                 order: list[str] | None = None, time_steps: bool = True):
+        if not base_step > 0:
+            raise ValueError(f"base step must be positive, got {base_step}")
+        self.h0 = float(base_step)
+        self.slots = {s.name: s for s in slots}
+        self.connections = connections
+        self.order = list(order) if order else None
+        self.time_steps = time_steps
+        for s in slots:
+            if int(s.period) != s.period or s.period < 1:
+                raise ValueError(f"component {s.name}: period must be a whole number >= 1 of "
+                                 f"base steps, got {s.period}")
+            if s.visible not in ("period", "next_tick"):
+                raise ValueError(f"component {s.name}: visible must be 'period' or 'next_tick'")
+        self._inputs_of = {n: [c for c in connections if c.target == n] for n in self.slots}
+        max_delay = max([c.delay for c in connections] + [0])
+        self._history_len = max_delay + 1
+        self.tick = 0
+
+    def initialize(self) -> None:
+        """Initialize every component and make its initial outputs visible from tick 0."""
+        self._visible: dict[str, dict] = {}
+        for s in self.slots.values():
+            s.component.initialize()
+            self._visible[s.name] = {k: np.array(v, float)
+                                     for k, v in s.component.get_outputs().items()}
+        # History of visible values for delayed connections: tick -> {(comp, out): value}.
+        self._history: dict[int, dict] = {}
+        self._pending: list = []  # heap of (visible tick, seq, slot name, outputs)
+        self._seq = 0
+        self.tick = 0
+
+    def _value(self, c: Connection, n: int):
+        m = n - c.delay
+        if c.delay == 0 or m >= n:
+            return self._visible[c.source][c.output]
+        if m < 0:
+            return self._initial[c.source][c.output]
+        return self._history[m][c.source][c.output]
+
+    def _publish_due(self, n: int) -> None:
+        while self._pending and self._pending[0][0] <= n:
+            _, _, name, outs = heapq.heappop(self._pending)
+            self._visible[name] = outs
+
+    def step_tick(self) -> None:
+        """Advance one base tick: publish due outputs, step the due components."""
+        n = self.tick
+        if n == 0:
+            self._initial = {k: dict(v) for k, v in self._visible.items()}
+        self._publish_due(n)
+        if self._history_len > 1:
+            self._history[n] = {k: dict(v) for k, v in self._visible.items()}
+            self._history.pop(n - self._history_len, None)
+        due = [s for s in self.slots.values() if n % s.period == 0]
+        t, gs = n * self.h0, set(self.order or ())
+        # Jacobi: every due component reads before any writes.
+        reads = {s.name: {c.input: self._value(c, n) for c in self._inputs_of[s.name]}
+                 for s in due if s.name not in gs}
+        for s in due:
+            if s.name in gs:
+                continue
+            self._run(s, reads[s.name], t, n)
+        # Gauss-Seidel components, in the configured order, see each other at once.
+        for name in self.order or ():
+            s = self.slots[name]
+            if n % s.period:
+                continue
+            inputs = {c.input: self._value(c, n) for c in self._inputs_of[name]}
+            outs = self._run(s, inputs, t, n, publish=False)
+            self._visible[name] = outs
+        self.tick = n + 1
+
+    def _run(self, s: Slot, inputs: dict, t: float, n: int, publish: bool = True):
+        comp = s.component
+        comp.set_inputs(inputs)
+        h = s.period * self.h0
+        if self.time_steps:
+            t0 = time.perf_counter()
+            comp.do_step(t, h)
+            s.step_times.append(time.perf_counter() - t0)
+        else:
+            comp.do_step(t, h)
+        s.calls += 1
+        outs = {k: np.array(v, float) for k, v in comp.get_outputs().items()}
+        if publish:
+            heapq.heappush(self._pending, (n + s.delay_of_outputs(), self._seq, s.name, outs))
+            self._seq += 1
+        return outs
+
+    def visible(self, name: str, output: str) -> np.ndarray:
+        """The value of ``name.output`` visible at the current tick (after publishing)."""
+        self._publish_due(self.tick)
+        return self._visible[name][output]
+
+    def run(self, ticks: int, observer=None) -> None:
+        """Run ``ticks`` base ticks; ``observer(master)`` is called after each tick."""
+        for _ in range(ticks):
+            self.step_tick()
+            if observer is not None:
+                observer(self)
+
+    def terminate(self) -> None:
+        for s in self.slots.values():
+            s.component.terminate()

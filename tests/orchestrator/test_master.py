@@ -1,0 +1,158 @@
+"""Multi-rate semantics of the master, on synthetic components with known answers."""
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from fmu.component import Component, Variable
+from orchestrator.master import Connection, Master, Slot
+
+
+class Counter(Component):
+    """Output: how many steps it has taken; records the times it was stepped at."""
+
+    variables = (Variable("count", "output"),)
+
+    def initialize(self):
+        self.n, self.times = 0, []
+
+    def do_step(self, t, h):
+        self.times.append(t)
+        self.n += 1
+
+    def get_outputs(self):
+        return {"count": np.array([float(self.n)])}
+
+
+class Probe(Component):
+    """Records its input at every step (what it saw at t)."""
+
+    variables = (Variable("x", "input"), Variable("y", "output"))
+
+    def initialize(self):
+        self.seen = []
+
+    def do_step(self, t, h):
+        self.seen.append(float(self.inputs["x"][0]))
+
+    def get_outputs(self):
+        return {"y": self.inputs["x"].copy()}
+
+
+def test_a_10_hz_component_steps_100_times_in_10_s_at_its_ticks():
+    c = Counter()
+    m = Master(1e-3, [Slot("slow", c, 100), Slot("fast", Counter(), 1)], [])
+    m.initialize()
+    m.run(10_000)
+    assert m.tick * m.h0 == 10.0 and m.tick == 10_000
+    assert c.n == 100 and m.slots["fast"].calls == 10_000
+    np.testing.assert_array_equal(np.array(c.times), np.arange(100) * 100 * 1e-3)
+
+
+@pytest.mark.parametrize("delay", [0, 1, 37])
+def test_held_values_follow_the_jacobi_rule_and_delays_shift_by_whole_ticks(delay):
+    c, p = Counter(), Probe()
+    m = Master(1e-3, [Slot("slow", c, 100), Slot("probe", p, 1)],
+               [Connection("slow", "count", "probe", "x", delay)])
+    m.initialize()
+    m.run(1000)
+    n = np.arange(1000) - delay  # the probe at tick n reads slow.count visible at n - d
+    # Visible value: k steps done and published, the k-th at tick 100 (k - 1) + 100.
+    expected = np.where(n >= 0, np.floor(np.maximum(n, 0) / 100.0), 0.0)
+    np.testing.assert_array_equal(p.seen, expected)
+
+
+def test_next_tick_visibility_and_latency_options():
+    for visible, latency, first in (("next_tick", 0, 1), ("period", 30, 130),
+                                    ("next_tick", 5, 6)):
+        c, p = Counter(), Probe()
+        m = Master(1e-3, [Slot("slow", c, 100, visible, latency), Slot("probe", p, 1)],
+                   [Connection("slow", "count", "probe", "x")])
+        m.initialize()
+        m.run(400)
+        seen = np.array(p.seen)
+        assert np.argmax(seen > 0) == first
+        assert seen[first + 100] == 2.0
+
+
+def test_gauss_seidel_order_is_as_configured():
+    # a -> b -> c in a chain of probes fed by a counter: in the order (src, a, b), each sees
+    # the value its predecessor produced at the same tick; in Jacobi it lags one tick a link.
+    def build(order):
+        src, a, b = Counter(), Probe(), Probe()
+        m = Master(1.0, [Slot("src", src, 1), Slot("a", a, 1), Slot("b", b, 1)],
+                   [Connection("src", "count", "a", "x"), Connection("a", "y", "b", "x")],
+                   order=order)
+        m.initialize()
+        m.run(5)
+        return a.seen, b.seen
+
+    a, b = build(["src", "a", "b"])
+    assert a == [1, 2, 3, 4, 5] and b == [1, 2, 3, 4, 5]
+    a, b = build(["b", "a", "src"])  # reversed: each sees the previous tick's value
+    assert a == [0, 1, 2, 3, 4] and b == [0, 0, 1, 2, 3]
+    a, b = build(None)  # Jacobi
+    assert a == [0, 1, 2, 3, 4] and b == [0, 0, 1, 2, 3]
+
+
+class DoubleIntegrator(Component):
+    """x'' = u, exact zero-order-hold step; output x, v."""
+
+    variables = (Variable("u", "input"), Variable("x", "output", 2))
+
+    def initialize(self):
+        self.s = np.array([1.0, 0.0])
+
+    def do_step(self, t, h):
+        Ad = np.array([[1.0, h], [0.0, 1.0]])
+        Bd = np.array([0.5 * h * h, h])
+        self.s = Ad @ self.s + Bd * self.inputs["u"][0]
+
+    def get_outputs(self):
+        return {"x": self.s.copy()}
+
+
+class PD(Component):
+    """u = -kp x - kd v, held between its steps."""
+
+    variables = (Variable("x", "input", 2, start=(1.0, 0.0)), Variable("u", "output"))
+
+    def initialize(self):
+        self.u = 0.0
+
+    def do_step(self, t, h):
+        x = self.inputs["x"]
+        self.u = -4.0 * x[0] - 3.0 * x[1]
+
+    def get_outputs(self):
+        return {"u": np.array([self.u])}
+
+
+def test_sampled_data_loop_matches_the_closed_form_discrete_solution():
+    plant, pd = DoubleIntegrator(), PD()
+    m = Master(1e-3, [Slot("plant", plant, 1), Slot("pd", pd, 100)],
+               [Connection("plant", "x", "pd", "x"), Connection("pd", "u", "plant", "u")])
+    m.initialize()
+    states = []
+    m.run(5000, observer=lambda mm: states.append(plant.s.copy()))
+    # Independent reference: the sampled loop over T = 0.1 s from the matrix exponential.
+    # Under the Jacobi rule the command computed from x(t_k) is applied over
+    # [t_k + T, t_k + 2T]: x_{k+1} = Phi x_k + Gam u_{k-1},  u_k = -K x_k,  u_{-1} = 0.
+    T = 0.1
+    A = np.array([[0.0, 1.0], [0.0, 0.0]])
+    E = expm(np.block([[A, np.array([[0.0], [1.0]])], [np.zeros((1, 3))]]) * T)
+    Phi, Gam = E[:2, :2], E[:2, 2]
+    K = np.array([4.0, 3.0])
+    x, u_prev = np.array([1.0, 0.0]), 0.0
+    for k in range(50):
+        u = -K @ x
+        x = Phi @ x + Gam * u_prev
+        u_prev = u
+        np.testing.assert_allclose(states[100 * (k + 1) - 1], x, rtol=0, atol=1e-12)
+
+
+def test_bad_periods_are_refused():
+    with pytest.raises(ValueError, match="period"):
+        Master(1e-3, [Slot("a", Counter(), 0)], [])
+    with pytest.raises(ValueError, match="base step"):
+        Master(0.0, [], [])
