@@ -26,6 +26,8 @@ class PlantParams:
     pad_size: tuple = (0.08, 0.05)  # m, contact rectangle (along box x, along z)
     pad_stiffness: float = 5000.0  # N/m, normal compliance of each pad
     pad_damping: float = 30.0  # N s/m
+    pad_shear_stiffness: float = 2000.0  # N/m, tangential compliance of each pad (x and y)
+    pad_shear_damping: float = 20.0  # N s/m
     pad_preload: float = 0.0  # N, spring force at the start with the pad on the box face
     base_offset: float = 0.40  # m, each arm base at (base_x, +-base_offset, base_z)
     base_x: float = 0.0  # m
@@ -66,15 +68,17 @@ class PlantParams:
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"plant parameter {name} must be >= 0, got {v!r}")
 
-        for n in ("time_step", "gravity", "box_mass", "pad_stiffness", "camera_rate",
+        for n in ("time_step", "gravity", "box_mass", "pad_stiffness", "pad_shear_stiffness",
+                  "camera_rate",
                   "ft_rate", "drop_slip", "base_offset"):
             positive(n)
         for n in ("base_x", "base_z", "base_pitch"):
             v = getattr(self, n)
             if not (isinstance(v, int | float) and math.isfinite(v)):
                 raise ValueError(f"plant parameter {n} must be a finite number, got {v!r}")
-        for n in ("mu", "table_mu", "pad_damping", "pad_preload", "ft_force_noise",
-                  "ft_torque_noise", "camera_noise", "camera_latency", "encoder_noise"):
+        for n in ("mu", "table_mu", "pad_damping", "pad_shear_damping", "pad_preload",
+                  "ft_force_noise", "ft_torque_noise", "camera_noise", "camera_latency",
+                  "encoder_noise"):
             non_negative(n)
         if int(self.substeps) != self.substeps or self.substeps < 1:
             raise ValueError(f"plant parameter substeps must be an integer >= 1, "

@@ -113,18 +113,22 @@ class Plant:
         self._qhi = np.array([self.arms["left"].getJoint(j).getPositionUpperLimit(0)
                               for j in ARM_JOINTS])
         self._tool_mass, self._tool_mc0 = {}, {}
-        for sd in SIDES:  # tool mass and first moment in the sensor frame at pad slide 0
+        for sd, name in zip(SIDES, ("left", "right"), strict=True):
+            # Tool mass and first moment in the sensor frame with the pad slides at 0; the
+            # slides move the shear links and the pad by (qx, 0, 0), (qx, qy, 0), (qx, qy, qz).
             T = np.asarray(self._sensor[sd].getWorldTransform().matrix())
-            q = self._pad_joint[sd].getPosition(0)
+            qs = self.arms[name].getPositions()[7:]
+            masses = {bn.getName(): bn.getMass() for bn in self._tool[sd]}
             mass, mc = 0.0, np.zeros(3)
             for bn in self._tool[sd]:
                 c = T[:3, :3].T @ (np.asarray(bn.getCOM()) - T[:3, 3])
-                if bn.getName() == "pad_link":
-                    c = c - np.array([0.0, 0.0, q])
                 mass += bn.getMass()
                 mc += bn.getMass() * c
-            self._pad_mass = self._pad[sd].getMass()
-            self._tool_mass[sd], self._tool_mc0[sd] = mass, mc
+            self._slide_mass = np.array([
+                masses["pad_shear_x_link"] + masses["pad_shear_y_link"] + masses["pad_link"],
+                masses["pad_shear_y_link"] + masses["pad_link"], masses["pad_link"]])
+            self._tool_mass[sd] = mass
+            self._tool_mc0[sd] = mc - self._slide_mass * qs
         self._cache_frames()
         self._box_in_pad0 = {s: self._box_in_pad(s) for s in SIDES}
         self._mass_added = 0.0
@@ -139,7 +143,7 @@ class Plant:
         self._ft_samples = 0
         self._pad_force = {s: np.zeros(3) for s in SIDES}
         self._ext = np.zeros(3)
-        self._commands = {n: np.zeros(8) for n in ("left", "right")}
+        self._commands = {n: np.zeros(10) for n in ("left", "right")}
         self._contact_pairs()
         self._measure()
         return self.read()
@@ -206,7 +210,7 @@ class Plant:
             if np.any(over):
                 self.clipped += int(np.count_nonzero(over))
                 v = np.clip(v, -self._vlim, self._vlim)
-            self._commands[name] = np.concatenate([v, [0.0]])
+            self._commands[name][:7] = v
         for _ in range(n):
             self._substep()
         for name in ("left", "right"):  # joint-limit contacts, counted once per plant step
@@ -229,13 +233,16 @@ class Plant:
             f += R @ fe if ev.frame == "box" else fe
         self._ext = f
         self.box_bn.setExtForce(f, np.zeros(3), False, True)
-        k, d = self.p.pad_stiffness, self.p.pad_damping
+        k = np.array([self.p.pad_shear_stiffness, self.p.pad_shear_stiffness,
+                      self.p.pad_stiffness])
+        d = np.array([self.p.pad_shear_damping, self.p.pad_shear_damping, self.p.pad_damping])
+        rest = np.array([0.0, 0.0, self._pad_rest])
         for name in ("left", "right"):
-            # Commands: 7 joint velocities, then the pad joint's force (spring and damper).
-            # DART clears them after each step.
+            # Commands: 7 joint velocities, then the forces of the pad's springs and dampers
+            # (shear x, shear y, normal). DART clears them after each step.
             sk = self.arms[name]
             cmd = self._commands[name]
-            cmd[7] = k * (self._pad_rest - sk.getPositions()[7]) - d * sk.getVelocities()[7]
+            cmd[7:] = k * (rest - sk.getPositions()[7:]) - d * sk.getVelocities()[7:]
             sk.setCommands(cmd)
         if self.dart_step_times is None:
             self.world.step()
@@ -293,8 +300,8 @@ class Plant:
         R = self._T_sensor[s][:3, :3]
         bf = np.asarray(self._sensor[s].getBodyForce())  # DART order: moment, force
         fg = self._tool_mass[s] * (R[2] * -self.p.gravity)  # R^T (0, 0, -g) m
-        mc = self._tool_mc0[s].copy()
-        mc[2] += self._pad_mass * self._pad_joint[s].getPosition(0)
+        name = "left" if s == "l" else "right"
+        mc = self._tool_mc0[s] + self._slide_mass * self.arms[name].getPositions()[7:]
         tg = _cross(mc / self._tool_mass[s], fg)
         return np.concatenate([-bf[3:] - fg, -bf[:3] - tg])
 
@@ -322,7 +329,10 @@ class Plant:
             out[f"q_{s}"] = q
             out[f"qd_meas_{s}"] = sk.getVelocities()[:7].copy()
             if sample_ft:
-                ft = self.ft_reading(s) + np.asarray(p.ft_bias, float)
+                # Before the first step DART has no body forces yet: at the start the pads
+                # touch the box without force, so the tared sensor reads zero.
+                ft = (self.ft_reading(s) if self.steps else np.zeros(6)) + np.asarray(
+                    p.ft_bias, float)
                 if p.ft_force_noise > 0 or p.ft_torque_noise > 0:
                     ft = ft + self.rng.normal(0.0, 1.0, 6) * np.repeat(
                         [p.ft_force_noise, p.ft_torque_noise], 3)

@@ -26,7 +26,8 @@ import numpy as np
 from .params import PlantParams
 
 ARM_JOINTS = tuple(f"joint_{i}" for i in range(1, 8))
-TOOL_LINKS = ("ft_sensor_link", "pad_base_link", "pad_link")
+TOOL_LINKS = ("ft_sensor_link", "pad_base_link", "pad_shear_x_link", "pad_shear_y_link",
+              "pad_link")
 BIG_MU = 1e3
 
 
@@ -112,7 +113,7 @@ def solve_ik(sk, R_des, p_des, seeds, iters: int = 300, tol: float = 1e-9) -> np
     hi = np.array([sk.getJoint(j).getPositionUpperLimit(0) for j in ARM_JOINTS])
     best, best_err = None, np.inf
     for seed in seeds:
-        q = np.concatenate([np.asarray(seed, float), [0.0]])
+        q = np.concatenate([np.asarray(seed, float), np.zeros(sk.getNumDofs() - 7)])
         for _ in range(iters):
             sk.setPositions(q)
             T = bn.getWorldTransform()

@@ -9,7 +9,8 @@ quaternion; every joint turns about the child's local z axis. Two variants are w
 * ``plant``: the simulated arm (``plant_dart/urdf/kinova_gen3_pad.urdf``): the same chain
   with collision cylinders along each link, a 6-axis F/T sensor welded to the flange, and the
   flat gripper pad on a prismatic joint along the tool z axis (the pad's normal compliance:
-  the plant applies its spring and damper, since URDF cannot state a joint stiffness).
+  the plant applies its spring and damper, since URDF cannot state a joint stiffness), behind
+  it two light slides along the pad's x and y (its tangential compliance).
 
 Run ``python tools/gen3_urdf.py`` to regenerate both.
 """
@@ -59,6 +60,7 @@ LINK_RADIUS = 0.04  # collision cylinders of the plant variant, m
 SENSOR = {"length": 0.0375, "radius": 0.0375, "mass": 0.3}
 PAD_BASE = {"length": 0.02, "size": (0.08, 0.05), "mass": 0.1}
 PAD = {"thickness": 0.01, "size": (0.08, 0.05), "mass": 0.05, "travel": 0.02}
+SHEAR = {"mass": 0.01, "travel": 0.01}  # the pad's two tangential slides (x, then y)
 
 
 def quat_to_matrix(q):
@@ -157,12 +159,31 @@ def _tool_text(prefix: str) -> list[str]:
         "    <collision>", f'      <origin xyz="0 0 {-half_p!r}" rpy="0 0 0"/>',
         f'      <geometry><box size="{pd["size"][0]} {pd["size"][1]} {pd["thickness"]}"/>'
         "</geometry>", "    </collision>", "  </link>",
+        *_shear_text(prefix),
         f'  <joint name="{prefix}pad_slide" type="prismatic">',
-        f'    <parent link="{prefix}pad_base_link"/>', f'    <child link="{prefix}pad_link"/>',
+        f'    <parent link="{prefix}pad_shear_y_link"/>', f'    <child link="{prefix}pad_link"/>',
         f'    <origin xyz="0 0 {pb["length"] + pd["travel"]!r}" rpy="0 0 0"/>',
         '    <axis xyz="0 0 1"/>',
         f'    <limit lower="{-pd["travel"]!r}" upper="{pd["travel"]!r}" effort="1000" '
         'velocity="10"/>', "  </joint>"]
+
+
+def _shear_text(prefix: str) -> list[str]:
+    """Two light links on prismatic joints along the pad's x and y: tangential compliance."""
+    m, tr = SHEAR["mass"], SHEAR["travel"]
+    i = m * 1e-4
+    inertia = [[i, 0, 0], [0, i, 0], [0, 0, i]]
+    out = []
+    for axis, parent, child, xyz in (("x", "pad_base_link", "pad_shear_x_link", "1 0 0"),
+                                     ("y", "pad_shear_x_link", "pad_shear_y_link", "0 1 0")):
+        out += [f'  <link name="{prefix}{child}">', *_inertial((0, 0, 0), m, inertia),
+                "  </link>",
+                f'  <joint name="{prefix}pad_shear_{axis}" type="prismatic">',
+                f'    <parent link="{prefix}{parent}"/>', f'    <child link="{prefix}{child}"/>',
+                '    <origin xyz="0 0 0" rpy="0 0 0"/>', f'    <axis xyz="{xyz}"/>',
+                f'    <limit lower="{-tr!r}" upper="{tr!r}" effort="1000" velocity="10"/>',
+                "  </joint>"]
+    return out
 
 
 def urdf_text(prefix: str = "", plant: bool = False) -> str:

@@ -70,7 +70,7 @@ def test_sensor_jacobian_matches_finite_differences():
     J = pl.sensor_jacobian("l")
     h = 1e-6
     for i in range(7):
-        dq = np.zeros(8)
+        dq = np.zeros(sk.getNumDofs())
         dq[i] = h
         sk.setPositions(q0 + dq)
         Tp = pl.sensor_pose("l")

@@ -1,0 +1,17 @@
+"""One thin component per law and for the plant (DESIGN.md's table); no law lives here."""
+
+from .admittance import AdmittanceComponent
+from .contact_qp import ContactQPComponent
+from .mpc import MPCComponent
+from .observer import ObserverComponent
+from .plant import PlantComponent
+from .reference import ReferenceComponent
+
+BUILTIN = {
+    "plant": PlantComponent,
+    "reference": ReferenceComponent,
+    "observer": ObserverComponent,
+    "mpc": MPCComponent,
+    "contact_qp": ContactQPComponent,
+    "admittance": AdmittanceComponent,
+}

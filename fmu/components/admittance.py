@@ -1,0 +1,61 @@
+"""Admittance with inner velocity loop (controller.admittance) for both arms as a component."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controller.admittance import AdmittanceParams, ArmAdmittance, sensor_reference_twist
+
+from ..component import Component, Variable
+from .geometry import ArmModels, pose
+
+
+class AdmittanceComponent(Component):
+    """Desired and measured wrenches, joint positions and the reference velocity in; joint
+    velocity commands of both arms out (eq. 21-25)."""
+
+    variables = (
+        Variable("ft_l", "input", 6, "N|N.m", "measured left wrench, sensor frame"),
+        Variable("ft_r", "input", 6, "N|N.m", "measured right wrench, sensor frame"),
+        Variable("wrench_des_l", "input", 6, "N|N.m", "desired left reading"),
+        Variable("wrench_des_r", "input", 6, "N|N.m", "desired right reading"),
+        Variable("q_l", "input", 7, "rad"), Variable("q_r", "input", 7, "rad"),
+        Variable("v_ref", "input", 3, "m/s", "reference box velocity, world"),
+        Variable("box_pose", "input", 7, "m|1", "measured box pose", start=(0, 0, 0, 1, 0, 0, 0)),
+        Variable("qd_l", "output", 7, "rad/s", "left joint velocity command"),
+        Variable("qd_r", "output", 7, "rad/s", "right joint velocity command"),
+        Variable("f_measured", "output", 3, "N",
+                 "force both pads apply to the box, from the F/T sensors, {b}"),
+        Variable("M", "parameter", 6, "kg"), Variable("B", "parameter", 6, "N.s/m"),
+        Variable("K", "parameter", 6, "N/m"), Variable("period", "parameter", 1, "s"),
+    )
+
+    def initialize(self) -> None:
+        p = {k: (tuple(v) if isinstance(v, list) else v) for k, v in self.parameters.items()}
+        self.arms = ArmModels()
+        lim = tuple(self.arms.chain.velocity_limits)
+        prm = AdmittanceParams(**{"joint_velocity_limits": lim, **p})
+        self.ctrl = {s: ArmAdmittance(self.arms.chain, prm) for s in ("l", "r")}
+        self._out = {"qd_l": np.zeros(7), "qd_r": np.zeros(7), "f_measured": np.zeros(3)}
+
+    def do_step(self, t: float, h: float) -> None:
+        T_wb = pose(self.inputs["box_pose"])
+        R_wb = T_wb[:3, :3]
+        v_b = R_wb.T @ self.inputs["v_ref"]
+        out = {}
+        f_w = np.zeros(3)
+        for s in ("l", "r"):
+            q = self.inputs[f"q_{s}"]
+            T_ws = self.arms.sensor(s, q)
+            # The sensor reads the box's force on the tool: the pad applies its negative.
+            f_w -= T_ws[:3, :3] @ self.inputs[f"ft_{s}"][:3]
+            R_bs = R_wb.T @ T_ws[:3, :3]
+            p_bs = R_wb.T @ (T_ws[:3, 3] - T_wb[:3, 3])
+            tw = sensor_reference_twist(v_b, np.zeros(3), R_bs, p_bs)
+            out[f"qd_{s}"] = self.ctrl[s].step(q, self.inputs[f"ft_{s}"],
+                                               self.inputs[f"wrench_des_{s}"], tw)
+        out["f_measured"] = R_wb.T @ f_w
+        self._out = out
+
+    def get_outputs(self) -> dict:
+        return self._out

@@ -1,0 +1,58 @@
+"""The NESO (controller.observer) as a component."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controller.box_model import GRAVITY
+from controller.observer import NESO, ESOParams
+
+from ..component import Component, Variable
+
+
+class ObserverComponent(Component):
+    """Measured box pose and applied body force in; f_e, position, velocity estimates out."""
+
+    variables = (
+        Variable("box_pose", "input", 7, "m|1", "measured box position and quaternion"),
+        Variable("f_applied", "input", 3, "N", "contact force applied to the box, {b}",
+                 start=(0.0, 0.0, 0.28 * 9.81)),
+        Variable("f_e", "output", 3, "N", "estimated external force, {b}"),
+        Variable("f_e_world", "output", 3, "N", "estimated external force, world"),
+        Variable("x_est", "output", 6, "m|m/s", "position (world) and velocity estimate"),
+        Variable("mass", "parameter", 1, "kg"), Variable("beta", "parameter", 3, "1"),
+        Variable("alpha", "parameter", 2, "1"), Variable("delta", "parameter", 1, "m"),
+    )
+
+    def initialize(self) -> None:
+        p = self.parameters
+        self.p = ESOParams(beta=tuple(p.get("beta", (10.0, 50.0, 100.0))),
+                           alpha=tuple(p.get("alpha", (0.5, 0.25))),
+                           delta=float(p.get("delta", 0.1)), mass=float(p.get("mass", 0.28)),
+                           period=float(p.get("period", 1e-3)))
+        self.neso = NESO(self.p)
+        self._started = False
+        self._out = {"f_e": np.zeros(3), "f_e_world": np.zeros(3), "x_est": np.zeros(6)}
+
+    def do_step(self, t: float, h: float) -> None:
+        pose = self.inputs["box_pose"]
+        y = pose[:3]
+        R = _quat_to_R(pose[3:])
+        if not self._started:
+            self.neso.reset(y0=y)
+            self._started = True
+        f_w = R @ self.inputs["f_applied"] + self.p.mass * GRAVITY
+        self.neso.update(y, f_w)
+        self._out = {"f_e": self.neso.force_body(R), "f_e_world": self.neso.force_world,
+                     "x_est": np.concatenate([self.neso.position, R.T @ self.neso.velocity])}
+
+    def get_outputs(self) -> dict:
+        return self._out
+
+
+def _quat_to_R(q) -> np.ndarray:
+    """Rotation matrix of a (w, x, y, z) quaternion."""
+    w, x, y, z = np.asarray(q, float) / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])

@@ -1,0 +1,46 @@
+"""The desired box trajectory (controller.reference.Ramp) and the MPC's preview of it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controller.reference import Ramp
+
+from ..component import Component, Variable
+
+HORIZON = 10
+
+
+class ReferenceComponent(Component):
+    """Outputs the reference position, velocity and the (N+1) x 6 preview, flattened."""
+
+    variables = (
+        Variable("p_ref", "output", 3, "m", "reference box position, world"),
+        Variable("v_ref", "output", 3, "m/s", "reference box velocity, world"),
+        Variable("preview", "output", 6 * (HORIZON + 1), "m|m/s",
+                 "x_ref = [p, v] at t, t + Ts, .., t + N Ts"),
+        Variable("start", "parameter", 3, "m"), Variable("end", "parameter", 3, "m"),
+        Variable("speed", "parameter", 3, "m/s"), Variable("t0", "parameter", 1, "s"),
+        Variable("ts", "parameter", 1, "s"),
+    )
+
+    def initialize(self) -> None:
+        p = self.parameters
+        self.ramp = Ramp(tuple(p["start"]), tuple(p["end"]), tuple(p["speed"]),
+                         float(p.get("t0", 0.0)))
+        self.ts = float(p.get("ts", 0.1))
+        self._eval(0.0)
+
+    def _eval(self, t: float) -> None:
+        pos, vel = self.ramp.sample(t)
+        self._out = {"p_ref": pos, "v_ref": vel,
+                     "preview": self.ramp.preview(t, HORIZON, self.ts).reshape(-1)}
+
+    def do_step(self, t: float, h: float) -> None:
+        self._eval(t + h)
+
+    def get_outputs(self) -> dict:
+        return self._out
+
+
+__all__ = ["ReferenceComponent", "np"]

@@ -1,0 +1,52 @@
+"""Smoke test of the in-process stack: the laws as components on the DART plant."""
+
+import numpy as np
+
+from fmu.components import BUILTIN
+from orchestrator.master import Connection, Master, Slot
+
+
+def build(seconds_push=None):
+    comps = {
+        "plant": (1, {"box_position": [0.30, 0.0, 0.30]}),
+        "reference": (1, {"start": [0.30, 0.0, 0.30], "end": [0.72, 0.0, 0.35],
+                          "speed": [0.4, 0.0, 0.1], "t0": 1.0}),
+        "observer": (1, {}),
+        "mpc": (100, {"use_estimate": True}),
+        "contact_qp": (100, {}),
+        "admittance": (1, {}),
+    }
+    slots = []
+    for name, (period, params) in comps.items():
+        c = BUILTIN[name]()
+        c.setup(params)
+        slots.append(Slot(name, c, period))
+    C = Connection
+    conns = [C("plant", "box_pose_cam", t, "box_pose")
+             for t in ("observer", "mpc", "contact_qp", "admittance")]
+    conns += [C("mpc", "f_body", "observer", "f_applied"),
+              C("mpc", "f_body", "contact_qp", "f_body"),
+              C("observer", "x_est", "mpc", "x_est"), C("observer", "f_e", "mpc", "f_e"),
+              C("reference", "preview", "mpc", "preview"),
+              C("reference", "v_ref", "admittance", "v_ref")]
+    for s in ("l", "r"):
+        conns += [C("plant", f"q_{s}", "contact_qp", f"q_{s}"),
+                  C("plant", f"q_{s}", "admittance", f"q_{s}"),
+                  C("plant", f"ft_{s}", "admittance", f"ft_{s}"),
+                  C("contact_qp", f"wrench_des_{s}", "admittance", f"wrench_des_{s}"),
+                  C("admittance", f"qd_{s}", "plant", f"qd_{s}")]
+    return Master(1e-3, slots, conns, order=["mpc", "contact_qp"])
+
+
+def test_the_stack_squeezes_and_lifts_the_box_off_the_table():
+    m = build()
+    m.initialize()
+    m.run(1300)
+    out = m.slots["plant"].component.get_outputs()
+    assert m.slots["mpc"].calls == 13 and m.slots["admittance"].calls == 1300
+    assert out["dropped"][0] == 0
+    assert out["box_pos"][2] > 0.303  # lifted off the table (top at 0.245 + 0.055)
+    # Both pads squeeze: the measured normal force is close to what the QP asked for.
+    des = m.slots["contact_qp"].component.get_outputs()["wrench_des_l"]
+    assert abs(out["ft_l"][2] - des[2]) < 0.2 * abs(des[2])
+    assert np.all(np.isfinite(out["ft_r"]))
