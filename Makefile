@@ -17,10 +17,9 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev,sweep]'
 	@touch $(STAMP)
 
-# Main job. Temporary: the controller laws in closed loop on the box model alone, until the
-# orchestrator runs experiment A on the DART plant.
+# Main job: experiment A in mode mpc_neso_ac on the DART plant, results in runs/.
 run: $(STAMP)
-	$(BIN)/python -m controller.closed_loop
+	$(BIN)/duet run configs/experiment_a.toml --out runs/experiment_a
 
 test: $(STAMP)
 	$(BIN)/ruff check .

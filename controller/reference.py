@@ -43,19 +43,26 @@ class Ramp:
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Desired position and velocity in {w} at time t."""
-        d, sgn, T = self._durations()
-        tau = np.clip(t - self.t0, 0.0, T)
-        p = np.asarray(self.start, float) + sgn * np.asarray(self.speed, float) * tau
-        moving = (t >= self.t0) & (t - self.t0 < T)
-        v = np.where(moving, sgn * np.asarray(self.speed, float), 0.0)
-        return p, v
+        p, v = self.sample_many(np.array([t]))
+        return p[0], v[0]
+
+    def sample_many(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Desired positions and velocities (len(t), 3) at the times t."""
+        _, sgn, T = self._span
+        tau = np.clip(np.asarray(t, float)[:, None] - self.t0, 0.0, T)
+        moving = (t[:, None] >= self.t0) & (t[:, None] - self.t0 < T)
+        sv = sgn * np.asarray(self.speed, float)
+        return np.asarray(self.start, float) + sv * tau, np.where(moving, sv, 0.0)
+
+    @property
+    def _span(self):
+        if not hasattr(self, "_span_cache"):
+            object.__setattr__(self, "_span_cache", self._durations())
+        return self._span_cache
 
     def preview(self, t: float, horizon: int, ts: float, R_wb=None) -> np.ndarray:
         """The MPC's reference x_ref = [p^w, v^b] at t, t + ts, .., t + N ts: ((N+1), 6)."""
-        R = np.eye(3) if R_wb is None else np.asarray(R_wb, float)
-        out = np.empty((horizon + 1, 6))
-        for i in range(horizon + 1):
-            p, v = self.sample(t + i * ts)
-            out[i, :3] = p
-            out[i, 3:] = R.T @ v
-        return out
+        p, v = self.sample_many(t + ts * np.arange(horizon + 1))
+        if R_wb is not None:
+            v = v @ np.asarray(R_wb, float)  # rows: R^T v
+        return np.hstack([p, v])

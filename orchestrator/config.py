@@ -1,0 +1,261 @@
+"""Run configurations: TOML files, the control mode's wiring merged in, command-line
+overrides, and validation before anything runs.
+
+An experiment file has ``[simulation]`` (stop_time, base_step, seed, output, mode, and
+optionally order), ``[components.NAME]`` (kind or fmu, period, visible, latency, and a
+``parameters`` table), ``[[connections]]`` (from, to, delay), ``[scenario]`` (events for the
+plant) and ``[record]`` (signals, period). ``[simulation] mode`` names a file of
+``configs/modes/`` whose components and connections are merged in (the experiment's own
+tables win for parameters; connections are joined). Every failure is a :class:`ConfigError`
+whose message names the file, the field and what was expected.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from fmu.components import BUILTIN
+
+SECTIONS = {"simulation", "components", "connections", "scenario", "record"}
+SIMULATION_KEYS = {"stop_time", "base_step", "seed", "output", "mode", "order"}
+COMPONENT_KEYS = {"kind", "fmu", "period", "visible", "latency", "parameters"}
+CONNECTION_KEYS = {"from", "to", "delay"}
+RECORD_KEYS = {"signals", "period"}
+SCENARIO_KEYS = {"events"}
+MODES_DIR = Path(__file__).resolve().parent.parent / "configs" / "modes"
+
+
+class ConfigError(ValueError):
+    """A configuration problem, with a message that names the file and the field."""
+
+
+@dataclass
+class RunConfig:
+    """A resolved configuration: the merged mapping and where it came from."""
+
+    data: dict
+    source: str
+
+    @property
+    def sim(self) -> dict:
+        return self.data["simulation"]
+
+    def ticks(self, seconds: float) -> int:
+        return int(round(seconds / self.sim["base_step"]))
+
+
+def _read(path: Path) -> dict:
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read the configuration ({exc.strerror})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: TOML syntax error: {exc}") from None
+
+
+def _merge(base: dict, over: dict) -> dict:
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        if k == "connections":
+            out[k] = list(out.get(k, [])) + list(v)
+        elif isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = _merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def parse_override(item: str) -> tuple[list[str], object]:
+    """``a.b.c=VALUE`` with VALUE parsed as a TOML value."""
+    if "=" not in item:
+        raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. simulation.stop_time=10")
+    key, value = item.split("=", 1)
+    try:
+        parsed = tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError:
+        raise ConfigError(f"--set {item!r}: {value!r} is not a TOML value (strings need "
+                          "quotes)") from None
+    return key.strip().split("."), parsed
+
+
+def load(path: str | Path, mode: str | None = None, overrides: list[str] = ()) -> RunConfig:
+    """Read, merge the mode, apply overrides and validate; raises ConfigError."""
+    path = Path(path)
+    data = _read(path)
+    for item in overrides:
+        keys, value = parse_override(item)
+        node = data
+        for k in keys[:-1]:
+            node = node.setdefault(k, {})
+            if not isinstance(node, dict):
+                raise ConfigError(f"--set {item!r}: {k!r} is not a table")
+        node[keys[-1]] = value
+    sim = data.get("simulation", {})
+    mode = mode or sim.get("mode")
+    if mode:
+        mpath = MODES_DIR / f"{mode}.toml"
+        if not mpath.exists():
+            known = sorted(p.stem for p in MODES_DIR.glob("*.toml"))
+            raise ConfigError(f"{path}: [simulation] mode {mode!r} is not one of "
+                              f"{', '.join(known)}")
+        data = _merge(_read(mpath), data)
+        data.setdefault("simulation", {})["mode"] = mode
+    cfg = RunConfig(data, str(path))
+    validate(cfg)
+    return cfg
+
+
+def _positive_time(where: str, v) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
+        raise ConfigError(f"{where}: expected a positive time in seconds, got {v!r}")
+    return float(v)
+
+
+def _multiple(where: str, seconds: float, base: float, allow_zero: bool = False) -> int:
+    n = seconds / base
+    if abs(n - round(n)) > 1e-9 * max(1.0, abs(n)) or (round(n) < 1 and not allow_zero):
+        raise ConfigError(f"{where}: {seconds!r} s is not a whole multiple of the base step "
+                          f"{base!r} s")
+    return int(round(n))
+
+
+def variables_of(comp: dict) -> dict:
+    """Declared variables of a component table (built-in kinds only here)."""
+    return {v.name: v for v in BUILTIN[comp["kind"]].variables}
+
+
+def validate(cfg: RunConfig) -> None:
+    """All the checks that must pass before anything runs (see the module docstring)."""
+    d, src = cfg.data, cfg.source
+    for k in d:
+        if k not in SECTIONS:
+            raise ConfigError(f"{src}: unknown section [{k}]; expected one of "
+                              f"{', '.join(sorted(SECTIONS))}")
+    sim = d.get("simulation")
+    if not isinstance(sim, dict):
+        raise ConfigError(f"{src}: missing [simulation]")
+    for k in sim:
+        if k not in SIMULATION_KEYS:
+            raise ConfigError(f"{src}: [simulation] unknown key {k!r}; expected "
+                              f"{', '.join(sorted(SIMULATION_KEYS))}")
+    for k in ("stop_time", "base_step"):
+        if k not in sim:
+            raise ConfigError(f"{src}: [simulation] {k} is missing")
+    base = _positive_time(f"{src}: [simulation] base_step", sim["base_step"])
+    stop = _positive_time(f"{src}: [simulation] stop_time", sim["stop_time"])
+    _multiple(f"{src}: [simulation] stop_time", stop, base)
+    if not isinstance(sim.get("seed", 0), int):
+        raise ConfigError(f"{src}: [simulation] seed must be an integer")
+    comps = d.get("components")
+    if not isinstance(comps, dict) or not comps:
+        raise ConfigError(f"{src}: no [components.NAME] tables")
+    for name, c in comps.items():
+        where = f"{src}: [components.{name}]"
+        if not isinstance(c, dict):
+            raise ConfigError(f"{where}: must be a table")
+        for k in c:
+            if k not in COMPONENT_KEYS:
+                raise ConfigError(f"{where}: unknown key {k!r}; expected "
+                                  f"{', '.join(sorted(COMPONENT_KEYS))}")
+        if ("kind" in c) == ("fmu" in c):
+            raise ConfigError(f"{where}: give exactly one of kind or fmu")
+        if "fmu" in c:
+            fpath = Path(c["fmu"])
+            if not fpath.is_absolute():
+                fpath = Path(src).parent / fpath
+            if not fpath.exists():
+                raise ConfigError(f"{where} fmu: file {str(fpath)!r} does not exist")
+            raise ConfigError(f"{where} fmu: FMU components arrive with the fmu issue; use "
+                              "kind for now")
+        if c["kind"] not in BUILTIN:
+            raise ConfigError(f"{where} kind: {c['kind']!r} is not one of "
+                              f"{', '.join(sorted(BUILTIN))}")
+        if "period" not in c:
+            raise ConfigError(f"{where}: period is missing")
+        _multiple(f"{where} period", _positive_time(f"{where} period", c["period"]), base)
+        if "latency" in c:
+            lat = c["latency"]
+            if not isinstance(lat, int | float) or lat < 0:
+                raise ConfigError(f"{where} latency: expected a time >= 0 s, got {lat!r}")
+            _multiple(f"{where} latency", lat, base, allow_zero=True)
+        if c.get("visible", "period") not in ("period", "next_tick"):
+            raise ConfigError(f"{where} visible: expected 'period' or 'next_tick'")
+        if not isinstance(c.get("parameters", {}), dict):
+            raise ConfigError(f"{where} parameters: must be a table")
+    _validate_connections(cfg, base)
+    order = sim.get("order", [])
+    for n in order:
+        if n not in comps:
+            raise ConfigError(f"{src}: [simulation] order names unknown component {n!r}")
+    for k in d.get("scenario", {}):
+        if k not in SCENARIO_KEYS:
+            raise ConfigError(f"{src}: [scenario] unknown key {k!r}; expected events")
+    rec = d.get("record", {})
+    for k in rec:
+        if k not in RECORD_KEYS:
+            raise ConfigError(f"{src}: [record] unknown key {k!r}; expected signals, period")
+    if "period" in rec:
+        _multiple(f"{src}: [record] period", _positive_time(f"{src}: [record] period",
+                                                             rec["period"]), base)
+    for sig in rec.get("signals", []):
+        _endpoint(cfg, sig, f"{src}: [record] signals", "output")
+
+
+def _endpoint(cfg: RunConfig, text, where: str, causality: str):
+    comps = cfg.data["components"]
+    if not isinstance(text, str) or text.count(".") != 1:
+        raise ConfigError(f"{where}: {text!r} must be 'component.signal'")
+    comp, sig = text.split(".")
+    if comp not in comps:
+        raise ConfigError(f"{where}: unknown component {comp!r} in {text!r}")
+    var = variables_of(comps[comp]).get(sig)
+    if var is None or var.causality != causality:
+        have = sorted(n for n, v in variables_of(comps[comp]).items()
+                      if v.causality == causality)
+        raise ConfigError(f"{where}: {comp} has no {causality} {sig!r}; its {causality}s are "
+                          f"{', '.join(have)}")
+    return comp, sig, var
+
+
+def _validate_connections(cfg: RunConfig, base: float) -> None:
+    src = cfg.source
+    seen = {}
+    for i, c in enumerate(cfg.data.get("connections", [])):
+        where = f"{src}: [[connections]] #{i + 1}"
+        if not isinstance(c, dict):
+            raise ConfigError(f"{where}: must be a table with from and to")
+        for k in c:
+            if k not in CONNECTION_KEYS:
+                raise ConfigError(f"{where}: unknown key {k!r}; expected from, to, delay")
+        for k in ("from", "to"):
+            if k not in c:
+                raise ConfigError(f"{where}: {k} is missing")
+        _, _, vo = _endpoint(cfg, c["from"], f"{where} from", "output")
+        _, _, vi = _endpoint(cfg, c["to"], f"{where} to", "input")
+        if vo.size != vi.size:
+            raise ConfigError(f"{where}: size mismatch, {c['from']} has {vo.size} values, "
+                              f"{c['to']} takes {vi.size}")
+        if vo.unit != vi.unit:
+            raise ConfigError(f"{where}: unit mismatch, {c['from']} is in {vo.unit!r}, "
+                              f"{c['to']} expects {vi.unit!r}")
+        if "delay" in c:
+            dly = c["delay"]
+            if not isinstance(dly, int | float) or dly < 0:
+                raise ConfigError(f"{where} delay: expected a time >= 0 s, got {dly!r}")
+            _multiple(f"{where} delay", dly, base, allow_zero=True)
+        if c["to"] in seen:
+            raise ConfigError(f"{where}: {c['to']} already has a source "
+                              f"({seen[c['to']]}, connection #{seen[c['to'] + '#']})")
+        seen[c["to"]] = c["from"]
+        seen[c["to"] + "#"] = i + 1
+    for name, comp in cfg.data["components"].items():
+        for vname, v in variables_of(comp).items():
+            if v.causality == "input" and f"{name}.{vname}" not in seen:
+                raise ConfigError(f"{src}: input {name}.{vname} is not connected (inputs have "
+                                  "no silent defaults)")

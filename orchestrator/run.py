@@ -1,0 +1,194 @@
+"""One run: build the master from a configuration, run it, record and summarize.
+
+Results go straight into the output folder: ``config.toml`` (resolved), ``signals.parquet``
+(time plus every recorded scalar, written in chunks as the run goes), ``events.json``,
+``timing.json`` and ``summary.json``. A dropped box is an outcome, not an error.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import tomli_w
+
+from fmu.component import scalar_names
+from fmu.components import BUILTIN
+
+from .config import RunConfig
+from .master import Connection, Master, Slot
+
+CHUNK_ROWS = 2000
+
+
+def build_master(cfg: RunConfig) -> Master:
+    """Components (set up with their parameters) and connections in tick units."""
+    sim = cfg.sim
+    base = float(sim["base_step"])
+    slots = []
+    for name, c in cfg.data["components"].items():
+        comp = BUILTIN[c["kind"]]()
+        params = dict(c.get("parameters", {}))
+        if c["kind"] == "plant":
+            params.setdefault("seed", int(sim.get("seed", 0)))
+            params.setdefault("events", cfg.data.get("scenario", {}).get("events", []))
+        comp.setup(params)
+        slots.append(Slot(name, comp, int(round(c["period"] / base)),
+                          c.get("visible", "period"), int(round(c.get("latency", 0) / base))))
+    conns = []
+    for c in cfg.data.get("connections", []):
+        (s, o), (t, i) = c["from"].split("."), c["to"].split(".")
+        conns.append(Connection(s, o, t, i, int(round(c.get("delay", 0.0) / base))))
+    return Master(base, slots, conns, order=sim.get("order"))
+
+
+class Recorder:
+    """Writes recorded signals to Parquet in chunks (a crash keeps the chunks written)."""
+
+    def __init__(self, path: Path, signals: list[tuple[str, str, int]]):
+        self.path = path
+        self.signals = signals
+        names = ["time"]
+        for comp, sig, size in signals:
+            names += [f"{comp}.{n}" for n in scalar_names(_Var(sig, size))]
+        self.schema = pa.schema([(n, pa.float64()) for n in names])
+        self.rows: list[np.ndarray] = []
+        self.writer = pq.ParquetWriter(path, self.schema)
+
+    def add(self, t: float, master: Master) -> None:
+        vals = [np.array([t])] + [master.visible(c, s) for c, s, _ in self.signals]
+        self.rows.append(np.concatenate(vals))
+        if len(self.rows) >= CHUNK_ROWS:
+            self.flush()
+
+    def flush(self) -> None:
+        if not self.rows:
+            return
+        block = np.vstack(self.rows)
+        self.writer.write_table(pa.Table.from_arrays(
+            [pa.array(block[:, k]) for k in range(block.shape[1])], schema=self.schema))
+        self.rows = []
+
+    def close(self) -> None:
+        self.flush()
+        self.writer.close()
+
+
+class _Var:
+    def __init__(self, name, size):
+        self.name, self.size = name, size
+
+
+def _stats(samples) -> dict:
+    a = np.asarray(samples) * 1e6
+    if a.size == 0:
+        return {"step_us_median": None, "step_us_p99": None, "step_us_max": None}
+    return {"step_us_median": float(np.median(a)), "step_us_p99": float(np.percentile(a, 99)),
+            "step_us_max": float(a.max())}
+
+
+def run(cfg: RunConfig, out_dir: str | Path, progress: bool = True) -> dict:
+    """Run the configuration into ``out_dir``; returns the summary."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.toml").write_text(tomli_w.dumps(cfg.data))
+    master = build_master(cfg)
+    sim = cfg.sim
+    n_ticks = cfg.ticks(sim["stop_time"])
+    rec_cfg = cfg.data.get("record", {})
+    rec_every = cfg.ticks(rec_cfg.get("period", sim["base_step"]))
+    if "signals" in rec_cfg:
+        names = [s.split(".") for s in rec_cfg["signals"]]
+    else:
+        names = [(n, v.name) for n, s in master.slots.items() for v in s.component.of("output")]
+    signals = [(c, s, master.slots[c].component.variable(s).size) for c, s in names]
+    master.initialize()
+    recorder = Recorder(out / "signals.parquet", signals)
+    has_plant = "plant" in master.slots and "reference" in master.slots
+    track = {"sq_err": 0.0, "n": 0, "max_slip": 0.0, "max_cone": 0.0, "saturated": []}
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_ticks, unit="tick", desc="duet run", leave=False)
+    t_wall = time.perf_counter()
+    try:
+        recorder.add(0.0, master)
+        for k in range(n_ticks):
+            master.step_tick()
+            n = master.tick
+            if has_plant:
+                pl = master.visible("plant", "box_pos")
+                ref = master.visible("reference", "p_ref")
+                track["sq_err"] += float(np.sum((pl - ref) ** 2))
+                track["n"] += 1
+                for s in ("l", "r"):
+                    track["max_slip"] = max(track["max_slip"],
+                                            float(master.visible("plant", f"slip_{s}")[0]))
+                    track["max_cone"] = max(track["max_cone"],
+                                            -float(master.visible("plant", f"cone_margin_{s}")[0]))
+            if "contact_qp" in master.slots and n % master.slots["contact_qp"].period == 1:
+                if master.visible("contact_qp", "saturated")[0] > 0:
+                    track["saturated"].append(round((n - 1) * master.h0, 9))
+            if n % rec_every == 0:
+                recorder.add(n * master.h0, master)
+            if bar is not None and k % 200 == 0:
+                wall = time.perf_counter() - t_wall
+                bar.set_postfix(t=f"{n * master.h0:.2f}s", rtf=f"{n * master.h0 / wall:.2f}")
+                bar.update(200 if k else 1)
+    finally:
+        recorder.close()
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - t_wall
+    master.terminate()
+    return _write_results(cfg, master, out, wall, track)
+
+
+def _write_results(cfg, master, out: Path, wall: float, track: dict) -> dict:
+    sim = cfg.sim
+    stop = float(sim["stop_time"])
+    comps, timing = {}, {}
+    for name, s in master.slots.items():
+        period = s.period * master.h0
+        st = _stats(s.step_times)
+        misses = int(np.sum(np.asarray(s.step_times) > period))
+        comps[name] = {"calls": s.calls, "period_s": period, **st, "deadline_misses": misses}
+        timing[name] = {"period_s": period, "budget_us": period * 1e6, **st,
+                        "deadline_misses": misses,
+                        "step_us": [round(x * 1e6, 3) for x in s.step_times[::max(1, s.calls //
+                                                                                   5000)]]}
+    events = []
+    dropped_at = None
+    if "plant" in master.slots:
+        plant = master.slots["plant"].component
+        dropped_at = plant.plant.dropped_at
+        if dropped_at is not None:
+            events.append({"type": "dropped", "time": dropped_at})
+        for ev in cfg.data.get("scenario", {}).get("events", []):
+            if ev.get("start", 0.0) >= stop:
+                events.append({"type": "never_happened", "event": ev,
+                               "reason": "starts at or after the stop time"})
+        extra = plant.extra()
+    else:
+        extra = {}
+    events += [{"type": "saturated", "time": t} for t in track["saturated"]]
+    for name, c in comps.items():
+        if c["deadline_misses"]:
+            events.append({"type": "deadline_misses", "component": name,
+                           "count": c["deadline_misses"]})
+    rms = math.sqrt(track["sq_err"] / track["n"]) * 1e3 if track["n"] else None
+    summary = {"held": dropped_at is None, "dropped_at": dropped_at,
+               "max_slip_mm": track["max_slip"], "rms_tracking_error_mm": rms,
+               "max_friction_cone_violation": max(track["max_cone"], 0.0),
+               "rtf": stop / wall, "wall_s": wall, "mode": sim.get("mode"),
+               "saturated_qps": len(track["saturated"]), **extra, "components": comps}
+    (out / "events.json").write_text(json.dumps(events, indent=1))
+    (out / "timing.json").write_text(json.dumps({"rtf": stop / wall, "components": timing}))
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    return summary

@@ -1,0 +1,133 @@
+"""Configuration errors: each gets a short message naming the file and the field."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from orchestrator.config import ConfigError, load
+
+ROOT = Path(__file__).resolve().parents[2]
+EXP_A = ROOT / "configs" / "experiment_a.toml"
+
+
+def write(tmp_path, text, name="run.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def exp_a_with(tmp_path, old, new):
+    text = EXP_A.read_text()
+    assert old in text
+    return write(tmp_path, text.replace(old, new))
+
+
+def test_shipped_configuration_is_valid_and_mode_merged():
+    cfg = load(EXP_A)
+    assert cfg.sim["mode"] == "mpc_neso_ac"
+    assert set(cfg.data["components"]) == {"plant", "reference", "observer", "mpc",
+                                           "contact_qp", "admittance"}
+
+
+@pytest.mark.parametrize("old, new, match", [
+    ("stop_time = 12.0", "stop_time = 12.0 x", "TOML syntax error"),
+    ("[scenario]", "[scenery]", r"unknown section \[scenery\]"),
+    ("seed = 1", "seed = 1\nspeed = 2", r"\[simulation\] unknown key 'speed'"),
+    ("stop_time = 12.0", "stop_time = -1.0", r"stop_time: expected a positive time"),
+    ("base_step = 0.001", "base_step = 0.0", r"base_step: expected a positive time"),
+    ("stop_time = 12.0", "stop_time = 12.0005", "not a whole multiple of the base step"),
+    ('mode = "mpc_neso_ac"', 'mode = "pid"', "mode 'pid' is not one of"),
+    ("[record]\nperiod = 0.01", "[record]\nperiod = 0.0105", r"\[record\] period"),
+    ("[record]\nperiod = 0.01", '[record]\nsignals = ["plant.nothing"]',
+     "plant has no output 'nothing'"),
+])
+def test_bad_fields_are_named(tmp_path, old, new, match):
+    with pytest.raises(ConfigError, match=match) as e:
+        load(exp_a_with(tmp_path, old, new))
+    assert "run.toml" in str(e.value) and len(str(e.value).splitlines()) <= 3
+
+
+MINI = """
+[simulation]
+stop_time = 1.0
+base_step = 0.001
+[components.plant]
+kind = "plant"
+period = 0.001
+[components.admittance]
+kind = "admittance"
+period = 0.001
+"""
+
+
+def mini(tmp_path, extra=""):
+    return write(tmp_path, MINI + extra)
+
+
+def test_unknown_component_kind(tmp_path):
+    with pytest.raises(ConfigError, match="kind: 'pid' is not one of"):
+        load(write(tmp_path, MINI + '[components.x]\nkind = "pid"\nperiod = 0.001\n'))
+
+
+def test_period_not_a_multiple_of_the_base_step(tmp_path):
+    text = MINI.replace("period = 0.001\n[components.admittance]",
+                        "period = 0.0015\n[components.admittance]")
+    with pytest.raises(ConfigError, match=r"\[components.plant\] period: 0.0015 s"):
+        load(write(tmp_path, text))
+
+
+def test_unknown_signal_in_a_connection(tmp_path):
+    with pytest.raises(ConfigError, match="plant has no output 'nope'"):
+        load(mini(tmp_path, '[[connections]]\nfrom = "plant.nope"\nto = "admittance.q_l"\n'))
+
+
+def test_size_mismatch_on_a_connection(tmp_path):
+    with pytest.raises(ConfigError, match="size mismatch"):
+        load(mini(tmp_path, '[[connections]]\nfrom = "plant.q_l"\nto = "admittance.ft_l"\n'))
+
+
+def test_unit_mismatch_on_a_connection(tmp_path):
+    with pytest.raises(ConfigError, match="unit mismatch"):
+        load(mini(tmp_path, '[[connections]]\nfrom = "plant.qd_meas_l"\n'
+                            'to = "admittance.q_l"\n'))
+
+
+def test_input_left_unconnected(tmp_path):
+    with pytest.raises(ConfigError, match="is not connected"):
+        load(mini(tmp_path))
+
+
+def test_two_sources_for_one_input(tmp_path):
+    conn = '[[connections]]\nfrom = "plant.q_l"\nto = "admittance.q_l"\n'
+    with pytest.raises(ConfigError, match="already has a source"):
+        load(mini(tmp_path, conn + conn))  # a repeated identical connection too
+
+
+def test_delay_not_a_multiple_of_the_base_step(tmp_path):
+    conn = '[[connections]]\nfrom = "plant.q_l"\nto = "admittance.q_l"\ndelay = 0.0004\n'
+    with pytest.raises(ConfigError, match="delay: 0.0004 s"):
+        load(mini(tmp_path, conn))
+
+
+def test_missing_fmu_file(tmp_path):
+    with pytest.raises(ConfigError, match="does not exist"):
+        load(write(tmp_path, MINI + '[components.x]\nfmu = "missing.fmu"\nperiod = 0.001\n'))
+
+
+def test_override_parsing_and_bad_override():
+    cfg = load(EXP_A, overrides=["simulation.stop_time=10", "components.mpc.parameters.horizon=12"])
+    assert cfg.sim["stop_time"] == 10
+    assert cfg.data["components"]["mpc"]["parameters"]["horizon"] == 12
+    with pytest.raises(ConfigError, match="not a TOML value"):
+        load(EXP_A, overrides=["simulation.output=runs/x"])
+
+
+def test_cli_exit_codes(tmp_path):
+    bad = exp_a_with(tmp_path, "stop_time = 12.0", "stop_time = -1.0")
+    for cfg, code in ((EXP_A, 0), (bad, 2)):
+        r = subprocess.run([sys.executable, "-m", "orchestrator.cli", "validate", str(cfg)],
+                           capture_output=True, text=True, cwd=ROOT)
+        assert r.returncode == code, r.stderr
+        assert "Traceback" not in r.stderr
