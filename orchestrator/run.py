@@ -122,7 +122,9 @@ def run(cfg: RunConfig, out_dir: str | Path, progress: bool = True) -> dict:
         for k in range(n_ticks):
             master.step_tick()
             n = master.tick
-            if has_plant:
+            if has_plant and master.visible("plant", "dropped")[0] == 0:
+                # Tracking and slip are judged while the box is held (after a drop they
+                # only measure the fall).
                 pl = master.visible("plant", "box_pos")
                 ref = master.visible("reference", "p_ref")
                 track["sq_err"] += float(np.sum((pl - ref) ** 2))
@@ -183,6 +185,7 @@ def _write_results(cfg, master, out: Path, wall: float, track: dict) -> dict:
             events.append({"type": "deadline_misses", "component": name,
                            "count": c["deadline_misses"]})
     rms = math.sqrt(track["sq_err"] / track["n"]) * 1e3 if track["n"] else None
+    # max_slip_mm and rms_tracking_error_mm cover the time the box was held.
     summary = {"held": dropped_at is None, "dropped_at": dropped_at,
                "max_slip_mm": track["max_slip"], "rms_tracking_error_mm": rms,
                "max_friction_cone_violation": max(track["max_cone"], 0.0),

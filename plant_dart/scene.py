@@ -167,6 +167,11 @@ def build_world(p: PlantParams):
         _set_friction(table, p.table_mu)
         world.addSkeleton(table)
 
+    floor, _, _ = _box_skeleton("floor", (4.0, 4.0, 0.1), 100.0, free=False)
+    floor.getRootJoint().setTransformFromParentBodyNode(_iso(p=(0.0, 0.0, -0.05)))
+    _set_friction(floor, 0.5)
+    world.addSkeleton(floor)  # a dropped box lands here (z = 0)
+
     arms = {}
     seeds = [(0.0, 0.6, 0.0, 1.6, 0.0, 1.0, 0.0), (1.2, 0.8, 0.0, 1.8, 0.0, 0.6, 0.0),
              (-1.2, 0.8, 0.0, 1.8, 0.0, 0.6, 0.0), (1.57, 0.3, 0.0, 2.0, 0.0, 0.9, 1.57),
