@@ -28,6 +28,8 @@ class PlantParams:
     pad_damping: float = 30.0  # N s/m
     pad_shear_stiffness: float = 2000.0  # N/m, tangential compliance of each pad (x and y)
     pad_shear_damping: float = 20.0  # N s/m
+    pad_tilt_stiffness: float = 5.0  # N m/rad, rotational compliance about pad x and y
+    pad_tilt_damping: float = 0.05  # N m s/rad
     pad_preload: float = 0.0  # N, spring force at the start with the pad on the box face
     base_offset: float = 0.40  # m, each arm base at (base_x, +-base_offset, base_z)
     base_x: float = 0.0  # m
@@ -69,6 +71,7 @@ class PlantParams:
                 raise ValueError(f"plant parameter {name} must be >= 0, got {v!r}")
 
         for n in ("time_step", "gravity", "box_mass", "pad_stiffness", "pad_shear_stiffness",
+                  "pad_tilt_stiffness",
                   "camera_rate",
                   "ft_rate", "drop_slip", "base_offset"):
             positive(n)
@@ -76,7 +79,8 @@ class PlantParams:
             v = getattr(self, n)
             if not (isinstance(v, int | float) and math.isfinite(v)):
                 raise ValueError(f"plant parameter {n} must be a finite number, got {v!r}")
-        for n in ("mu", "table_mu", "pad_damping", "pad_shear_damping", "pad_preload",
+        for n in ("mu", "table_mu", "pad_damping", "pad_shear_damping", "pad_tilt_damping",
+                  "pad_preload",
                   "ft_force_noise", "ft_torque_noise", "camera_noise", "camera_latency",
                   "encoder_noise"):
             non_negative(n)

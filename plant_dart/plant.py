@@ -117,16 +117,19 @@ class Plant:
             # Tool mass and first moment in the sensor frame with the pad slides at 0; the
             # slides move the shear links and the pad by (qx, 0, 0), (qx, qy, 0), (qx, qy, qz).
             T = np.asarray(self._sensor[sd].getWorldTransform().matrix())
-            qs = self.arms[name].getPositions()[7:]
+            qs = self.arms[name].getPositions()[[7, 8, 11]]
             masses = {bn.getName(): bn.getMass() for bn in self._tool[sd]}
             mass, mc = 0.0, np.zeros(3)
             for bn in self._tool[sd]:
                 c = T[:3, :3].T @ (np.asarray(bn.getCOM()) - T[:3, 3])
                 mass += bn.getMass()
                 mc += bn.getMass() * c
+            moving = ("pad_tilt_x_link", "pad_tilt_y_link", "pad_link")
             self._slide_mass = np.array([
-                masses["pad_shear_x_link"] + masses["pad_shear_y_link"] + masses["pad_link"],
-                masses["pad_shear_y_link"] + masses["pad_link"], masses["pad_link"]])
+                masses["pad_shear_x_link"] + masses["pad_shear_y_link"]
+                + sum(masses[n] for n in moving),
+                masses["pad_shear_y_link"] + sum(masses[n] for n in moving),
+                masses["pad_link"]])
             self._tool_mass[sd] = mass
             self._tool_mc0[sd] = mc - self._slide_mass * qs
         self._cache_frames()
@@ -143,7 +146,7 @@ class Plant:
         self._ft_samples = 0
         self._pad_force = {s: np.zeros(3) for s in SIDES}
         self._ext = np.zeros(3)
-        self._commands = {n: np.zeros(10) for n in ("left", "right")}
+        self._commands = {n: np.zeros(12) for n in ("left", "right")}
         self._contact_pairs()
         self._measure()
         return self.read()
@@ -233,13 +236,15 @@ class Plant:
             f += R @ fe if ev.frame == "box" else fe
         self._ext = f
         self.box_bn.setExtForce(f, np.zeros(3), False, True)
-        k = np.array([self.p.pad_shear_stiffness, self.p.pad_shear_stiffness,
-                      self.p.pad_stiffness])
-        d = np.array([self.p.pad_shear_damping, self.p.pad_shear_damping, self.p.pad_damping])
-        rest = np.array([0.0, 0.0, self._pad_rest])
+        p = self.p
+        k = np.array([p.pad_shear_stiffness, p.pad_shear_stiffness, p.pad_tilt_stiffness,
+                      p.pad_tilt_stiffness, p.pad_stiffness])
+        d = np.array([p.pad_shear_damping, p.pad_shear_damping, p.pad_tilt_damping,
+                      p.pad_tilt_damping, p.pad_damping])
+        rest = np.array([0.0, 0.0, 0.0, 0.0, self._pad_rest])
         for name in ("left", "right"):
             # Commands: 7 joint velocities, then the forces of the pad's springs and dampers
-            # (shear x, shear y, normal). DART clears them after each step.
+            # (shear x, shear y, tilt x, tilt y, normal). DART clears them after each step.
             sk = self.arms[name]
             cmd = self._commands[name]
             cmd[7:] = k * (rest - sk.getPositions()[7:]) - d * sk.getVelocities()[7:]
@@ -301,7 +306,8 @@ class Plant:
         bf = np.asarray(self._sensor[s].getBodyForce())  # DART order: moment, force
         fg = self._tool_mass[s] * (R[2] * -self.p.gravity)  # R^T (0, 0, -g) m
         name = "left" if s == "l" else "right"
-        mc = self._tool_mc0[s] + self._slide_mass * self.arms[name].getPositions()[7:]
+        # (the pad's small tilt is neglected in the tool's centre of mass)
+        mc = self._tool_mc0[s] + self._slide_mass * self.arms[name].getPositions()[[7, 8, 11]]
         tg = _cross(mc / self._tool_mass[s], fg)
         return np.concatenate([-bf[3:] - fg, -bf[:3] - tg])
 

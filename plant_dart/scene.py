@@ -27,7 +27,7 @@ from .params import PlantParams
 
 ARM_JOINTS = tuple(f"joint_{i}" for i in range(1, 8))
 TOOL_LINKS = ("ft_sensor_link", "pad_base_link", "pad_shear_x_link", "pad_shear_y_link",
-              "pad_link")
+              "pad_tilt_x_link", "pad_tilt_y_link", "pad_link")
 BIG_MU = 1e3
 
 

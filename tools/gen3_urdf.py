@@ -161,7 +161,7 @@ def _tool_text(prefix: str) -> list[str]:
         "</geometry>", "    </collision>", "  </link>",
         *_shear_text(prefix),
         f'  <joint name="{prefix}pad_slide" type="prismatic">',
-        f'    <parent link="{prefix}pad_shear_y_link"/>', f'    <child link="{prefix}pad_link"/>',
+        f'    <parent link="{prefix}pad_tilt_y_link"/>', f'    <child link="{prefix}pad_link"/>',
         f'    <origin xyz="0 0 {pb["length"] + pd["travel"]!r}" rpy="0 0 0"/>',
         '    <axis xyz="0 0 1"/>',
         f'    <limit lower="{-pd["travel"]!r}" upper="{pd["travel"]!r}" effort="1000" '
@@ -174,14 +174,17 @@ def _shear_text(prefix: str) -> list[str]:
     i = m * 1e-4
     inertia = [[i, 0, 0], [0, i, 0], [0, 0, i]]
     out = []
-    for axis, parent, child, xyz in (("x", "pad_base_link", "pad_shear_x_link", "1 0 0"),
-                                     ("y", "pad_shear_x_link", "pad_shear_y_link", "0 1 0")):
+    joints = (("pad_shear_x", "prismatic", "pad_base_link", "pad_shear_x_link", "1 0 0", tr),
+              ("pad_shear_y", "prismatic", "pad_shear_x_link", "pad_shear_y_link", "0 1 0", tr),
+              ("pad_tilt_x", "revolute", "pad_shear_y_link", "pad_tilt_x_link", "1 0 0", 0.3),
+              ("pad_tilt_y", "revolute", "pad_tilt_x_link", "pad_tilt_y_link", "0 1 0", 0.3))
+    for joint, kind, parent, child, xyz, lim in joints:
         out += [f'  <link name="{prefix}{child}">', *_inertial((0, 0, 0), m, inertia),
                 "  </link>",
-                f'  <joint name="{prefix}pad_shear_{axis}" type="prismatic">',
+                f'  <joint name="{prefix}{joint}" type="{kind}">',
                 f'    <parent link="{prefix}{parent}"/>', f'    <child link="{prefix}{child}"/>',
                 '    <origin xyz="0 0 0" rpy="0 0 0"/>', f'    <axis xyz="{xyz}"/>',
-                f'    <limit lower="{-tr!r}" upper="{tr!r}" effort="1000" velocity="10"/>',
+                f'    <limit lower="{-lim!r}" upper="{lim!r}" effort="1000" velocity="10"/>',
                 "  </joint>"]
     return out
 

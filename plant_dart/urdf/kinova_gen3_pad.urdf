@@ -215,8 +215,36 @@
     <axis xyz="0 1 0"/>
     <limit lower="-0.01" upper="0.01" effort="1000" velocity="10"/>
   </joint>
-  <joint name="pad_slide" type="prismatic">
+  <link name="pad_tilt_x_link">
+    <inertial>
+      <origin xyz="0.0 0.0 0.0" rpy="0 0 0"/>
+      <mass value="0.01"/>
+      <inertia ixx="1.0000000000000002e-06" ixy="0" ixz="0" iyy="1.0000000000000002e-06" iyz="0" izz="1.0000000000000002e-06"/>
+    </inertial>
+  </link>
+  <joint name="pad_tilt_x" type="revolute">
     <parent link="pad_shear_y_link"/>
+    <child link="pad_tilt_x_link"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <axis xyz="1 0 0"/>
+    <limit lower="-0.3" upper="0.3" effort="1000" velocity="10"/>
+  </joint>
+  <link name="pad_tilt_y_link">
+    <inertial>
+      <origin xyz="0.0 0.0 0.0" rpy="0 0 0"/>
+      <mass value="0.01"/>
+      <inertia ixx="1.0000000000000002e-06" ixy="0" ixz="0" iyy="1.0000000000000002e-06" iyz="0" izz="1.0000000000000002e-06"/>
+    </inertial>
+  </link>
+  <joint name="pad_tilt_y" type="revolute">
+    <parent link="pad_tilt_x_link"/>
+    <child link="pad_tilt_y_link"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <axis xyz="0 1 0"/>
+    <limit lower="-0.3" upper="0.3" effort="1000" velocity="10"/>
+  </joint>
+  <joint name="pad_slide" type="prismatic">
+    <parent link="pad_tilt_y_link"/>
     <child link="pad_link"/>
     <origin xyz="0 0 0.04" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>

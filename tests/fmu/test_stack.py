@@ -1,9 +1,14 @@
 """Smoke test of the in-process stack: the laws as components on the DART plant."""
 
 import numpy as np
+import pyarrow.parquet as pq
 
 from fmu.components import BUILTIN
+from orchestrator.config import load
 from orchestrator.master import Connection, Master, Slot
+from orchestrator.run import run
+
+from ..orchestrator.test_config import EXP_A
 
 
 def build(seconds_push=None):
@@ -50,3 +55,12 @@ def test_the_stack_squeezes_and_lifts_the_box_off_the_table():
     des = m.slots["contact_qp"].component.get_outputs()["wrench_des_l"]
     assert abs(out["ft_l"][2] - des[2]) < 0.2 * abs(des[2])
     assert np.all(np.isfinite(out["ft_r"]))
+
+
+def test_without_pushes_the_stack_carries_the_box_along_the_path(tmp_path):
+    cfg = load(EXP_A, overrides=["simulation.stop_time=4.0", "scenario.events=[]"])
+    s = run(cfg, tmp_path, progress=False)
+    t = pq.read_table(tmp_path / "signals.parquet")
+    assert s["held"] and s["max_slip_mm"] < 10.0
+    x = t.column("plant.box_pos[1]").to_numpy()
+    assert x[-1] - x[0] > 0.25  # carried forward (the path is 0.42 m)
