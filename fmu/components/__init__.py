@@ -1,7 +1,9 @@
 """One thin component per law and for the plant (DESIGN.md's table); no law lives here."""
 
 from .admittance import AdmittanceComponent
+from .constant import ConstantWrenches
 from .contact_qp import ContactQPComponent
+from .empc import EMPCComponent
 from .mpc import MPCComponent
 from .observer import ObserverComponent
 from .plant import PlantComponent
@@ -14,4 +16,6 @@ BUILTIN = {
     "mpc": MPCComponent,
     "contact_qp": ContactQPComponent,
     "admittance": AdmittanceComponent,
+    "empc": EMPCComponent,
+    "constant_wrenches": ConstantWrenches,
 }

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from controller.contact_qp import ContactQP, ContactQPParams, grasp_from_pads, sensor_wrench
+from controller.contact_qp import ContactQP, ContactQPParams
 
 from ..component import Component, Variable
-from .geometry import ArmModels, pose
+from .geometry import ArmModels, desired_readings, grasp_in_box
 
 
 class ContactQPComponent(Component):
@@ -40,23 +40,12 @@ class ContactQPComponent(Component):
                      "saturated": np.zeros(1)}
 
     def do_step(self, t: float, h: float) -> None:
-        T_wb = pose(self.inputs["box_pose"])
-        T_bw = np.linalg.inv(T_wb)
-        sensors, pads = {}, []
-        for s in ("l", "r"):
-            Ts = self.arms.sensor(s, self.inputs[f"q_{s}"])
-            sensors[s] = T_bw @ Ts
-            Tp = T_bw @ self.arms.pad(Ts)
-            pads.append((Tp[:3, 3], Tp[:3, :3]))
-        grasp = grasp_from_pads(pads, self.pad_size)
-        res = self.qp.solve(self.inputs["f_body"], grasp)
-        out = {"saturated": np.array([float(res.saturated)])}
-        for k, s in enumerate(("l", "r")):
-            T_bs = sensors[s]
-            R_sb = T_bs[:3, :3].T
-            pts = (grasp.points[4 * k:4 * k + 4] - T_bs[:3, 3]) @ R_sb.T
-            out[f"wrench_des_{s}"] = -sensor_wrench(res.forces[4 * k:4 * k + 4], pts, R_sb)
-        self._out = out
+        inp = self.inputs
+        grasp, sensors = grasp_in_box(self.arms, inp["box_pose"], inp["q_l"], inp["q_r"],
+                                      self.pad_size)
+        res = self.qp.solve(inp["f_body"], grasp)
+        self._out = {"saturated": np.array([float(res.saturated)]),
+                     **desired_readings(grasp, res.forces, sensors)}
 
     def get_outputs(self) -> dict:
         return self._out

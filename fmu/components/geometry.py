@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from controller.contact_qp import Grasp, grasp_from_pads, sensor_wrench
 from controller.kinematics import gen3_urdf_path, load_chain
 
 from .observer import _quat_to_R
@@ -44,3 +45,27 @@ class ArmModels:
         T = T_sensor.copy()
         T[:3, 3] = T_sensor[:3, 3] + self.pad_offset * T_sensor[:3, 2]
         return T
+
+
+def grasp_in_box(arms: ArmModels, box_pose, q_l, q_r, pad_size) -> tuple[Grasp, dict]:
+    """The grasp (pad corners, normals) in the box frame from the measured box pose and the
+    joint positions, and each sensor's pose in the box frame."""
+    T_bw = np.linalg.inv(pose(box_pose))
+    sensors, pads = {}, []
+    for s, q in (("l", q_l), ("r", q_r)):
+        Ts = arms.sensor(s, q)
+        sensors[s] = T_bw @ Ts
+        Tp = T_bw @ arms.pad(Ts)
+        pads.append((Tp[:3, 3], Tp[:3, :3]))
+    return grasp_from_pads(pads, pad_size), sensors
+
+
+def desired_readings(grasp: Grasp, forces, sensors: dict) -> dict:
+    """Desired F/T readings of both arms from the contact forces (eq. 21, reading sign)."""
+    out = {}
+    for k, s in enumerate(("l", "r")):
+        T_bs = sensors[s]
+        R_sb = T_bs[:3, :3].T
+        pts = (grasp.points[4 * k:4 * k + 4] - T_bs[:3, 3]) @ R_sb.T
+        out[f"wrench_des_{s}"] = -sensor_wrench(forces[4 * k:4 * k + 4], pts, R_sb)
+    return out

@@ -64,3 +64,17 @@ def test_without_pushes_the_stack_carries_the_box_along_the_path(tmp_path):
     assert s["held"] and s["max_slip_mm"] < 10.0
     x = t.column("plant.box_pos[1]").to_numpy()
     assert x[-1] - x[0] > 0.25  # carried forward (the path is 0.42 m)
+
+
+def test_every_mode_validates_and_runs(tmp_path):
+    for mode in ("ac", "mpc_ac", "mpc_neso_ac", "empc_neso_ac"):
+        cfg = load(EXP_A, mode=mode, overrides=["simulation.stop_time=0.3"])
+        s = run(cfg, tmp_path / mode, progress=False)
+        assert s["mode"] == mode and s["components"]["admittance"]["calls"] == 300
+
+
+def test_admittance_only_with_the_papers_literal_squeeze_drops_the_box(tmp_path):
+    # mu m g / 2 = 0.25 N of squeeze carries 2 mu^2 m g / 2 ~ 0.09 N: the box falls at lift.
+    cfg = load(EXP_A, mode="ac", overrides=["simulation.stop_time=1.5", "scenario.events=[]"])
+    s = run(cfg, tmp_path, progress=False)
+    assert not s["held"] and 1.0 < s["dropped_at"] < 1.5

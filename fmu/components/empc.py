@@ -1,0 +1,58 @@
+"""The EMPC baseline (controller.empc) as a component: replaces mpc + contact_qp."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controller.contact_qp import ContactQPParams
+from controller.empc import EMPC
+from controller.mpc import MPCParams
+
+from ..component import Component, Variable
+from .geometry import ArmModels, desired_readings, grasp_in_box
+from .observer import _quat_to_R
+from .reference import HORIZON
+
+
+class EMPCComponent(Component):
+    """State estimate, f_e, preview, box pose and joint positions in; desired sensor wrenches
+    and the first-stage body force out."""
+
+    variables = (
+        Variable("x_est", "input", 6, "m|m/s", "box position (world) and velocity ({b})"),
+        Variable("f_e", "input", 3, "N", "estimated external force, {b}"),
+        Variable("box_pose", "input", 7, "m|1", "measured box pose", start=(0, 0, 0, 1, 0, 0, 0)),
+        Variable("preview", "input", 6 * (HORIZON + 1), "m|m/s", "reference preview"),
+        Variable("q_l", "input", 7, "rad"), Variable("q_r", "input", 7, "rad"),
+        Variable("f_body", "output", 3, "N", "first-stage contact force on the box, {b}",
+                 start=(0.0, 0.0, 0.28 * 9.81)),
+        Variable("wrench_des_l", "output", 6, "N|N.m", "desired left F/T reading"),
+        Variable("wrench_des_r", "output", 6, "N|N.m", "desired right F/T reading"),
+        Variable("solved", "output", 1, "1", "1 when the QP reported an optimum"),
+    )
+
+    def accepts_any_parameter(self) -> bool:
+        return True  # "mpc" and "contact" tables of MPCParams / ContactQPParams fields
+
+    def initialize(self) -> None:
+        p = self.parameters
+        mp = {k: (tuple(v) if isinstance(v, list) else v) for k, v in p.get("mpc", {}).items()}
+        cp = dict(p.get("contact", {}))
+        self.pad_size = tuple(cp.pop("pad_size", (0.08, 0.05)))
+        self.empc = EMPC(MPCParams(**mp), ContactQPParams(**cp))
+        self.arms = ArmModels()
+        self._out = {"f_body": self.empc.mpc.u_prev.copy(), "wrench_des_l": np.zeros(6),
+                     "wrench_des_r": np.zeros(6), "solved": np.ones(1)}
+
+    def do_step(self, t: float, h: float) -> None:
+        inp = self.inputs
+        grasp, sensors = grasp_in_box(self.arms, inp["box_pose"], inp["q_l"], inp["q_r"],
+                                      self.pad_size)
+        xref = inp["preview"].reshape(HORIZON + 1, 6)
+        res = self.empc.solve(inp["x_est"], xref, grasp, inp["f_e"],
+                              _quat_to_R(inp["box_pose"][3:]))
+        self._out = {"f_body": res.u, "solved": np.array([float(res.solved)]),
+                     **desired_readings(grasp, res.forces, sensors)}
+
+    def get_outputs(self) -> dict:
+        return self._out
