@@ -13,22 +13,17 @@ import argparse
 import json
 import sys
 import time
-from pathlib import Path
 
-# Run as ``python bench/controller.py``, this file's folder comes first on sys.path and its
-# name would shadow the ``controller`` package: drop the folder.
-_HERE = Path(__file__).resolve().parent
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
+import _path  # noqa: F401  (must come first: keeps this folder from shadowing packages)
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from controller.admittance import AdmittanceParams, ArmAdmittance  # noqa: E402
-from controller.closed_loop import experiment_a_like, run_closed_loop  # noqa: E402
-from controller.contact_qp import ContactQP, ContactQPParams, two_pad_grasp  # noqa: E402
-from controller.empc import EMPC  # noqa: E402
-from controller.kinematics import gen3_urdf_path, load_chain  # noqa: E402
-from controller.mpc import MPC, MPCParams  # noqa: E402
-from controller.observer import NESO  # noqa: E402
+from controller.admittance import AdmittanceParams, ArmAdmittance
+from controller.closed_loop import experiment_a_like, run_closed_loop
+from controller.contact_qp import ContactQP, ContactQPParams, two_pad_grasp
+from controller.empc import EMPC
+from controller.kinematics import gen3_urdf_path, load_chain
+from controller.mpc import MPC, MPCParams
+from controller.observer import NESO
 
 PAPER_MS = {"mpc_plus_qp": 76.4, "empc": 857}
 
