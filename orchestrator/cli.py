@@ -21,11 +21,27 @@ def _parser() -> argparse.ArgumentParser:
         if name == "run":
             q.add_argument("--out", help="output folder (default: [simulation] output)")
             q.add_argument("--no-progress", action="store_true")
+            q.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+            q.add_argument("--realtime", action="store_true",
+                           help="pace the run to the wall clock and report the jitter")
+            q.add_argument("--csv", action="store_true", help="also write signals.csv")
+    q = sub.add_parser("plot", help="PNG plots and index.html of a run folder")
+    q.add_argument("run_dir")
     return p
 
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    if args.command == "plot":
+        from .plots import plot_run
+
+        try:
+            files = plot_run(args.run_dir)
+        except FileNotFoundError as exc:
+            print(f"duet: {exc}", file=sys.stderr)
+            return 2
+        print(f"wrote {len(files)} files into {args.run_dir}/ (open index.html)")
+        return 0
     try:
         cfg = load(args.config, args.mode, args.set)
     except ConfigError as exc:
@@ -39,7 +55,7 @@ def main(argv=None) -> int:
     from .run import run
 
     out = args.out or cfg.sim.get("output") or "runs/latest"
-    s = run(cfg, out, progress=not args.no_progress)
+    s = run(cfg, out, progress=not args.no_progress, realtime=args.realtime, csv=args.csv)
     verdict = "held" if s["held"] else f"DROPPED at {s['dropped_at']:.3f} s"
     print(f"\n{args.config} [{cfg.sim.get('mode')}]: box {verdict}; max slip "
           f"{s['max_slip_mm']:.1f} mm, rms tracking error {s['rms_tracking_error_mm']:.1f} mm, "
@@ -49,7 +65,15 @@ def main(argv=None) -> int:
     for name, c in s["components"].items():
         print(f"{name:<12}{c['calls']:>8}{c['period_s'] * 1e3:>11.1f}"
               f"{c['step_us_median']:>11.1f}{c['step_us_p99']:>9.1f}{c['deadline_misses']:>8}")
-    print(f"results in {out}/")
+    if "realtime" in s:
+        r = s["realtime"]
+        print(f"real time: {r['late_ticks']} of {r['ticks']} ticks late, jitter median "
+              f"{r['jitter_us_median']:.0f} us, p99 {r['jitter_us_p99']:.0f} us")
+    if not args.no_plots:
+        from .plots import plot_run
+
+        plot_run(out)
+    print(f"results in {out}/" + ("" if args.no_plots else " (plots: index.html)"))
     return 0
 
 

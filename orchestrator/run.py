@@ -92,8 +92,14 @@ def _stats(samples) -> dict:
             "step_us_max": float(a.max())}
 
 
-def run(cfg: RunConfig, out_dir: str | Path, progress: bool = True) -> dict:
-    """Run the configuration into ``out_dir``; returns the summary."""
+def run(cfg: RunConfig, out_dir: str | Path, progress: bool = True, realtime: bool = False,
+        csv: bool = False) -> dict:
+    """Run the configuration into ``out_dir``; returns the summary.
+
+    ``realtime`` paces the run to the wall clock (soft real time: each tick starts no earlier
+    than its simulated time; lateness is reported as jitter); ``csv`` also writes
+    signals.csv.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.toml").write_text(tomli_w.dumps(cfg.data))
@@ -117,9 +123,16 @@ def run(cfg: RunConfig, out_dir: str | Path, progress: bool = True) -> dict:
 
         bar = tqdm(total=n_ticks, unit="tick", desc="duet run", leave=False)
     t_wall = time.perf_counter()
+    lateness = []
     try:
         recorder.add(0.0, master)
         for k in range(n_ticks):
+            if realtime:
+                ahead = k * master.h0 - (time.perf_counter() - t_wall)
+                if ahead > 0:
+                    time.sleep(ahead)
+                else:
+                    lateness.append(-ahead)
             master.step_tick()
             n = master.tick
             if has_plant and master.visible("plant", "dropped")[0] == 0:
@@ -149,6 +162,16 @@ def run(cfg: RunConfig, out_dir: str | Path, progress: bool = True) -> dict:
             bar.close()
     wall = time.perf_counter() - t_wall
     master.terminate()
+    if csv:
+        import pyarrow.csv as pacsv
+
+        pacsv.write_csv(pq.read_table(out / "signals.parquet"), out / "signals.csv")
+    if realtime:
+        lat = np.asarray(lateness) * 1e6
+        track["realtime"] = {"late_ticks": int(lat.size), "ticks": n_ticks,
+                             "jitter_us_median": float(np.median(lat)) if lat.size else 0.0,
+                             "jitter_us_p99": float(np.percentile(lat, 99)) if lat.size
+                             else 0.0, "jitter_us_max": float(lat.max()) if lat.size else 0.0}
     return _write_results(cfg, master, out, wall, track)
 
 
@@ -191,6 +214,8 @@ def _write_results(cfg, master, out: Path, wall: float, track: dict) -> dict:
                "max_friction_cone_violation": max(track["max_cone"], 0.0),
                "rtf": stop / wall, "wall_s": wall, "mode": sim.get("mode"),
                "saturated_qps": len(track["saturated"]), **extra, "components": comps}
+    if "realtime" in track:
+        summary["realtime"] = track["realtime"]
     (out / "events.json").write_text(json.dumps(events, indent=1))
     (out / "timing.json").write_text(json.dumps({"rtf": stop / wall, "components": timing}))
     (out / "summary.json").write_text(json.dumps(summary, indent=1))

@@ -1,0 +1,52 @@
+"""Plots, CSV export and real-time pacing of a run."""
+
+import json
+import time
+
+import pyarrow.csv as pacsv
+import pyarrow.parquet as pq
+
+from orchestrator.cli import main
+from orchestrator.config import load
+from orchestrator.plots import plot_run
+from orchestrator.run import run
+
+from .test_config import EXP_A
+
+
+def test_plots_index_and_csv(tmp_path):
+    cfg = load(EXP_A, overrides=["simulation.stop_time=0.3"])
+    run(cfg, tmp_path, progress=False, csv=True)
+    files = plot_run(tmp_path)
+    names = {f.name for f in files}
+    assert {"position.png", "external_force.png", "contact_forces.png", "ft_sensors.png",
+            "slip.png", "timing.png", "index.html"} <= names
+    for f in files:
+        assert f.stat().st_size > 1000
+    assert "held" in (tmp_path / "index.html").read_text()
+    a = pq.read_table(tmp_path / "signals.parquet")
+    b = pacsv.read_csv(tmp_path / "signals.csv")
+    assert a.num_rows == b.num_rows and a.column_names == b.column_names
+
+
+def test_realtime_paces_to_the_wall_clock(tmp_path):
+    cfg = load(EXP_A, mode="ac", overrides=["simulation.stop_time=0.2"])
+    t = time.perf_counter()
+    s = run(cfg, tmp_path, progress=False, realtime=True)
+    assert time.perf_counter() - t >= 0.2
+    assert set(s["realtime"]) >= {"late_ticks", "jitter_us_p99", "jitter_us_max"}
+
+
+def test_plot_of_a_folder_without_a_run_exits_2(tmp_path, capsys):
+    assert main(["plot", str(tmp_path)]) == 2
+    assert "no signals.parquet" in capsys.readouterr().err
+
+
+def test_cli_run_writes_everything(tmp_path):
+    out = tmp_path / "r"
+    code = main(["run", str(EXP_A), "--mode", "ac", "--set", "simulation.stop_time=0.1",
+                 "--out", str(out), "--no-progress"])
+    assert code == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["components"]["plant"]["calls"] == 100
+    assert (out / "index.html").exists()
