@@ -24,7 +24,7 @@ SECTIONS = {"simulation", "components", "connections", "scenario", "record"}
 SIMULATION_KEYS = {"stop_time", "base_step", "seed", "output", "mode", "order"}
 COMPONENT_KEYS = {"kind", "fmu", "period", "visible", "latency", "parameters"}
 CONNECTION_KEYS = {"from", "to", "delay"}
-RECORD_KEYS = {"signals", "period"}
+RECORD_KEYS = {"signals", "period", "rate"}
 SCENARIO_KEYS = {"events"}
 MODES_DIR = Path(__file__).resolve().parent.parent / "configs" / "modes"
 
@@ -199,7 +199,13 @@ def validate(cfg: RunConfig) -> None:
     rec = d.get("record", {})
     for k in rec:
         if k not in RECORD_KEYS:
-            raise ConfigError(f"{src}: [record] unknown key {k!r}; expected signals, period")
+            raise ConfigError(f"{src}: [record] unknown key {k!r}; expected signals, period "
+                              "or rate")
+    if "period" in rec and "rate" in rec:
+        raise ConfigError(f"{src}: [record] give period (s) or rate (Hz), not both")
+    if "rate" in rec:
+        hz = _positive_time(f"{src}: [record] rate", rec["rate"])
+        _multiple(f"{src}: [record] rate ({hz:g} Hz)", 1.0 / hz, base)
     if "period" in rec:
         _multiple(f"{src}: [record] period", _positive_time(f"{src}: [record] period",
                                                              rec["period"]), base)

@@ -25,8 +25,10 @@ command computed from the state at t is applied over [t + 100 ms, t + 200 ms].
 Options (per component):
 * ``visible="next_tick"``: outputs visible at n + 1 instead of n + p_c (zero-latency
   visibility of a slow controller's output from the next base tick);
-* ``latency`` (whole ticks L): visible at n + p_c + L (a fixed computational latency,
-  e.g. an MPC that runs on another computer);
+* ``latency`` (whole ticks L >= 1): visible at n + L instead, whatever the period (a fixed
+  computational latency: the output of the step that started at t is applied from
+  t + latency on, e.g. an MPC that runs on another computer; L may exceed the period, and
+  then several results are in flight); it takes precedence over ``visible``;
 * Gauss-Seidel (``order=[...]``): components due at the same tick step one after the other
   in that order, and each one's outputs are visible at once (at n) to those after it; the
   others keep the Jacobi rule.
@@ -67,8 +69,9 @@ class Slot:
     step_times: list = field(default_factory=list)
 
     def delay_of_outputs(self) -> int:
-        base = 1 if self.visible == "next_tick" else self.period
-        return base + self.latency
+        if self.latency > 0:
+            return self.latency
+        return 1 if self.visible == "next_tick" else self.period
 
 
 class Master:

@@ -107,7 +107,9 @@ def run(cfg: RunConfig, out_dir: str | Path, progress: bool = True, realtime: bo
     sim = cfg.sim
     n_ticks = cfg.ticks(sim["stop_time"])
     rec_cfg = cfg.data.get("record", {})
-    rec_every = cfg.ticks(rec_cfg.get("period", sim["base_step"]))
+    rec_period = (1.0 / rec_cfg["rate"] if "rate" in rec_cfg
+                  else rec_cfg.get("period", sim["base_step"]))
+    rec_every = cfg.ticks(rec_period)
     if "signals" in rec_cfg:
         names = [s.split(".") for s in rec_cfg["signals"]]
     else:

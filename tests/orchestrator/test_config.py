@@ -24,7 +24,9 @@ def exp_a_with(tmp_path, old, new):
     return write(tmp_path, text.replace(old, new))
 
 
-def test_shipped_configuration_is_valid_and_mode_merged():
+def test_shipped_configurations_are_valid_and_mode_merged():
+    for mode in ("ac", "mpc_ac", "mpc_neso_ac", "empc_neso_ac"):
+        load(ROOT / "configs" / "experiment_b.toml", mode=mode)
     cfg = load(EXP_A)
     assert cfg.sim["mode"] == "mpc_neso_ac"
     assert set(cfg.data["components"]) == {"plant", "reference", "observer", "mpc",
@@ -39,9 +41,8 @@ def test_shipped_configuration_is_valid_and_mode_merged():
     ("base_step = 0.001", "base_step = 0.0", r"base_step: expected a positive time"),
     ("stop_time = 12.0", "stop_time = 12.0005", "not a whole multiple of the base step"),
     ('mode = "mpc_neso_ac"', 'mode = "pid"', "mode 'pid' is not one of"),
-    ("[record]\nperiod = 0.01", "[record]\nperiod = 0.0105", r"\[record\] period"),
-    ("[record]\nperiod = 0.01", '[record]\nsignals = ["plant.nothing"]',
-     "plant has no output 'nothing'"),
+    ("rate = 100.0", "rate = 95.0", r"\[record\] rate"),
+    ("rate = 100.0", 'signals = ["plant.nothing"]', "plant has no output 'nothing'"),
 ])
 def test_bad_fields_are_named(tmp_path, old, new, match):
     with pytest.raises(ConfigError, match=match) as e:

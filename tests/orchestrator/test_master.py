@@ -63,8 +63,8 @@ def test_held_values_follow_the_jacobi_rule_and_delays_shift_by_whole_ticks(dela
 
 
 def test_next_tick_visibility_and_latency_options():
-    for visible, latency, first in (("next_tick", 0, 1), ("period", 30, 130),
-                                    ("next_tick", 5, 6)):
+    for visible, latency, first in (("next_tick", 0, 1), ("period", 30, 30),
+                                    ("next_tick", 150, 150)):
         c, p = Counter(), Probe()
         m = Master(1e-3, [Slot("slow", c, 100, visible, latency), Slot("probe", p, 1)],
                    [Connection("slow", "count", "probe", "x")])
@@ -72,7 +72,7 @@ def test_next_tick_visibility_and_latency_options():
         m.run(400)
         seen = np.array(p.seen)
         assert np.argmax(seen > 0) == first
-        assert seen[first + 100] == 2.0
+        assert seen[first + 100] == 2.0  # each later result arrives one period after
 
 
 def test_gauss_seidel_order_is_as_configured():
@@ -156,3 +156,12 @@ def test_bad_periods_are_refused():
         Master(1e-3, [Slot("a", Counter(), 0)], [])
     with pytest.raises(ValueError, match="base step"):
         Master(0.0, [], [])
+
+
+def test_periods_that_do_not_divide_each_other_are_exact():
+    a, b = Counter(), Counter()
+    m = Master(1e-3, [Slot("a", a, 3), Slot("b", b, 7)], [])
+    m.initialize()
+    m.run(2100)
+    assert a.n == 700 and b.n == 300
+    np.testing.assert_array_equal(np.round(np.array(b.times) / 1e-3), np.arange(300) * 7)
