@@ -51,11 +51,11 @@ def log_instances() -> list[dict]:
     return inst
 
 
-def bench(backend: str, instances, empc_every: int) -> dict:
-    mpc = MPC(MPCParams(backend=backend))
-    cqp = ContactQP(ContactQPParams(backend=backend))
-    weak = ContactQP(ContactQPParams(backend=backend, f_upper=2.5))
-    empc = EMPC(MPCParams(backend=backend))
+def bench(mpc_backend: str, qp_backend: str, instances, empc_every: int) -> dict:
+    mpc = MPC(MPCParams(backend=mpc_backend))
+    cqp = ContactQP(ContactQPParams(backend=qp_backend))
+    weak = ContactQP(ContactQPParams(backend=qp_backend, f_upper=2.5))
+    empc = EMPC(MPCParams(backend=mpc_backend))
     t_mpc, t_qp, t_both, t_empc, active = [], [], [], [], 0
     for k, ins in enumerate(instances):
         args = (ins["x0"], ins["xref"], ins["f_e"], None, ins["u_prev"])
@@ -107,7 +107,8 @@ def main(argv=None) -> None:
     ap.add_argument("--empc-every", type=int, default=4, help="time EMPC on every k-th instance")
     args = ap.parse_args(argv)
     instances = log_instances()
-    main_res = bench("proxsuite", instances, args.empc_every)
+    d_mpc, d_qp = MPCParams().backend, ContactQPParams().backend
+    main_res = bench(d_mpc, d_qp, instances, args.empc_every)
     fast = bench_fast_loops()
     out = {**{k: main_res[k] for k in ("mpc_us", "contact_qp_us", "mpc_plus_qp_us",
                                         "empc_us")},
@@ -118,28 +119,31 @@ def main(argv=None) -> None:
         json.dump(out, sys.stdout)
         print()
         return
-    alt = bench("daqp", instances, args.empc_every)
+    prox = bench("proxsuite", "proxsuite", instances, args.empc_every)
+    daqp = bench("daqp", "daqp", instances, args.empc_every)
     print(f"Controller benchmark: {len(instances)} MPC instances from closed loops under "
-          f"pushes; {out['active_constraint_share']:.0%} with active MPC constraints.\n")
-    print(f"{'law':<26}{'ProxQP median':>14}{'p99':>9}{'DAQP median':>13}{'p99':>9}"
-          f"{'target':>12}")
+          f"pushes; {out['active_constraint_share']:.0%} with active MPC constraints. Medians "
+          "(p99) in us.\n")
+    print_hdr = f"{'law':<24}{'default':>16}{'all ProxQP':>16}{'all DAQP':>16}{'target':>13}"
+    print(f"defaults: MPC {d_mpc}, contact QP {d_qp} (EMPC: the MPC's backend)")
+    print(print_hdr)
     for key, target in (("mpc_us", ""), ("contact_qp_us", ""),
-                        ("mpc_plus_qp_us", "<=300/1500"), ("empc_us", "")):
-        a, b = out[key], alt[key]
-        print(f"{key:<26}{a['median']:>14.0f}{a['p99']:>9.0f}{b['median']:>13.0f}"
-              f"{b['p99']:>9.0f}{target:>12}")
+                        ("mpc_plus_qp_us", "300 (1500)"), ("empc_us", "")):
+        cells = [f"{r[key]['median']:.0f} ({r[key]['p99']:.0f})" for r in (out, prox, daqp)]
+        print(f"{key:<24}" + "".join(f"{c:>16}" for c in cells) + f"{target:>13}")
     fl = out["neso_us"]["median"] + out["admittance_us"]["median"]
-    print(f"{'neso_us':<26}{out['neso_us']['median']:>14.1f}{out['neso_us']['p99']:>9.1f}")
-    print(f"{'admittance_us (2 arms)':<26}{out['admittance_us']['median']:>14.1f}"
-          f"{out['admittance_us']['p99']:>9.1f}")
-    print(f"{'neso + admittance':<26}{fl:>14.1f}{'':>9}{'':>13}{'':>9}{'<=100':>12}")
-    ratio = out["empc_us"]["median"] / out["mpc_plus_qp_us"]["median"]
+    print(f"{'neso_us':<24}{out['neso_us']['median']:>10.1f} ({out['neso_us']['p99']:.0f})")
+    print(f"{'admittance_us (2 arms)':<24}{out['admittance_us']['median']:>10.1f} "
+          f"({out['admittance_us']['p99']:.0f})")
+    print(f"{'neso + admittance':<24}{fl:>10.1f}{'':>38}{'100':>13}")
     paper = PAPER_MS["empc"] / PAPER_MS["mpc_plus_qp"]
     print(f"\nEMPC QP: {out['empc_qp_size']['variables']} variables, "
           f"{out['empc_qp_size']['constraints']} constraints.")
-    print(f"EMPC / (MPC + QP), medians: {ratio:.0f}x here (ProxQP), "
-          f"{alt['empc_us']['median'] / alt['mpc_plus_qp_us']['median']:.0f}x with DAQP; "
-          f"paper {paper:.1f}x ({PAPER_MS['empc']} ms vs {PAPER_MS['mpc_plus_qp']} ms, MATLAB).")
+    print("EMPC / (MPC + QP), medians: "
+          + ", ".join(f"{n} {r['empc_us']['median'] / r['mpc_plus_qp_us']['median']:.0f}x"
+                      for n, r in (("default", out), ("ProxQP", prox), ("DAQP", daqp)))
+          + f"; paper {paper:.1f}x ({PAPER_MS['empc']} ms vs {PAPER_MS['mpc_plus_qp']} ms, "
+          "MATLAB).")
 
 
 if __name__ == "__main__":

@@ -17,11 +17,14 @@ solved in two phases:
 2. only if (1) is infeasible: min ||G f - f_c||^2 + eps ||f||^2  s.t.  eq. 18 (eq. 19-20),
    and the result is flagged ``saturated``.
 
-ProxQP (the default backend) does not converge on demands very close to zero (|f_c| below
-~1e-5 N), where the lower normal-force bounds of both pads are active with zero multipliers
-(strict complementarity fails). When the primary backend does not report an optimum, the
-phase is solved again by the ``fallback`` backend (DAQP, an active-set method that is exact
-there) and ``status`` says so.
+Backends: DAQP (dual active set) by default, ProxQP selectable (``backend="proxsuite"``);
+the tests solve every instance with both and compare. DAQP is the default because on this
+machine it solves these 24-variable problems exactly in ~110 us median where ProxQP needs
+~340 us (about 20 us per iteration; the MPC + contact QP budget is 300 us), and because
+ProxQP does not converge on demands very close to zero (|f_c| below ~1e-5 N), where the
+lower normal-force bounds of both pads are active with zero multipliers (strict
+complementarity fails). When the primary backend reports neither an optimum nor primal
+infeasibility, the phase is solved again by the ``fallback`` backend and ``status`` says so.
 
 G holds the force rows of the grasp matrix (sum of the contact forces, in {b}); with
 ``moment_rows=True`` it adds the moment rows (sum of r_i x f_i about the box origin), and the
@@ -49,8 +52,8 @@ class ContactQPParams:
     f_upper: float = 15.0  # N, per contact point
     moment_rows: bool = False
     ls_regularization: float = 1e-6  # eps of phase 2
-    backend: str = "proxsuite"
-    fallback: str | None = "daqp"  # second backend for phases the first does not solve
+    backend: str = "daqp"
+    fallback: str | None = "proxsuite"  # for phases the first neither solves nor proves infeasible
     tolerance: float = 1e-7  # demand residual below which phase 1 counts as exact
 
     def __post_init__(self):
@@ -219,6 +222,8 @@ class ContactQP:
             if res.solved:
                 if first is not None:
                     res.status = f"{res.status} (fallback after {first})"
+                return res
+            if res.infeasible:  # a proof of infeasibility is an answer: go to phase 2
                 return res
             first = first or res.status
         return res

@@ -23,6 +23,7 @@ import proxsuite
 
 BACKENDS = ("proxsuite", "daqp")
 _SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+_INFEASIBLE = proxsuite.proxqp.QPSolverOutput.PROXQP_PRIMAL_INFEASIBLE
 
 
 @dataclass
@@ -34,6 +35,7 @@ class QPResult:
     solved: bool
     status: str
     iterations: int
+    infeasible: bool = False  # the solver proved the constraints primal infeasible
 
 
 class ProxQPSolver:
@@ -67,7 +69,7 @@ class ProxQPSolver:
         r = self._qp.results
         status = r.info.status
         return QPResult(np.array(r.x), r.info.objValue, status == _SOLVED, status.name,
-                        r.info.iter)
+                        r.info.iter, status == _INFEASIBLE)
 
 
 class DAQPSolver:
@@ -110,8 +112,9 @@ class DAQPSolver:
                                          self._lo, self._sense, primal_tol=self.eps,
                                          dual_tol=self.eps, eps_prox=self.eps_prox)
         x = np.asarray(x, float)
-        return QPResult(x, float(fval), flag == 1, f"DAQP_EXIT_{flag}",
-                        int(info.get("iterations", 0)))
+        # DAQP exit flags: 1 optimal (2 soft-optimal), -1 primal infeasible.
+        return QPResult(x, float(fval), flag in (1, 2), f"DAQP_EXIT_{flag}",
+                        int(info.get("iterations", 0)), flag == -1)
 
 
 def make_solver(backend: str, n: int, n_eq: int, n_in: int, box: bool,

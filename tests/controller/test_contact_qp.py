@@ -17,8 +17,8 @@ from .conftest import box_grasp
 
 GRASP = box_grasp()
 PRM = ContactQPParams()
-PROX = ContactQP(PRM)
-DAQP = ContactQP(ContactQPParams(backend="daqp"))
+PROX = ContactQP(ContactQPParams(backend="proxsuite", fallback="daqp"))
+DAQP = ContactQP(ContactQPParams(backend="daqp", fallback=None))
 C, LO, HI = friction_pyramid(GRASP, PRM.mu_qp, PRM.f_lower, PRM.f_upper)
 G = grasp_matrix(GRASP)
 
