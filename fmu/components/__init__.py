@@ -4,6 +4,7 @@ from .admittance import AdmittanceComponent
 from .constant import ConstantWrenches
 from .contact_qp import ContactQPComponent
 from .empc import EMPCComponent
+from .estimator import EstimatorComponent
 from .mpc import MPCComponent
 from .observer import ObserverComponent
 from .plant import PlantComponent
@@ -18,4 +19,5 @@ BUILTIN = {
     "admittance": AdmittanceComponent,
     "empc": EMPCComponent,
     "constant_wrenches": ConstantWrenches,
+    "estimator": EstimatorComponent,
 }

@@ -78,3 +78,22 @@ def test_admittance_only_with_the_papers_literal_squeeze_drops_the_box(tmp_path)
     cfg = load(EXP_A, mode="ac", overrides=["simulation.stop_time=1.5", "scenario.events=[]"])
     s = run(cfg, tmp_path, progress=False)
     assert not s["held"] and 1.0 < s["dropped_at"] < 1.5
+
+
+def test_estimator_weighs_the_held_box_and_finds_its_centre(tmp_path):
+    from fmu.components import EstimatorComponent
+    from plant_dart.plant import Plant
+
+    pl = Plant({"pad_preload": 12.0, "table": False, "box_position": (0.45, 0.0, 0.30)})
+    hold = {"qd_l": [0.0] * 7, "qd_r": [0.0] * 7}
+    for _ in range(500):
+        out = pl.step(hold)
+    est = EstimatorComponent()
+    est.setup({})
+    est.initialize()
+    est.set_inputs({k: out[k] for k in ("ft_l", "ft_r", "q_l", "q_r")})
+    est.do_step(0.5, 0.001)
+    o = est.get_outputs()
+    assert abs(o["mass"][0] - 0.28) < 0.01 * 0.28
+    np.testing.assert_allclose(o["cog_xy"], out["box_pos"][:2], atol=2e-3)
+    np.testing.assert_allclose(o["contact_l"][1], 0.125, atol=2e-3)  # on the left face
