@@ -130,6 +130,13 @@ def variables_of(comp: dict) -> dict:
     return {v.name: v for v in BUILTIN[comp["kind"]].variables}
 
 
+def _known_keys(where: str, table: dict, allowed: set) -> None:
+    for k in table:
+        if k not in allowed:
+            raise ConfigError(f"{where}: unknown key {k!r}; expected "
+                              f"{', '.join(sorted(allowed))}")
+
+
 def validate(cfg: RunConfig) -> None:
     """All the checks that must pass before anything runs (see the module docstring)."""
     d, src = cfg.data, cfg.source
@@ -140,10 +147,7 @@ def validate(cfg: RunConfig) -> None:
     sim = d.get("simulation")
     if not isinstance(sim, dict):
         raise ConfigError(f"{src}: missing [simulation]")
-    for k in sim:
-        if k not in SIMULATION_KEYS:
-            raise ConfigError(f"{src}: [simulation] unknown key {k!r}; expected "
-                              f"{', '.join(sorted(SIMULATION_KEYS))}")
+    _known_keys(f"{src}: [simulation]", sim, SIMULATION_KEYS)
     for k in ("stop_time", "base_step"):
         if k not in sim:
             raise ConfigError(f"{src}: [simulation] {k} is missing")
@@ -159,10 +163,7 @@ def validate(cfg: RunConfig) -> None:
         where = f"{src}: [components.{name}]"
         if not isinstance(c, dict):
             raise ConfigError(f"{where}: must be a table")
-        for k in c:
-            if k not in COMPONENT_KEYS:
-                raise ConfigError(f"{where}: unknown key {k!r}; expected "
-                                  f"{', '.join(sorted(COMPONENT_KEYS))}")
+        _known_keys(where, c, COMPONENT_KEYS)
         if ("kind" in c) == ("fmu" in c):
             raise ConfigError(f"{where}: give exactly one of kind or fmu")
         if "fmu" in c:

@@ -64,31 +64,27 @@ def plot_run(run_dir: str | Path) -> list[Path]:
         plt.close(fig)
         written.append(path)
 
-    box, ref = _cols(t, "plant.box_pos", 3), _cols(t, "reference.p_ref", 3)
-    if box is not None and ref is not None:
+    def versus(name, title, ref_sig, ref_label, sig, label, ylabel):
+        """Three axes of a signal against its reference (dashed)."""
+        a, b = _cols(t, ref_sig, 3), _cols(t, sig, 3)
+        if a is None or b is None:
+            missing.append(name)
+            return
+
         def axis(k):
             def draw(ax):
-                ax.plot(time, ref[:, k], "k--", lw=1, label="reference")
-                ax.plot(time, box[:, k], lw=1.2, label="box")
-                ax.set_ylabel(f"{'xyz'[k]} [m]")
+                ax.plot(time, a[:, k], "k--", lw=1, label=ref_label)
+                ax.plot(time, b[:, k], lw=1.2, label=label)
+                ax.set_ylabel(ylabel.format("xyz"[k]))
                 ax.legend(loc="best", fontsize=7)
             return draw
-        figure("position", "Box position and reference (world)", [axis(k) for k in range(3)])
-    else:
-        missing.append("position")
-    fe, ext = _cols(t, "observer.f_e_world", 3), _cols(t, "plant.external_force", 3)
-    if fe is not None and ext is not None:
-        def faxis(k):
-            def draw(ax):
-                ax.plot(time, ext[:, k], "k--", lw=1, label="applied push")
-                ax.plot(time, fe[:, k], lw=1.2, label="NESO estimate")
-                ax.set_ylabel(f"f_{'xyz'[k]} [N]")
-                ax.legend(loc="best", fontsize=7)
-            return draw
-        figure("external_force", "External force: estimated vs applied (world)",
-               [faxis(k) for k in range(3)])
-    else:
-        missing.append("external_force")
+        figure(name, title, [axis(k) for k in range(3)])
+
+    versus("position", "Box position and reference (world)", "reference.p_ref", "reference",
+           "plant.box_pos", "box", "{} [m]")
+    versus("external_force", "External force: estimated vs applied (world)",
+           "plant.external_force", "applied push", "observer.f_e_world", "NESO estimate",
+           "f_{} [N]")
     pads = {s: _cols(t, f"plant.pad_force_{s}", 3) for s in ("l", "r")}
     margin = {s: _cols(t, f"plant.cone_margin_{s}", 1) for s in ("l", "r")}
     if all(v is not None for v in pads.values()) and all(v is not None for v in margin.values()):

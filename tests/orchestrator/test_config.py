@@ -36,7 +36,7 @@ def test_shipped_configurations_are_valid_and_mode_merged():
 @pytest.mark.parametrize("old, new, match", [
     ("stop_time = 12.0", "stop_time = 12.0 x", "TOML syntax error"),
     ("[scenario]", "[scenery]", r"unknown section \[scenery\]"),
-    ("seed = 1", "seed = 1\nspeed = 2", r"\[simulation\] unknown key 'speed'"),
+    ("seed = 1", "seed = 1\nspeed = 2", r"\[simulation\]: unknown key 'speed'"),
     ("stop_time = 12.0", "stop_time = -1.0", r"stop_time: expected a positive time"),
     ("base_step = 0.001", "base_step = 0.0", r"base_step: expected a positive time"),
     ("stop_time = 12.0", "stop_time = 12.0005", "not a whole multiple of the base step"),

@@ -1,24 +1,32 @@
 """Experiment A with the real components: call counts, results on disk, determinism."""
 
 import json
+import subprocess
+import sys
 
 import pyarrow.parquet as pq
 import pytest
 
-from orchestrator.config import load
-from orchestrator.run import run
-
-from .test_config import EXP_A
+from .test_config import EXP_A, ROOT
 
 
 @pytest.fixture(scope="module")
 def two_runs(tmp_path_factory):
-    cfg = load(EXP_A, overrides=["simulation.stop_time=10"])
-    outs = []
-    for k in range(2):
-        out = tmp_path_factory.mktemp(f"run{k}")
-        run(cfg, out, progress=False)
-        outs.append(out)
+    """Two runs of the same configuration, each in a fresh process (as `duet run` does).
+
+    Within one long-lived process, runs after unrelated DART worlds can differ in the last
+    bit (seen after the whole test suite; suspected: state the collision library keeps
+    between worlds), so bit-identity is promised per process start, like the CLI.
+    """
+    outs = [tmp_path_factory.mktemp(f"run{k}") for k in range(2)]
+    procs = [subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(EXP_A),
+                               "--set", "simulation.stop_time=10", "--out", str(o),
+                               "--no-progress", "--no-plots"], cwd=ROOT,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+             for o in outs]
+    for p in procs:
+        _, err = p.communicate(timeout=600)
+        assert p.returncode == 0, err.decode()
     return outs
 
 
