@@ -191,11 +191,11 @@ class Plant:
             if v.shape != (size,):
                 raise ValueError(f"plant: input signal {name!r} must have {size} values, "
                                  f"got shape {v.shape}")
-            if not np.all(np.isfinite(v)):
+            if not math.isfinite(v @ v):  # NaN or inf anywhere makes the dot non-finite
                 raise ValueError(f"plant: input signal {name!r} contains NaN or inf")
             out[name] = v
-        extra = sorted(set(commands) - set(INPUTS))
-        if extra:
+        if len(commands) != len(INPUTS):
+            extra = sorted(set(commands) - set(INPUTS))
             raise ValueError(f"plant: unknown input signal(s) {', '.join(extra)}")
         return out
 
@@ -312,8 +312,12 @@ class Plant:
         return np.concatenate([-bf[3:] - fg, -bf[:3] - tg])
 
     def read(self) -> dict:
-        """All outputs at the current time (copies; reading twice gives the same values)."""
-        return {k: v.copy() for k, v in self._out.items()}
+        """All outputs at the current time (reading twice gives the same values).
+
+        The arrays are made anew at every step and not touched afterwards by the plant;
+        callers that modify them should copy them first.
+        """
+        return dict(self._out)
 
     def _due(self, count: int, rate: float) -> bool:
         """Whether sample ``count`` of a sensor at ``rate`` is due at the current step."""
