@@ -66,3 +66,35 @@ class Ramp:
         if R_wb is not None:
             v = v @ np.asarray(R_wb, float)  # rows: R^T v
         return np.hstack([p, v])
+
+
+@dataclass(frozen=True)
+class RampSum:
+    """A path made of clamped ramps added together: p(t) = origin + sum_i (p_i(t) - start_i).
+
+    Each ramp contributes its displacement from its own start, so a lift from t = 0.3 s and a
+    transport from t = 1 s chain into one reference (velocities add likewise).
+    """
+
+    origin: tuple[float, float, float]
+    ramps: tuple[Ramp, ...]
+
+    def sample_many(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        t = np.asarray(t, float)
+        p = np.tile(np.asarray(self.origin, float), (t.size, 1))
+        v = np.zeros((t.size, 3))
+        for r in self.ramps:
+            pr, vr = r.sample_many(t)
+            p += pr - np.asarray(r.start, float)
+            v += vr
+        return p, v
+
+    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        p, v = self.sample_many(np.array([t]))
+        return p[0], v[0]
+
+    def preview(self, t: float, horizon: int, ts: float, R_wb=None) -> np.ndarray:
+        p, v = self.sample_many(t + ts * np.arange(horizon + 1))
+        if R_wb is not None:
+            v = v @ np.asarray(R_wb, float)
+        return np.hstack([p, v])

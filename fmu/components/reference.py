@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controller.reference import Ramp
+from controller.reference import Ramp, RampSum
 
 from ..component import Component, Variable
 
@@ -22,12 +22,24 @@ class ReferenceComponent(Component):
         Variable("start", "parameter", 3, "m"), Variable("end", "parameter", 3, "m"),
         Variable("speed", "parameter", 3, "m/s"), Variable("t0", "parameter", 1, "s"),
         Variable("ts", "parameter", 1, "s"),
+        Variable("lift", "parameter", 1, "m", "rise before the transport (preload phase)"),
+        Variable("lift_start", "parameter", 1, "s", "when the rise starts; it ends at t0"),
     )
 
     def initialize(self) -> None:
         p = self.parameters
-        self.ramp = Ramp(tuple(p["start"]), tuple(p["end"]), tuple(p["speed"]),
-                         float(p.get("t0", 0.0)))
+        t0 = float(p.get("t0", 0.0))
+        transport = Ramp(tuple(p["start"]), tuple(p["end"]), tuple(p["speed"]), t0)
+        lift = float(p.get("lift", 0.0))
+        if lift == 0.0:
+            self.ramp = transport
+        else:
+            t1 = float(p.get("lift_start", 0.0))
+            if not 0.0 <= t1 < t0:
+                raise ValueError(f"reference: lift_start must be in [0, t0), got {t1}")
+            rise = Ramp((0.0, 0.0, 0.0), (0.0, 0.0, lift), (0.0, 0.0, abs(lift) / (t0 - t1)),
+                        t1)
+            self.ramp = RampSum(tuple(p["start"]), (rise, transport))
         self.ts = float(p.get("ts", 0.1))
         self._eval(0.0)
 

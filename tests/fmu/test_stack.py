@@ -77,7 +77,7 @@ def test_admittance_only_with_the_papers_literal_squeeze_drops_the_box(tmp_path)
     # mu m g / 2 = 0.25 N of squeeze carries 2 mu^2 m g / 2 ~ 0.09 N: the box falls at lift.
     cfg = load(EXP_A, mode="ac", overrides=["simulation.stop_time=1.5", "scenario.events=[]"])
     s = run(cfg, tmp_path, progress=False)
-    assert not s["held"] and 1.0 < s["dropped_at"] < 1.5
+    assert not s["held"] and 0.3 < s["dropped_at"] < 1.5  # the lift starts at 0.3 s
 
 
 def test_estimator_weighs_the_held_box_and_finds_its_centre(tmp_path):
