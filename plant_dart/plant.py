@@ -104,8 +104,6 @@ class Plant:
                         for s, n in zip(SIDES, ("left", "right"), strict=True)}
         self._pad = {s: self.arms[n].getBodyNode("pad_link")
                      for s, n in zip(SIDES, ("left", "right"), strict=True)}
-        self._pad_joint = {s: self.arms[n].getJoint("pad_slide")
-                           for s, n in zip(SIDES, ("left", "right"), strict=True)}
         self._vlim = np.array([self.arms["left"].getJoint(j).getVelocityUpperLimit(0)
                                for j in ARM_JOINTS])
         self._qlo = np.array([self.arms["left"].getJoint(j).getPositionLowerLimit(0)

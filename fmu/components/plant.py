@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from plant_dart.plant import INPUTS, OUTPUTS, Plant
 
 from ..component import Component, Variable
@@ -37,5 +35,3 @@ class PlantComponent(Component):
         return {"clipped_commands": self.plant.clipped, "limit_hits": self.plant.limit_hits,
                 "dropped_at": self.plant.dropped_at}
 
-
-__all__ = ["PlantComponent", "np"]

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from controller.reference import Ramp, RampSum
 
 from ..component import Component, Variable
@@ -54,5 +52,3 @@ class ReferenceComponent(Component):
     def get_outputs(self) -> dict:
         return self._out
 
-
-__all__ = ["ReferenceComponent", "np"]
