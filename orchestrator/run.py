@@ -123,7 +123,8 @@ def run(cfg: RunConfig, out_dir: str | Path, progress: bool = True, realtime: bo
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=n_ticks, unit="tick", desc="duet run", leave=False)
+        # disable=None: no bar when the output is not a terminal (CI logs, pipes)
+        bar = tqdm(total=n_ticks, unit="tick", desc="duet run", leave=False, disable=None)
     t_wall = time.perf_counter()
     lateness = []
     try:
