@@ -150,7 +150,11 @@ def build_condensed_qp(p: MPCParams) -> ca.Function:
 
 @dataclass
 class MPCResult:
-    """First input (the body force to apply), the whole plan and the solver's status."""
+    """First input (the body force to apply), the whole plan and the solver's status.
+
+    ``qp`` holds views of the solver's buffers: valid until the next ``solve`` (copy them
+    to keep them); ``active_constraints`` reads them.
+    """
 
     u: np.ndarray
     plan: np.ndarray  # (N, 3): u_0 .. u_{N-1}

@@ -24,6 +24,14 @@ def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     return rot_axis((0, 0, 1), yaw) @ rot_axis((0, 1, 0), pitch) @ rot_axis((1, 0, 0), roll)
 
 
+def quat_to_matrix(q) -> np.ndarray:
+    """Rotation matrix of a (w, x, y, z) quaternion (normalised first)."""
+    w, x, y, z = np.asarray(q, float) / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
 def homogeneous(R, p) -> np.ndarray:
     """4x4 homogeneous transform from a rotation and a translation."""
     T = np.eye(4)

@@ -17,7 +17,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import tomli_w
 
-from fmu.component import scalar_names
+from fmu.component import Variable, scalar_names
 from fmu.components import BUILTIN
 
 from .config import RunConfig
@@ -55,7 +55,7 @@ class Recorder:
         self.signals = signals
         names = ["time"]
         for comp, sig, size in signals:
-            names += [f"{comp}.{n}" for n in scalar_names(_Var(sig, size))]
+            names += [f"{comp}.{n}" for n in scalar_names(Variable(sig, "output", size))]
         self.schema = pa.schema([(n, pa.float64()) for n in names])
         self.rows: list[np.ndarray] = []
         self.writer = pq.ParquetWriter(path, self.schema)
@@ -77,11 +77,6 @@ class Recorder:
     def close(self) -> None:
         self.flush()
         self.writer.close()
-
-
-class _Var:
-    def __init__(self, name, size):
-        self.name, self.size = name, size
 
 
 def _stats(samples) -> dict:

@@ -7,10 +7,10 @@ import numpy as np
 from controller.contact_qp import ContactQPParams
 from controller.empc import EMPC
 from controller.mpc import MPCParams
+from controller.spatial import quat_to_matrix
 
 from ..component import Component, Variable
 from .geometry import ArmModels, desired_readings, grasp_in_box
-from .observer import _quat_to_R
 from .reference import HORIZON
 
 
@@ -50,7 +50,7 @@ class EMPCComponent(Component):
                                       self.pad_size)
         xref = inp["preview"].reshape(HORIZON + 1, 6)
         res = self.empc.solve(inp["x_est"], xref, grasp, inp["f_e"],
-                              _quat_to_R(inp["box_pose"][3:]))
+                              quat_to_matrix(inp["box_pose"][3:]))
         self._out = {"f_body": res.u, "solved": np.array([float(res.solved)]),
                      **desired_readings(grasp, res.forces, sensors)}
 

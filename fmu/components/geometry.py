@@ -6,8 +6,7 @@ import numpy as np
 
 from controller.contact_qp import Grasp, grasp_from_pads, sensor_wrench
 from controller.kinematics import gen3_urdf_path, load_chain
-
-from .observer import _quat_to_R
+from controller.spatial import quat_to_matrix
 
 DEFAULT_BASES = {"l": (0.0, 0.40, 0.10), "r": (0.0, -0.40, 0.10)}
 PAD_OFFSET = 0.0775  # m, flange face to the pad's contact face along the flange z axis
@@ -16,7 +15,7 @@ PAD_OFFSET = 0.0775  # m, flange face to the pad's contact face along the flange
 def pose(box_pose) -> np.ndarray:
     """4x4 pose from a (position, quaternion w-x-y-z) 7-vector."""
     T = np.eye(4)
-    T[:3, :3] = _quat_to_R(box_pose[3:])
+    T[:3, :3] = quat_to_matrix(box_pose[3:])
     T[:3, 3] = box_pose[:3]
     return T
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from controller.mpc import MPC, MPCParams
+from controller.spatial import quat_to_matrix
 
 from ..component import Component, Variable
-from .observer import _quat_to_R
 from .reference import HORIZON
 
 
@@ -35,7 +35,7 @@ class MPCComponent(Component):
 
     def do_step(self, t: float, h: float) -> None:
         fe = self.inputs["f_e"] if self.use_estimate else np.zeros(3)
-        R = _quat_to_R(self.inputs["box_pose"][3:])
+        R = quat_to_matrix(self.inputs["box_pose"][3:])
         xref = self.inputs["preview"].reshape(self.mpc.p.horizon + 1, 6)
         res = self.mpc.solve(self.inputs["x_est"], xref, fe, R)
         self._out = {"f_body": res.u, "solved": np.array([float(res.solved)])}

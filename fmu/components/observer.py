@@ -6,6 +6,7 @@ import numpy as np
 
 from controller.box_model import GRAVITY
 from controller.observer import NESO, ESOParams
+from controller.spatial import quat_to_matrix
 
 from ..component import Component, Variable
 
@@ -37,7 +38,7 @@ class ObserverComponent(Component):
     def do_step(self, t: float, h: float) -> None:
         pose = self.inputs["box_pose"]
         y = pose[:3]
-        R = _quat_to_R(pose[3:])
+        R = quat_to_matrix(pose[3:])
         if not self._started:
             self.neso.reset(y0=y)
             self._started = True
@@ -49,10 +50,3 @@ class ObserverComponent(Component):
     def get_outputs(self) -> dict:
         return self._out
 
-
-def _quat_to_R(q) -> np.ndarray:
-    """Rotation matrix of a (w, x, y, z) quaternion."""
-    w, x, y, z = np.asarray(q, float) / np.linalg.norm(q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
