@@ -16,12 +16,14 @@ structured names (``ft_l[1]`` ... ``ft_l[6]``, see :func:`scalar_names`).
 
 from __future__ import annotations
 
+import dataclasses
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
 
 CAUSALITIES = ("input", "output", "parameter")
+TYPES = ("real", "integer", "boolean", "string")
 
 
 @dataclass(frozen=True)
@@ -33,21 +35,82 @@ class Variable:
     size: int = 1
     unit: str = "1"
     description: str = ""
-    start: tuple = ()
+    start: tuple | float | int | bool | str = ()
+    type: str = "real"
+    #: per-scalar units when they do not follow the ``unit`` pattern (FMUs read from XML)
+    units: tuple = ()
 
     def __post_init__(self):
         if self.causality not in CAUSALITIES:
             raise ValueError(f"variable {self.name!r}: causality must be one of {CAUSALITIES}")
+        if self.type not in TYPES:
+            raise ValueError(f"variable {self.name!r}: type must be one of {TYPES}")
         if int(self.size) != self.size or self.size < 1:
             raise ValueError(f"variable {self.name!r}: size must be a positive integer")
+        if self.type != "real" and self.size != 1:
+            raise ValueError(f"variable {self.name!r}: only real variables can be vectors")
+        if self.units and len(self.units) != self.size:
+            raise ValueError(f"variable {self.name!r}: units must give {self.size} entries")
 
     def start_value(self) -> np.ndarray:
-        if not self.start:
+        """Start of a real variable as a 1-D array (zeros when none is declared)."""
+        if self.type != "real":
+            raise ValueError(f"variable {self.name!r} is a {self.type}, not a real vector")
+        if isinstance(self.start, tuple) and not self.start:
             return np.zeros(self.size)
         v = np.asarray(self.start, dtype=float).reshape(-1)
         if v.shape != (self.size,):
             raise ValueError(f"variable {self.name!r}: start must have {self.size} values")
         return v
+
+    def default(self):
+        """The value a component uses when a parameter is not given: its declared start."""
+        if self.type == "real":
+            v = self.start_value()
+            return float(v[0]) if self.size == 1 else tuple(float(x) for x in v)
+        return {"integer": int, "boolean": bool, "string": str}[self.type](self.start)
+
+
+def law_parameters(cls, doc: dict, skip: tuple = ()) -> tuple[Variable, ...]:
+    """Parameter variables for the fields of a law's parameter dataclass ``cls``.
+
+    ``doc`` maps each field to ``(unit, description)``; the start is the field's default,
+    so a component and its FMU fall back to the same value. Fields in ``skip`` and fields
+    whose default is not a number, flag, text or tuple of numbers are left out (an FMU
+    takes those in its ``parameters`` JSON text).
+    """
+    out = []
+    for f in dataclasses.fields(cls):
+        if f.name in skip:
+            continue
+        d = f.default if f.default is not dataclasses.MISSING else None
+        if isinstance(d, bool):
+            typ, size = "boolean", 1
+        elif isinstance(d, int):
+            typ, size = "integer", 1
+        elif isinstance(d, float):
+            typ, size = "real", 1
+        elif isinstance(d, str):
+            typ, size = "string", 1
+        elif isinstance(d, tuple) and d and all(isinstance(x, int | float) for x in d):
+            typ, size = "real", len(d)
+        else:
+            continue
+        if f.name not in doc:
+            raise ValueError(f"{cls.__name__}.{f.name}: no (unit, description) given")
+        unit, desc = doc[f.name]
+        out.append(Variable(f.name, "parameter", size, unit, desc, start=d, type=typ))
+    return tuple(out)
+
+
+def as_law_kwargs(params: dict) -> dict:
+    """Parameters as a dataclass takes them: lists of numbers (TOML, FMI vectors) become
+    tuples; other values (e.g. the plant's list of event tables) pass unchanged."""
+    def conv(v):
+        if isinstance(v, list) and all(isinstance(x, int | float) for x in v):
+            return tuple(v)
+        return v
+    return {k: conv(v) for k, v in params.items()}
 
 
 def scalar_names(var: Variable) -> list[str]:
@@ -55,6 +118,25 @@ def scalar_names(var: Variable) -> list[str]:
     if var.size == 1:
         return [var.name]
     return [f"{var.name}[{i}]" for i in range(1, var.size + 1)]
+
+
+def scalar_units(var: Variable) -> list[str]:
+    """Unit of each scalar of a variable.
+
+    ``unit`` is one unit, or several joined by ``|`` for vectors of 3-blocks: ``"N|N.m"``
+    for a wrench (3 N, 3 N.m), ``"m|1"`` for a pose (3 m, then the quaternion's 4 in 1: the
+    last unit takes the rest), ``"m|m/s"`` for a preview of [p, v] stacks (the pattern
+    repeats when the size is a multiple of its length).
+    """
+    if var.units:
+        return list(var.units)
+    parts = var.unit.split("|")
+    if len(parts) == 1:
+        return parts * var.size
+    block = 3 * len(parts)
+    if var.size % block == 0:
+        return [parts[(i // 3) % len(parts)] for i in range(var.size)]
+    return [parts[min(i // 3, len(parts) - 1)] for i in range(var.size)]
 
 
 class Component(ABC):
@@ -91,6 +173,12 @@ class Component(ABC):
                 raise ValueError(f"{type(self).__name__}: unknown parameter(s) "
                                  f"{', '.join(unknown)}")
         self.parameters = params
+
+    def param(self, name: str):
+        """A declared parameter's value: as given to :meth:`setup`, else its declared start."""
+        if name in self.parameters:
+            return self.parameters[name]
+        return self.variable(name).default()
 
     def accepts_any_parameter(self) -> bool:
         """Components whose parameters are a free-form mapping (e.g. the plant) say True."""

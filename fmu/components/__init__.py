@@ -1,23 +1,45 @@
-"""One thin component per law and for the plant (DESIGN.md's table); no law lives here."""
+"""One thin component per law and for the plant (DESIGN.md's table); no law lives here.
 
-from .admittance import AdmittanceComponent
-from .constant import ConstantWrenches
-from .contact_qp import ContactQPComponent
-from .empc import EMPCComponent
-from .estimator import EstimatorComponent
-from .mpc import MPCComponent
-from .observer import ObserverComponent
-from .plant import PlantComponent
-from .reference import ReferenceComponent
+:data:`BUILTIN` maps a kind to its class and imports the module only when the kind is used,
+so an FMU of a controller component does not import DART.
+"""
 
-BUILTIN = {
-    "plant": PlantComponent,
-    "reference": ReferenceComponent,
-    "observer": ObserverComponent,
-    "mpc": MPCComponent,
-    "contact_qp": ContactQPComponent,
-    "admittance": AdmittanceComponent,
-    "empc": EMPCComponent,
-    "constant_wrenches": ConstantWrenches,
-    "estimator": EstimatorComponent,
+from __future__ import annotations
+
+import importlib
+from collections.abc import Mapping
+
+_WHERE = {
+    "plant": ("plant", "PlantComponent"),
+    "reference": ("reference", "ReferenceComponent"),
+    "observer": ("observer", "ObserverComponent"),
+    "mpc": ("mpc", "MPCComponent"),
+    "contact_qp": ("contact_qp", "ContactQPComponent"),
+    "admittance": ("admittance", "AdmittanceComponent"),
+    "empc": ("empc", "EMPCComponent"),
+    "constant_wrenches": ("constant", "ConstantWrenches"),
+    "estimator": ("estimator", "EstimatorComponent"),
 }
+
+
+class _Registry(Mapping):
+    def __getitem__(self, kind: str):
+        module, cls = _WHERE[kind]
+        return getattr(importlib.import_module(f"{__name__}.{module}"), cls)
+
+    def __iter__(self):
+        return iter(_WHERE)
+
+    def __len__(self):
+        return len(_WHERE)
+
+
+BUILTIN = _Registry()
+
+
+def __getattr__(name: str):
+    # ``from fmu.components import EstimatorComponent`` keeps working, lazily.
+    for kind, (_module, cls) in _WHERE.items():
+        if cls == name:
+            return BUILTIN[kind]
+    raise AttributeError(name)

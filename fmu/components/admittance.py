@@ -6,7 +6,7 @@ import numpy as np
 
 from controller.admittance import AdmittanceParams, ArmAdmittance, sensor_reference_twist
 
-from ..component import Component, Variable
+from ..component import Component, Variable, as_law_kwargs, law_parameters
 from .geometry import ArmModels, pose
 
 
@@ -19,19 +19,25 @@ class AdmittanceComponent(Component):
         Variable("ft_r", "input", 6, "N|N.m", "measured right wrench, sensor frame"),
         Variable("wrench_des_l", "input", 6, "N|N.m", "desired left reading"),
         Variable("wrench_des_r", "input", 6, "N|N.m", "desired right reading"),
-        Variable("q_l", "input", 7, "rad"), Variable("q_r", "input", 7, "rad"),
+        Variable("q_l", "input", 7, "rad", "left arm joint positions"),
+        Variable("q_r", "input", 7, "rad", "right arm joint positions"),
         Variable("v_ref", "input", 3, "m/s", "reference box velocity, world"),
         Variable("box_pose", "input", 7, "m|1", "measured box pose", start=(0, 0, 0, 1, 0, 0, 0)),
         Variable("qd_l", "output", 7, "rad/s", "left joint velocity command"),
         Variable("qd_r", "output", 7, "rad/s", "right joint velocity command"),
         Variable("f_measured", "output", 3, "N",
                  "force both pads apply to the box, from the F/T sensors, {b}"),
-        Variable("M", "parameter", 6, "kg"), Variable("B", "parameter", 6, "N.s/m"),
-        Variable("K", "parameter", 6, "N/m"), Variable("period", "parameter", 1, "s"),
-    )
+    ) + law_parameters(AdmittanceParams, {
+        "M": ("kg|kg.m2", "admittance inertia M (eq. 23), translation then rotation"),
+        "B": ("N.s/m|N.m.s/rad", "admittance damping B (eq. 23)"),
+        "K": ("N/m|N.m/rad", "admittance stiffness K (eq. 23)"),
+        "period": ("s", "loop period of the discrete admittance"),
+        "damping_max": ("m", "largest damping of the pseudo-inverse, lambda_max (eq. 25)"),
+        "manipulability_threshold": ("1", "manipulability w0 below which damping starts"),
+    })
 
     def initialize(self) -> None:
-        p = {k: (tuple(v) if isinstance(v, list) else v) for k, v in self.parameters.items()}
+        p = as_law_kwargs(self.parameters)
         self.arms = ArmModels()
         lim = tuple(self.arms.chain.velocity_limits)
         prm = AdmittanceParams(**{"joint_velocity_limits": lim, **p})

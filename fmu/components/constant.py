@@ -21,15 +21,18 @@ class ConstantWrenches(Component):
     variables = (
         Variable("wrench_des_l", "output", 6, "N|N.m", "desired left F/T reading"),
         Variable("wrench_des_r", "output", 6, "N|N.m", "desired right F/T reading"),
-        Variable("mass", "parameter", 1, "kg"), Variable("mu", "parameter", 1, "1"),
-        Variable("normal", "parameter", 1, "N"), Variable("gravity", "parameter", 1, "m/s2"),
+        Variable("mass", "parameter", 1, "kg", "box mass", start=0.28),
+        Variable("mu", "parameter", 1, "1", "pad-box friction coefficient", start=0.18),
+        Variable("normal", "parameter", 1, "N",
+                 "squeeze of each pad; <= 0 takes the paper's literal mu m g / 2", start=0.0),
+        Variable("gravity", "parameter", 1, "m/s2", "gravitational acceleration", start=9.81),
     )
 
     def initialize(self) -> None:
-        p = self.parameters
-        m, mu, g = float(p.get("mass", 0.28)), float(p.get("mu", 0.18)), float(
-            p.get("gravity", 9.81))
-        normal = float(p.get("normal", mu * m * g / 2))
+        m, mu, g = (float(self.param(n)) for n in ("mass", "mu", "gravity"))
+        normal = float(self.param("normal"))
+        if normal <= 0:
+            normal = mu * m * g / 2
         w = np.array([0.0, -m * g / 2, -normal, 0.0, 0.0, 0.0])
         self._out = {"wrench_des_l": w.copy(), "wrench_des_r": w.copy()}
 

@@ -6,7 +6,7 @@ import numpy as np
 
 from controller.contact_qp import ContactQP, ContactQPParams
 
-from ..component import Component, Variable
+from ..component import Component, Variable, as_law_kwargs, law_parameters
 from .geometry import ArmModels, desired_readings, grasp_in_box
 
 
@@ -26,14 +26,23 @@ class ContactQPComponent(Component):
         Variable("wrench_des_l", "output", 6, "N|N.m", "desired left F/T reading"),
         Variable("wrench_des_r", "output", 6, "N|N.m", "desired right F/T reading"),
         Variable("saturated", "output", 1, "1", "1 when the demand was out of reach"),
-        Variable("mu", "parameter", 1, "1"), Variable("margin", "parameter", 1, "1"),
-        Variable("f_lower", "parameter", 1, "N"), Variable("f_upper", "parameter", 1, "N"),
-        Variable("pad_size", "parameter", 2, "m"), Variable("backend", "parameter", 1, "1"),
-    )
+        Variable("pad_size", "parameter", 2, "m", "pad contact rectangle (along box x, z)",
+                 start=(0.08, 0.05)),
+    ) + law_parameters(ContactQPParams, {
+        "mu": ("1", "pad-box friction coefficient"),
+        "margin": ("1", "mu_qp = margin * mu (eq. 19)"),
+        "f_lower": ("N", "lower bound of each contact point's normal force (eq. 20)"),
+        "f_upper": ("N", "upper bound of each contact point's normal force (eq. 20)"),
+        "moment_rows": ("1", "also match the demand's moments"),
+        "ls_regularization": ("1", "regularization of the least-squares phase"),
+        "backend": ("1", "QP solver: 'daqp' or 'proxsuite'"),
+        "tolerance": ("N", "demand residual below which phase 1 counts as exact"),
+    }, skip=("fallback",))  # None is allowed there: given in the JSON parameters
 
     def initialize(self) -> None:
-        p = dict(self.parameters)
-        self.pad_size = tuple(p.pop("pad_size", (0.08, 0.05)))
+        p = as_law_kwargs(self.parameters)
+        self.pad_size = tuple(self.param("pad_size"))
+        p.pop("pad_size", None)
         self.qp = ContactQP(ContactQPParams(**p))
         self.arms = ArmModels()
         self._out = {"wrench_des_l": np.zeros(6), "wrench_des_r": np.zeros(6),

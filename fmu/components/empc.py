@@ -9,7 +9,7 @@ from controller.empc import EMPC
 from controller.mpc import MPCParams
 from controller.spatial import quat_to_matrix
 
-from ..component import Component, Variable
+from ..component import Component, Variable, as_law_kwargs
 from .geometry import ArmModels, desired_readings, grasp_in_box
 from .reference import HORIZON
 
@@ -23,7 +23,8 @@ class EMPCComponent(Component):
         Variable("f_e", "input", 3, "N", "estimated external force, {b}"),
         Variable("box_pose", "input", 7, "m|1", "measured box pose", start=(0, 0, 0, 1, 0, 0, 0)),
         Variable("preview", "input", 6 * (HORIZON + 1), "m|m/s", "reference preview"),
-        Variable("q_l", "input", 7, "rad"), Variable("q_r", "input", 7, "rad"),
+        Variable("q_l", "input", 7, "rad", "left arm joint positions"),
+        Variable("q_r", "input", 7, "rad", "right arm joint positions"),
         Variable("f_body", "output", 3, "N", "first-stage contact force on the box, {b}",
                  start=(0.0, 0.0, 0.28 * 9.81)),
         Variable("wrench_des_l", "output", 6, "N|N.m", "desired left F/T reading"),
@@ -36,7 +37,7 @@ class EMPCComponent(Component):
 
     def initialize(self) -> None:
         p = self.parameters
-        mp = {k: (tuple(v) if isinstance(v, list) else v) for k, v in p.get("mpc", {}).items()}
+        mp = as_law_kwargs(p.get("mpc", {}))
         cp = dict(p.get("contact", {}))
         self.pad_size = tuple(cp.pop("pad_size", (0.08, 0.05)))
         self.empc = EMPC(MPCParams(**mp), ContactQPParams(**cp))

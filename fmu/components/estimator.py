@@ -23,17 +23,19 @@ class EstimatorComponent(Component):
     variables = (
         Variable("ft_l", "input", 6, "N|N.m", "left wrench, sensor frame"),
         Variable("ft_r", "input", 6, "N|N.m", "right wrench, sensor frame"),
-        Variable("q_l", "input", 7, "rad"), Variable("q_r", "input", 7, "rad"),
+        Variable("q_l", "input", 7, "rad", "left arm joint positions"),
+        Variable("q_r", "input", 7, "rad", "right arm joint positions"),
         Variable("contact_l", "output", 3, "m", "left centre of pressure, world"),
         Variable("contact_r", "output", 3, "m", "right centre of pressure, world"),
         Variable("mass", "output", 1, "kg", "estimated object mass"),
         Variable("cog_xy", "output", 2, "m", "estimated CoG, horizontal position (world)"),
-        Variable("min_normal", "parameter", 1, "N", "below this squeeze nothing is estimated"),
+        Variable("min_normal", "parameter", 1, "N", "below this squeeze nothing is estimated",
+                 start=0.5),
     )
 
     def initialize(self) -> None:
         self.arms = ArmModels()
-        self.min_normal = float(self.parameters.get("min_normal", 0.5))
+        self.min_normal = float(self.param("min_normal"))
         self._out = {"contact_l": np.zeros(3), "contact_r": np.zeros(3),
                      "mass": np.zeros(1), "cog_xy": np.zeros(2)}
 

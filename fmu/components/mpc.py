@@ -7,7 +7,7 @@ import numpy as np
 from controller.mpc import MPC, MPCParams
 from controller.spatial import quat_to_matrix
 
-from ..component import Component, Variable
+from ..component import Component, Variable, as_law_kwargs, law_parameters
 from .reference import HORIZON
 
 
@@ -23,14 +23,26 @@ class MPCComponent(Component):
         Variable("f_body", "output", 3, "N", "desired contact force on the box, {b}",
                  start=(0.0, 0.0, 0.28 * 9.81)),
         Variable("solved", "output", 1, "1", "1 when the QP reported an optimum"),
-        Variable("use_estimate", "parameter", 1, "1", "feed f_e into the prediction"),
-    )
+        Variable("use_estimate", "parameter", 1, "1", "feed f_e into the prediction",
+                 start=True, type="boolean"),
+    ) + law_parameters(MPCParams, {
+        "ts": ("s", "MPC sampling time Ts (eq. 11)"),
+        "mass": ("kg", "model mass of the box"),
+        "q": ("1", "state weights Q (position x, y, z, velocity x, y, z)"),
+        "r": ("1", "input weights R"),
+        "p": ("1", "input-rate weights P"),
+        "v_max": ("m/s", "velocity bound of each axis"),
+        "a_max": ("m/s2", "acceleration bound of each axis"),
+        "gravity": ("m/s2", "gravity vector, world"),
+        "input_weight_about": ("1", "R penalizes u about: 'reference' (hold force) or 'zero'"),
+        "backend": ("1", "QP solver: 'proxsuite' or 'daqp'"),
+    }, skip=("horizon",))  # the preview's size fixes the horizon
 
     def initialize(self) -> None:
-        p = dict(self.parameters)
-        self.use_estimate = bool(p.pop("use_estimate", True))
-        kw = {k: (tuple(v) if isinstance(v, list) else v) for k, v in p.items()}
-        self.mpc = MPC(MPCParams(**kw))
+        p = as_law_kwargs(self.parameters)
+        self.use_estimate = bool(self.param("use_estimate"))
+        p.pop("use_estimate", None)
+        self.mpc = MPC(MPCParams(**p))
         self._out = {"f_body": self.mpc.u_prev.copy(), "solved": np.array([1.0])}
 
     def do_step(self, t: float, h: float) -> None:

@@ -8,7 +8,7 @@ from controller.box_model import GRAVITY
 from controller.observer import NESO, ESOParams
 from controller.spatial import quat_to_matrix
 
-from ..component import Component, Variable
+from ..component import Component, Variable, as_law_kwargs, law_parameters
 
 
 class ObserverComponent(Component):
@@ -21,16 +21,16 @@ class ObserverComponent(Component):
         Variable("f_e", "output", 3, "N", "estimated external force, {b}"),
         Variable("f_e_world", "output", 3, "N", "estimated external force, world"),
         Variable("x_est", "output", 6, "m|m/s", "position (world) and velocity estimate"),
-        Variable("mass", "parameter", 1, "kg"), Variable("beta", "parameter", 3, "1"),
-        Variable("alpha", "parameter", 2, "1"), Variable("delta", "parameter", 1, "m"),
-    )
+    ) + law_parameters(ESOParams, {
+        "beta": ("1", "observer gains beta_1..3 of eq. 7 (Table I)"),
+        "alpha": ("1", "exponents alpha_1, alpha_2 of the fal functions (eq. 7)"),
+        "delta": ("m", "linear zone width delta of the fal functions (eq. 7)"),
+        "mass": ("kg", "model mass m of the box"),
+        "period": ("s", "update period h"),
+    })
 
     def initialize(self) -> None:
-        p = self.parameters
-        self.p = ESOParams(beta=tuple(p.get("beta", (10.0, 50.0, 100.0))),
-                           alpha=tuple(p.get("alpha", (0.5, 0.25))),
-                           delta=float(p.get("delta", 0.1)), mass=float(p.get("mass", 0.28)),
-                           period=float(p.get("period", 1e-3)))
+        self.p = ESOParams(**as_law_kwargs(self.parameters))
         self.neso = NESO(self.p)
         self._started = False
         self._out = {"f_e": np.zeros(3), "f_e_world": np.zeros(3), "x_est": np.zeros(6)}

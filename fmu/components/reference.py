@@ -17,28 +17,35 @@ class ReferenceComponent(Component):
         Variable("v_ref", "output", 3, "m/s", "reference box velocity, world"),
         Variable("preview", "output", 6 * (HORIZON + 1), "m|m/s",
                  "x_ref = [p, v] at t, t + Ts, .., t + N Ts"),
-        Variable("start", "parameter", 3, "m"), Variable("end", "parameter", 3, "m"),
-        Variable("speed", "parameter", 3, "m/s"), Variable("t0", "parameter", 1, "s"),
-        Variable("ts", "parameter", 1, "s"),
-        Variable("lift", "parameter", 1, "m", "rise before the transport (preload phase)"),
-        Variable("lift_start", "parameter", 1, "s", "when the rise starts; it ends at t0"),
+        Variable("start", "parameter", 3, "m", "box position where the transport starts",
+                 start=(0.30, 0.0, 0.30)),
+        Variable("end", "parameter", 3, "m", "box position where it ends",
+                 start=(0.72, 0.0, 0.33)),
+        Variable("speed", "parameter", 3, "m/s", "speed of each axis along the way",
+                 start=(0.4, 0.0, 0.1)),
+        Variable("t0", "parameter", 1, "s", "when the transport starts", start=0.0),
+        Variable("ts", "parameter", 1, "s", "spacing of the preview (the MPC's Ts)", start=0.1),
+        Variable("lift", "parameter", 1, "m", "rise before the transport (preload phase)",
+                 start=0.0),
+        Variable("lift_start", "parameter", 1, "s", "when the rise starts; it ends at t0",
+                 start=0.0),
     )
 
     def initialize(self) -> None:
-        p = self.parameters
-        t0 = float(p.get("t0", 0.0))
-        transport = Ramp(tuple(p["start"]), tuple(p["end"]), tuple(p["speed"]), t0)
-        lift = float(p.get("lift", 0.0))
+        t0 = float(self.param("t0"))
+        start = tuple(self.param("start"))
+        transport = Ramp(start, tuple(self.param("end")), tuple(self.param("speed")), t0)
+        lift = float(self.param("lift"))
         if lift == 0.0:
             self.ramp = transport
         else:
-            t1 = float(p.get("lift_start", 0.0))
+            t1 = float(self.param("lift_start"))
             if not 0.0 <= t1 < t0:
                 raise ValueError(f"reference: lift_start must be in [0, t0), got {t1}")
             rise = Ramp((0.0, 0.0, 0.0), (0.0, 0.0, lift), (0.0, 0.0, abs(lift) / (t0 - t1)),
                         t1)
-            self.ramp = RampSum(tuple(p["start"]), (rise, transport))
-        self.ts = float(p.get("ts", 0.1))
+            self.ramp = RampSum(start, (rise, transport))
+        self.ts = float(self.param("ts"))
         self._eval(0.0)
 
     def _eval(self, t: float) -> None:
