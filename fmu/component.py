@@ -144,6 +144,8 @@ class Component(ABC):
 
     #: declared variables; subclasses set this (a class attribute or in __init__)
     variables: tuple[Variable, ...] = ()
+    #: the period it runs at in the papers (an FMU's default experiment step), s
+    default_period: float = 1e-3
 
     def __init__(self):
         self._by_name = {v.name: v for v in self.variables}

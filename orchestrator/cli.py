@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from .config import ConfigError, load
+from .fmu_adapter import FMUError
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -18,6 +19,8 @@ def _parser() -> argparse.ArgumentParser:
         q.add_argument("--mode", help="control mode (a file of configs/modes/)")
         q.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                        help="override a field, the value parsed as TOML")
+        q.add_argument("--fmus", metavar="DIR",
+                       help="run each component that has DIR/KIND.fmu as that FMU")
         if name == "run":
             q.add_argument("--out", help="output folder (default: [simulation] output)")
             q.add_argument("--no-progress", action="store_true")
@@ -27,7 +30,37 @@ def _parser() -> argparse.ArgumentParser:
             q.add_argument("--csv", action="store_true", help="also write signals.csv")
     q = sub.add_parser("plot", help="PNG plots and index.html of a run folder")
     q.add_argument("run_dir")
+    q = sub.add_parser("build-fmus", help="build one FMI co-simulation FMU per component")
+    q.add_argument("--fmi", type=int, choices=(2, 3), action="append",
+                   help="FMI version (default: both)")
+    q.add_argument("--out", help="folder for NAME.fmu (default build/fmus/fmi2 or fmi3; "
+                   "with one --fmi only)")
+    q.add_argument("--force", action="store_true", help="rebuild FMUs that are up to date")
+    q.add_argument("--kind", action="append", help="only this component kind")
+    q = sub.add_parser("export", help="write the system for another co-simulation tool")
+    q.add_argument("config")
+    q.add_argument("--format", choices=("osp", "ssp"), required=True)
+    q.add_argument("--out", required=True, help="folder for the system and its FMUs")
+    q.add_argument("--mode", help="control mode (a file of configs/modes/)")
+    q.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     return p
+
+
+def _build_fmus(args) -> int:
+    from fmu.export.build import KINDS, build_fmus
+
+    versions = args.fmi or [2, 3]
+    if args.out and len(versions) > 1:
+        print("duet: build-fmus --out needs exactly one --fmi", file=sys.stderr)
+        return 2
+    try:
+        for v in versions:
+            paths = build_fmus(v, args.out, kinds=tuple(args.kind or KINDS), force=args.force)
+            print(f"FMI {v}.0: {len(paths)} FMUs up to date in {paths[0].parent}/")
+    except ValueError as exc:
+        print(f"duet: build-fmus: {exc}", file=sys.stderr)
+        return 2
+    return 0
 
 
 def main(argv=None) -> int:
@@ -42,11 +75,23 @@ def main(argv=None) -> int:
             return 2
         print(f"wrote {len(files)} files into {args.run_dir}/ (open index.html)")
         return 0
+    if args.command == "build-fmus":
+        return _build_fmus(args)
     try:
-        cfg = load(args.config, args.mode, args.set)
+        cfg = load(args.config, args.mode, args.set, getattr(args, "fmus", None))
     except ConfigError as exc:
         print(f"duet: configuration error: {exc}", file=sys.stderr)
         return 2
+    if args.command == "export":
+        from .export import export
+
+        try:
+            written = export(cfg, args.format, args.out)
+        except (ConfigError, FMUError) as exc:
+            print(f"duet: export: {exc}", file=sys.stderr)
+            return 2
+        print(f"wrote {written} (with the FMUs next to it)")
+        return 0
     if args.command == "validate":
         print(f"{args.config}: valid ({len(cfg.data['components'])} components, "
               f"{len(cfg.data.get('connections', []))} connections, mode "
@@ -55,7 +100,11 @@ def main(argv=None) -> int:
     from .run import run
 
     out = args.out or cfg.sim.get("output") or "runs/latest"
-    s = run(cfg, out, progress=not args.no_progress, realtime=args.realtime, csv=args.csv)
+    try:
+        s = run(cfg, out, progress=not args.no_progress, realtime=args.realtime, csv=args.csv)
+    except FMUError as exc:
+        print(f"duet: {exc}\n(results so far are in {out}/)", file=sys.stderr)
+        return 2
     verdict = "held" if s["held"] else f"DROPPED at {s['dropped_at']:.3f} s"
     print(f"\n{args.config} [{cfg.sim.get('mode')}]: box {verdict}; max slip "
           f"{s['max_slip_mm']:.1f} mm, rms tracking error {s['rms_tracking_error_mm']:.1f} mm, "

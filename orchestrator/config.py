@@ -3,7 +3,8 @@ overrides, and validation before anything runs.
 
 An experiment file has ``[simulation]`` (stop_time, base_step, seed, output, mode, and
 optionally order), ``[components.NAME]`` (kind or fmu, period, visible, latency, and a
-``parameters`` table), ``[[connections]]`` (from, to, delay), ``[scenario]`` (events for the
+``parameters`` table; ``fmu`` is a path relative to the working directory, as ``output``),
+``[[connections]]`` (from, to, delay), ``[scenario]`` (events for the
 plant) and ``[record]`` (signals, period). ``[simulation] mode`` names a file of
 ``configs/modes/`` whose components and connections are merged in (the experiment's own
 tables win for parameters; connections are joined). Every failure is a :class:`ConfigError`
@@ -18,7 +19,10 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from fmu.component import scalar_units
 from fmu.components import BUILTIN
+
+from .fmu_adapter import FMUError, group_variables, model_description
 
 SECTIONS = {"simulation", "components", "connections", "scenario", "record"}
 SIMULATION_KEYS = {"stop_time", "base_step", "seed", "output", "mode", "order"}
@@ -84,8 +88,13 @@ def parse_override(item: str) -> tuple[list[str], object]:
     return key.strip().split("."), parsed
 
 
-def load(path: str | Path, mode: str | None = None, overrides: list[str] = ()) -> RunConfig:
-    """Read, merge the mode, apply overrides and validate; raises ConfigError."""
+def load(path: str | Path, mode: str | None = None, overrides: list[str] = (),
+         fmu_dir: str | Path | None = None) -> RunConfig:
+    """Read, merge the mode, apply overrides and validate; raises ConfigError.
+
+    ``fmu_dir``: run every component whose kind has ``fmu_dir/KIND.fmu`` as that FMU
+    (``duet run --fmus build/fmus/fmi2``).
+    """
     path = Path(path)
     data = _read(path)
     for item in overrides:
@@ -106,9 +115,25 @@ def load(path: str | Path, mode: str | None = None, overrides: list[str] = ()) -
                               f"{', '.join(known)}")
         data = _merge(_read(mpath), data)
         data.setdefault("simulation", {})["mode"] = mode
+    if fmu_dir is not None:
+        use_fmus(data, Path(fmu_dir), str(path))
     cfg = RunConfig(data, str(path))
     validate(cfg)
     return cfg
+
+
+def use_fmus(data: dict, fmu_dir: Path, src: str) -> None:
+    """Replace ``kind = K`` by ``fmu = fmu_dir/K.fmu`` wherever that file exists."""
+    if not fmu_dir.is_dir():
+        raise ConfigError(f"--fmus {fmu_dir}: not a folder (build the FMUs with duet "
+                          "build-fmus)")
+    swapped = 0
+    for c in data.get("components", {}).values():
+        if isinstance(c, dict) and "kind" in c and (fmu_dir / f"{c['kind']}.fmu").exists():
+            c["fmu"] = str(fmu_dir / f"{c.pop('kind')}.fmu")
+            swapped += 1
+    if not swapped:
+        raise ConfigError(f"{src}: --fmus {fmu_dir}: no component has an FMU there")
 
 
 def _positive_time(where: str, v) -> float:
@@ -126,8 +151,19 @@ def _multiple(where: str, seconds: float, base: float, allow_zero: bool = False)
 
 
 def variables_of(comp: dict) -> dict:
-    """Declared variables of a component table (built-in kinds only here)."""
+    """Declared variables of a component table (a built-in kind, or an FMU's own)."""
+    if "fmu" in comp:
+        variables, _ = group_variables(model_description(Path(comp["fmu"])))
+        return {v.name: v for v in variables}
     return {v.name: v for v in BUILTIN[comp["kind"]].variables}
+
+
+def is_plant(comp: dict) -> bool:
+    """The component that takes the scenario's events and the run's seed: kind plant, or
+    Duet's plant FMU."""
+    if "fmu" in comp:
+        return model_description(Path(comp["fmu"])).modelName == "plant"
+    return comp.get("kind") == "plant"
 
 
 def _known_keys(where: str, table: dict, allowed: set) -> None:
@@ -167,14 +203,13 @@ def validate(cfg: RunConfig) -> None:
         if ("kind" in c) == ("fmu" in c):
             raise ConfigError(f"{where}: give exactly one of kind or fmu")
         if "fmu" in c:
-            fpath = Path(c["fmu"])
-            if not fpath.is_absolute():
-                fpath = Path(src).parent / fpath
-            if not fpath.exists():
-                raise ConfigError(f"{where} fmu: file {str(fpath)!r} does not exist")
-            raise ConfigError(f"{where} fmu: FMU components arrive with the fmu issue; use "
-                              "kind for now")
-        if c["kind"] not in BUILTIN:
+            if not isinstance(c["fmu"], str):
+                raise ConfigError(f"{where} fmu: expected a path string, got {c['fmu']!r}")
+            try:
+                model_description(Path(c["fmu"]))
+            except FMUError as exc:
+                raise ConfigError(f"{where} fmu: {exc}") from None
+        elif c["kind"] not in BUILTIN:
             raise ConfigError(f"{where} kind: {c['kind']!r} is not one of "
                               f"{', '.join(sorted(BUILTIN))}")
         if "period" not in c:
@@ -225,7 +260,8 @@ def _endpoint(cfg: RunConfig, text, where: str, causality: str):
     if var is None or var.causality != causality:
         have = sorted(n for n, v in variables_of(comps[comp]).items()
                       if v.causality == causality)
-        raise ConfigError(f"{where}: {comp} has no {causality} {sig!r}; its {causality}s are "
+        what = f"{comp} (FMU {comps[comp]['fmu']})" if "fmu" in comps[comp] else comp
+        raise ConfigError(f"{where}: {what} has no {causality} {sig!r}; its {causality}s are "
                           f"{', '.join(have)}")
     return comp, sig, var
 
@@ -248,9 +284,10 @@ def _validate_connections(cfg: RunConfig, base: float) -> None:
         if vo.size != vi.size:
             raise ConfigError(f"{where}: size mismatch, {c['from']} has {vo.size} values, "
                               f"{c['to']} takes {vi.size}")
-        if vo.unit != vi.unit:
-            raise ConfigError(f"{where}: unit mismatch, {c['from']} is in {vo.unit!r}, "
-                              f"{c['to']} expects {vi.unit!r}")
+        if scalar_units(vo) != scalar_units(vi):
+            raise ConfigError(f"{where}: unit mismatch, {c['from']} is in "
+                              f"{'|'.join(dict.fromkeys(scalar_units(vo)))!r}, {c['to']} "
+                              f"expects {'|'.join(dict.fromkeys(scalar_units(vi)))!r}")
         if "delay" in c:
             dly = c["delay"]
             if not isinstance(dly, int | float) or dly < 0:

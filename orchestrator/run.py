@@ -20,21 +20,29 @@ import tomli_w
 from fmu.component import Variable, scalar_names
 from fmu.components import BUILTIN
 
-from .config import RunConfig
+from .config import RunConfig, is_plant
+from .fmu_adapter import FMUComponent
 from .master import Connection, Master, Slot
 
 CHUNK_ROWS = 2000
 
 
-def build_master(cfg: RunConfig) -> Master:
-    """Components (set up with their parameters) and connections in tick units."""
+def build_master(cfg: RunConfig, workdir: Path | None = None) -> Master:
+    """Components (set up with their parameters) and connections in tick units.
+
+    FMU components are extracted into ``workdir/fmus/NAME`` (a temporary folder when None)
+    and removed again when the master terminates.
+    """
     sim = cfg.sim
     base = float(sim["base_step"])
     slots = []
     for name, c in cfg.data["components"].items():
-        comp = BUILTIN[c["kind"]]()
+        if "fmu" in c:
+            comp = FMUComponent(c["fmu"], name, None if workdir is None else workdir / "fmus")
+        else:
+            comp = BUILTIN[c["kind"]]()
         params = dict(c.get("parameters", {}))
-        if c["kind"] == "plant":
+        if is_plant(c):
             params.setdefault("seed", int(sim.get("seed", 0)))
             params.setdefault("events", cfg.data.get("scenario", {}).get("events", []))
         comp.setup(params)
@@ -98,7 +106,7 @@ def run(cfg: RunConfig, out_dir: str | Path, progress: bool = True, realtime: bo
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.toml").write_text(tomli_w.dumps(cfg.data))
-    master = build_master(cfg)
+    master = build_master(cfg, out)
     sim = cfg.sim
     n_ticks = cfg.ticks(sim["stop_time"])
     rec_cfg = cfg.data.get("record", {})
@@ -110,10 +118,10 @@ def run(cfg: RunConfig, out_dir: str | Path, progress: bool = True, realtime: bo
     else:
         names = [(n, v.name) for n, s in master.slots.items() for v in s.component.of("output")]
     signals = [(c, s, master.slots[c].component.variable(s).size) for c, s in names]
-    master.initialize()
     recorder = Recorder(out / "signals.parquet", signals)
     has_plant = "plant" in master.slots and "reference" in master.slots
-    track = {"sq_err": 0.0, "n": 0, "max_slip": 0.0, "max_cone": 0.0, "saturated": []}
+    track = {"sq_err": 0.0, "n": 0, "max_slip": 0.0, "max_cone": 0.0, "saturated": [],
+             "dropped_at": None}
     bar = None
     if progress:
         from tqdm import tqdm
@@ -123,6 +131,8 @@ def run(cfg: RunConfig, out_dir: str | Path, progress: bool = True, realtime: bo
     t_wall = time.perf_counter()
     lateness = []
     try:
+        master.initialize()
+        t_wall = time.perf_counter()  # the run's wall time leaves out the setup
         recorder.add(0.0, master)
         for k in range(n_ticks):
             if realtime:
@@ -133,7 +143,10 @@ def run(cfg: RunConfig, out_dir: str | Path, progress: bool = True, realtime: bo
                     lateness.append(-ahead)
             master.step_tick()
             n = master.tick
-            if has_plant and master.visible("plant", "dropped")[0] == 0:
+            if has_plant and track["dropped_at"] is None and \
+                    master.visible("plant", "dropped")[0] != 0:
+                track["dropped_at"] = round(n * master.h0, 9)
+            if has_plant and track["dropped_at"] is None:
                 # Tracking and slip are judged while the box is held (after a drop they
                 # only measure the fall).
                 pl = master.visible("plant", "box_pos")
@@ -155,11 +168,11 @@ def run(cfg: RunConfig, out_dir: str | Path, progress: bool = True, realtime: bo
                 bar.set_postfix(t=f"{n * master.h0:.2f}s", rtf=f"{n * master.h0 / wall:.2f}")
                 bar.update(200 if k else 1)
     finally:
+        wall = time.perf_counter() - t_wall
         recorder.close()
         if bar is not None:
             bar.close()
-    wall = time.perf_counter() - t_wall
-    master.terminate()
+        master.terminate()  # also on an error: FMUs free their instances and folders
     if csv:
         import pyarrow.csv as pacsv
 
@@ -187,19 +200,18 @@ def _write_results(cfg, master, out: Path, wall: float, track: dict) -> dict:
                         "step_us": [round(x * 1e6, 3) for x in s.step_times[::max(1, s.calls //
                                                                                    5000)]]}
     events = []
-    dropped_at = None
+    dropped_at = track["dropped_at"]
+    extra = {}
     if "plant" in master.slots:
-        plant = master.slots["plant"].component
-        dropped_at = plant.plant.dropped_at
         if dropped_at is not None:
             events.append({"type": "dropped", "time": dropped_at})
         for ev in cfg.data.get("scenario", {}).get("events", []):
             if ev.get("start", 0.0) >= stop:
                 events.append({"type": "never_happened", "event": ev,
                                "reason": "starts at or after the stop time"})
-        extra = plant.extra()
-    else:
-        extra = {}
+        plant = master.slots["plant"].component
+        if hasattr(plant, "extra"):  # in-process only; an FMU has just its outputs
+            extra = {k: v for k, v in plant.extra().items() if k != "dropped_at"}
     events += [{"type": "saturated", "time": t} for t in track["saturated"]]
     for name, c in comps.items():
         if c["deadline_misses"]:

@@ -17,6 +17,7 @@ class ContactQPComponent(Component):
     (the wrench the environment exerts on the tool), i.e. minus eq. 21's A_k f_k.
     """
 
+    default_period = 0.1  # 10 Hz
     variables = (
         Variable("f_body", "input", 3, "N", "desired contact force on the box, {b}",
                  start=(0.0, 0.0, 0.28 * 9.81)),

@@ -18,6 +18,7 @@ class EMPCComponent(Component):
     """State estimate, f_e, preview, box pose and joint positions in; desired sensor wrenches
     and the first-stage body force out."""
 
+    default_period = 0.1  # 10 Hz
     variables = (
         Variable("x_est", "input", 6, "m|m/s", "box position (world) and velocity ({b})"),
         Variable("f_e", "input", 3, "N", "estimated external force, {b}"),

@@ -14,6 +14,7 @@ from .reference import HORIZON
 class MPCComponent(Component):
     """State estimate, f_e and the reference preview in; the desired body force out."""
 
+    default_period = 0.1  # 10 Hz
     variables = (
         Variable("x_est", "input", 6, "m|m/s", "box position (world) and velocity ({b})"),
         Variable("f_e", "input", 3, "N", "estimated external force, {b}"),

@@ -1,0 +1,95 @@
+"""FMI 2.0 co-simulation adapter of the generic slave, on pythonfmu."""
+
+from __future__ import annotations
+
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Slave, Integer, Real, String
+from pythonfmu.enums import Fmi2Initial, Fmi2Status, Fmi2Variability
+
+from ..components import BUILTIN
+from .slave import SlaveCore
+from .units import UNITS
+
+_TYPES = {"real": Real, "integer": Integer, "boolean": Boolean, "string": String}
+_TAGS = {"real": "Real", "integer": "Integer", "boolean": "Boolean", "string": "String"}
+
+
+class Fmi2Adapter(SlaveCore, Fmi2Slave):
+    """A Duet component as an FMI 2.0 slave (the generated script names the component)."""
+
+    def __init__(self, **kwargs):
+        Fmi2Slave.__init__(self, **kwargs)
+        try:
+            self._core_init()
+        except Exception as exc:
+            # pythonfmu reports a failed instantiation without the reason; print it too.
+            self.log(self.describe(exc), Fmi2Status.fatal)
+            raise
+        cls = BUILTIN[self.component_kind]
+        self.description = (cls.__doc__ or self.component_kind).strip().split("\n\n")[0]
+        self.default_experiment = DefaultExperiment(start_time=0.0,
+                                                    step_size=cls.default_period)
+        for vr, s in enumerate(self.scalars):
+            kw = dict(causality=getattr(Fmi2Causality, s.causality),
+                      variability=getattr(Fmi2Variability, s.variability),
+                      description=s.description,
+                      getter=lambda vr=vr: self.values[vr],
+                      setter=lambda x, vr=vr: self.core_set((vr,), (x,)))
+            if s.causality == "output":
+                kw["initial"] = Fmi2Initial.calculated
+            else:
+                kw["start"] = s.start
+            self.register_variable(_TYPES[s.type](s.name, **kw))
+
+    # -- fast value transfer (one list access per scalar) ----------------------------------
+    def get_real(self, vrs):
+        return self.core_get(vrs)
+
+    def set_real(self, vrs, values):
+        self.core_set(vrs, values)
+
+    get_integer = get_boolean = get_string = get_real
+    set_integer = set_boolean = set_string = set_real
+
+    # -- lifecycle ----------------------------------------------------------------------------
+    def exit_initialization_mode(self):
+        self._guard(self.core_exit_initialization)
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            self.core_do_step(current_time, step_size)
+        except Exception as exc:
+            self.log(self.describe(exc), Fmi2Status.error)
+            return False
+        return True
+
+    def terminate(self):
+        self._guard(self.core_terminate)
+
+    def _guard(self, fn):
+        try:
+            fn()
+        except Exception as exc:
+            self.log(self.describe(exc), Fmi2Status.error)
+            raise
+
+    # -- model description: units and initial unknowns ---------------------------------------
+    def to_xml(self, model_options=None) -> Element:
+        root = super().to_xml(model_options or {})
+        used = sorted({s.unit for s in self.scalars if s.unit})
+        units = Element("UnitDefinitions")
+        for name in used:
+            u = SubElement(units, "Unit", name=name)
+            SubElement(u, "BaseUnit", {k: str(v) for k, v in UNITS[name].items()})
+        root.insert(list(root).index(root.find("CoSimulation")) + 1, units)
+        for s, el in zip(self.scalars, root.find("ModelVariables"), strict=True):
+            if s.unit:
+                el.find(_TAGS[s.type]).set("unit", s.unit)
+        structure = root.find("ModelStructure")
+        outputs = [i for i, s in enumerate(self.scalars) if s.causality == "output"]
+        if outputs:
+            init = SubElement(structure, "InitialUnknowns")
+            for i in outputs:
+                SubElement(init, "Unknown", index=str(i + 1))
+        return root

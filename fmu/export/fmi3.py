@@ -1,0 +1,93 @@
+"""FMI 3.0 co-simulation adapter of the generic slave, on pythonfmu3."""
+
+from __future__ import annotations
+
+from xml.etree.ElementTree import Element
+
+from pythonfmu3 import Boolean, DefaultExperiment, Float64, Fmi3Causality, Fmi3Slave, String
+from pythonfmu3.enums import Fmi3Initial, Fmi3Status, Fmi3Variability
+from pythonfmu3.unit import Unit
+from pythonfmu3.variables import Int32
+
+from ..components import BUILTIN
+from .slave import SlaveCore
+from .units import UNITS
+
+_TYPES = {"real": Float64, "integer": Int32, "boolean": Boolean, "string": String}
+
+
+class Fmi3Adapter(SlaveCore, Fmi3Slave):
+    """A Duet component as an FMI 3.0 slave (the generated script names the component)."""
+
+    def __init__(self, **kwargs):
+        Fmi3Slave.__init__(self, **kwargs)
+        try:
+            self._core_init()
+        except Exception as exc:
+            self.log(self.describe(exc), Fmi3Status.fatal)
+            raise
+        cls = BUILTIN[self.component_kind]
+        self.description = (cls.__doc__ or self.component_kind).strip().split("\n\n")[0]
+        self.default_experiment = DefaultExperiment(start_time=0.0,
+                                                    step_size=cls.default_period)
+        self.register_units([Unit(n, **UNITS[n])
+                             for n in sorted({s.unit for s in self.scalars if s.unit} | {"s"})])
+        for vr, s in enumerate(self.scalars):
+            kw = dict(causality=getattr(Fmi3Causality, s.causality),
+                      variability=getattr(Fmi3Variability, s.variability),
+                      description=s.description,
+                      getter=lambda vr=vr: self.values[vr],
+                      setter=lambda x, vr=vr: self.core_set((vr,), (x,)))
+            if s.causality == "output":
+                kw["initial"] = Fmi3Initial.calculated
+            else:
+                kw["start"] = s.start
+            if s.unit:
+                kw["unit"] = s.unit
+            self.register_variable(_TYPES[s.type](s.name, **kw))
+        # FMI 3 wants one independent variable: time, after the component's scalars.
+        self._time_vr = len(self.values)
+        self.values.append(0.0)
+        self.register_variable(Float64("time", causality=Fmi3Causality.independent,
+                                       variability=Fmi3Variability.continuous,
+                                       description="simulation time", unit="s",
+                                       getter=lambda: self.values[self._time_vr]))
+
+    # -- fast value transfer ------------------------------------------------------------------
+    def get_float64(self, vrs):
+        return self.core_get(vrs)
+
+    def set_float64(self, vrs, values):
+        self.core_set(vrs, values)
+
+    get_int32 = get_boolean = get_string = get_float64
+    set_int32 = set_boolean = set_string = set_float64
+
+    # -- lifecycle ----------------------------------------------------------------------------
+    def exit_initialization_mode(self):
+        self._guard(self.core_exit_initialization)
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            self.core_do_step(current_time, step_size)
+        except Exception as exc:
+            self.log(self.describe(exc), Fmi3Status.error)
+            return False
+        self.values[self._time_vr] = current_time + step_size
+        return True
+
+    def terminate(self):
+        self._guard(self.core_terminate)
+
+    def _guard(self, fn):
+        try:
+            fn()
+        except Exception as exc:
+            self.log(self.describe(exc), Fmi3Status.error)
+            raise
+
+    def to_xml(self, model_options=None) -> Element:
+        root = super().to_xml(model_options or {})
+        # pythonfmu3 0.3 copies a stale flag into this attribute; the slave does handle it.
+        root.find("CoSimulation").set("canHandleVariableCommunicationStepSize", "true")
+        return root

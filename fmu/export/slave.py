@@ -1,0 +1,191 @@
+"""The generic slave: a component's declared variables as FMI scalars, FMI-version neutral.
+
+Every FMU of Duet is this slave around one component of :data:`fmu.components.BUILTIN`;
+the FMI 2 and FMI 3 adapters (:mod:`fmu.export.fmi2`, :mod:`fmu.export.fmi3`) only turn
+:class:`Scalar` records into pythonfmu / pythonfmu3 variables and forward the FMI calls.
+
+Variables. A component variable of size n becomes n scalars with structured names
+(``ft_l[1]`` .. ``ft_l[6]``). Value references are the scalars' positions in :func:`scalars`.
+Besides the declared parameters there is one string parameter, ``parameters``: a JSON object
+with the parameters that have no FMI form (e.g. the plant's list of disturbance events, the
+EMPC's nested tables). A declared parameter may not also appear there.
+
+Lifecycle. The component is set up and initialized when the importer first needs its outputs
+(``get`` in initialization mode, ``exitInitializationMode`` or the first ``doStep``) with the
+parameters the importer set; a parameter it did not set takes its start value, which is the
+component's own default. Inputs are handed to the component before every step, outputs read
+after it.
+"""
+
+from __future__ import annotations
+
+import json
+import traceback
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..component import Variable, scalar_names, scalar_units
+from ..components import BUILTIN
+from .bundle import loaded_fingerprint
+from .units import fmi_unit
+
+JSON_PARAMETER = "parameters"
+
+
+@dataclass(frozen=True)
+class Scalar:
+    """One FMI scalar variable of a component."""
+
+    name: str
+    type: str  # real, integer, boolean, string
+    causality: str  # input, output, parameter
+    variability: str  # continuous, discrete, fixed
+    start: object  # None for outputs (initial="calculated")
+    unit: str | None
+    description: str
+    variable: str  # the component variable it belongs to ("" for the JSON parameter)
+    index: int  # position inside that variable
+
+
+def scalars(kind: str) -> list[Scalar]:
+    """The FMI scalars of component ``kind``, in value-reference order."""
+    cls = BUILTIN[kind]
+    out = []
+    for var in cls.variables:
+        if not var.description:
+            raise ValueError(f"{kind}.{var.name}: every exported variable needs a description")
+        units = scalar_units(var)
+        if var.type == "real":
+            starts = list(var.start_value()) if var.causality != "output" else [None] * var.size
+        else:
+            starts = [var.default()]
+        variability = {"parameter": "fixed"}.get(
+            var.causality, "continuous" if var.type == "real" else "discrete")
+        for i, sname in enumerate(scalar_names(var)):
+            start = starts[i] if starts[i] is None or var.type != "real" else float(starts[i])
+            out.append(Scalar(sname, var.type, var.causality, variability, start,
+                              fmi_unit(units[i], f"{kind}.{sname}") if var.type == "real"
+                              else None,
+                              var.description + (f" [{i + 1}]" if var.size > 1 else ""),
+                              var.name, i))
+    out.append(Scalar(JSON_PARAMETER, "string", "parameter", "fixed", "{}", None,
+                      "further parameters as a JSON object (those without an FMI "
+                      "variable, e.g. the plant's events)", "", 0))
+    return out
+
+
+class SlaveError(RuntimeError):
+    """A problem inside the slave; the adapter logs its text as the FMU's error."""
+
+
+class SlaveCore:
+    """FMI-version-neutral behaviour; the adapters subclass it with pythonfmu's classes."""
+
+    #: set by the generated FMU script
+    component_kind: str = ""
+    bundle_fingerprint: str = ""
+
+    def _core_init(self) -> None:
+        if self.bundle_fingerprint and self.bundle_fingerprint != loaded_fingerprint():
+            raise SlaveError(
+                f"{self.component_kind}: this FMU was built from other Duet sources "
+                f"(fingerprint {self.bundle_fingerprint}) than the Duet code already loaded "
+                f"in this process ({loaded_fingerprint()}); FMUs in one process share "
+                "sys.modules, so rebuild them from one tree (duet build-fmus) or run them "
+                "in separate processes")
+        self.scalars = scalars(self.component_kind)
+        self.values: list = [s.start for s in self.scalars]
+        self._given: set[str] = set()
+        self._json_vr = len(self.scalars) - 1
+        cls = BUILTIN[self.component_kind]
+        self._vars: dict[str, Variable] = {v.name: v for v in cls.variables}
+        first: dict[str, int] = {}
+        for vr, s in enumerate(self.scalars):
+            first.setdefault(s.variable, vr)
+        self._slices = {n: slice(first[n], first[n] + v.size) for n, v in self._vars.items()}
+        self._in = [(n, self._slices[n]) for n, v in self._vars.items() if v.causality == "input"]
+        self._out = [(n, self._slices[n]) for n, v in self._vars.items()
+                     if v.causality == "output"]
+        self._param_vr = {vr for vr, s in enumerate(self.scalars) if s.causality == "parameter"}
+        self.component = cls()
+        self._ready = False
+
+    # -- values ----------------------------------------------------------------------------
+    def core_get(self, vrs) -> list:
+        if not self._ready:
+            self._initialize_component()
+        v = self.values
+        return [v[r] for r in vrs]
+
+    def core_set(self, vrs, values) -> None:
+        v = self.values
+        for r, x in zip(vrs, values, strict=True):
+            v[r] = x
+            if r in self._param_vr:
+                self._given.add(self.scalars[r].variable or JSON_PARAMETER)
+                self._ready = False  # a parameter changed: set the component up again
+
+    # -- lifecycle -------------------------------------------------------------------------
+    def _parameters(self) -> dict:
+        text = self.values[self._json_vr]
+        try:
+            extra = json.loads(text or "{}")
+        except json.JSONDecodeError as exc:
+            raise SlaveError(f"{self.component_kind}: parameter {JSON_PARAMETER!r} is not "
+                             f"JSON ({exc})") from None
+        if not isinstance(extra, dict):
+            raise SlaveError(f"{self.component_kind}: parameter {JSON_PARAMETER!r} must be a "
+                             "JSON object")
+        params = {}
+        for name in sorted(self._given - {JSON_PARAMETER}):
+            var = self._vars[name]
+            if name in extra:
+                raise SlaveError(f"{self.component_kind}: parameter {name!r} is given both as "
+                                 f"an FMI variable and in {JSON_PARAMETER!r}")
+            vals = self.values[self._slices[name]]
+            if var.type == "real":
+                params[name] = float(vals[0]) if var.size == 1 else [float(x) for x in vals]
+            else:
+                params[name] = {"integer": int, "boolean": bool, "string": str}[var.type](
+                    vals[0])
+        for name in extra:
+            if name in self._vars:
+                raise SlaveError(f"{self.component_kind}: {name!r} has an FMI variable; set "
+                                 f"it there, not in {JSON_PARAMETER!r}")
+        params.update(extra)
+        return params
+
+    def _initialize_component(self) -> None:
+        self.component.setup(self._parameters())
+        self.component.initialize()
+        self._read_outputs()
+        self._ready = True
+
+    def _read_outputs(self) -> None:
+        out = self.component.get_outputs()
+        v = self.values
+        for name, sl in self._out:
+            v[sl] = np.asarray(out[name], dtype=float).tolist()
+
+    def core_exit_initialization(self) -> None:
+        if not self._ready:
+            self._initialize_component()
+
+    def core_do_step(self, t: float, h: float) -> None:
+        if not self._ready:
+            self._initialize_component()
+        v = self.values
+        self.component.set_inputs({name: np.array(v[sl], dtype=float) for name, sl in self._in})
+        self.component.do_step(t, h)
+        self._read_outputs()
+
+    def core_terminate(self) -> None:
+        self.component.terminate()
+
+    @staticmethod
+    def describe(exc: BaseException) -> str:
+        """The text an FMU logs for an exception: message and the Python traceback."""
+        if isinstance(exc, SlaveError | ValueError):
+            return str(exc)
+        return "".join(traceback.format_exception(exc)).rstrip()

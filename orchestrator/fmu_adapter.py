@@ -1,0 +1,352 @@
+"""FMUs as components: an FMI 2 or FMI 3 co-simulation FMU behind the Component interface.
+
+``FMUComponent(path, name, workdir)`` reads the FMU's modelDescription, groups structured
+scalar names (``ft_l[1]`` .. ``ft_l[6]``) back into vector variables, and runs the FMU with
+fmpy's ``FMU2Slave`` / ``FMU3Slave``. Value transfer uses fmpy's low-level functions on
+ctypes arrays allocated once, with value references resolved once: one set call for all
+inputs, one doStep, one get call for all outputs per step.
+
+Parameters of a run configuration go to the FMU's parameters of the same name; those it has
+no variable for go, as JSON, into its string parameter ``parameters`` when it has one (Duet's
+FMUs do). Every problem is an :class:`FMUError` naming the FMU and what is wrong; a failed
+FMI call carries the FMU's own log.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import re
+import shutil
+import tempfile
+import zipfile
+from functools import lru_cache
+from pathlib import Path, PurePosixPath
+
+import numpy as np
+
+from fmu.component import Component, Variable
+
+_STRUCTURED = re.compile(r"^(?P<base>.+)\[(?P<index>\d+)\]$")
+_TYPES = {"Real": "real", "Float64": "real", "Integer": "integer", "Int32": "integer",
+          "Enumeration": "integer", "Boolean": "boolean", "String": "string"}
+JSON_PARAMETER = "parameters"
+
+
+class FMUError(ValueError):
+    """An FMU that cannot be used; the message names the FMU and the problem."""
+
+
+def check_archive(path: Path) -> None:
+    """The file exists, is a zip, and no member escapes the extraction folder."""
+    if not path.exists():
+        raise FMUError(f"FMU {path}: file does not exist")
+    if not zipfile.is_zipfile(path):
+        raise FMUError(f"FMU {path}: not an FMU (not a zip archive)")
+    with zipfile.ZipFile(path) as z:
+        for name in z.namelist():
+            p = PurePosixPath(name.replace("\\", "/"))
+            if p.is_absolute() or ".." in p.parts or re.match(r"^[A-Za-z]:", name):
+                raise FMUError(f"FMU {path}: member {name!r} would be extracted outside its "
+                               "folder; refusing the archive")
+        if "modelDescription.xml" not in z.namelist():
+            raise FMUError(f"FMU {path}: no modelDescription.xml in the archive")
+
+
+def safe_extract(path: Path, dest: Path) -> None:
+    """Extract a checked archive into ``dest``."""
+    check_archive(path)
+    dest.mkdir(parents=True, exist_ok=True)
+    root = dest.resolve()
+    with zipfile.ZipFile(path) as z:
+        for info in z.infolist():
+            target = (dest / info.filename).resolve()
+            if root not in target.parents and target != root:
+                raise FMUError(f"FMU {path}: member {info.filename!r} escapes {dest}")
+        z.extractall(dest)
+
+
+@lru_cache(maxsize=64)
+def _description(path: str, mtime: float):
+    from fmpy import read_model_description
+
+    check_archive(Path(path))
+    try:
+        md = read_model_description(path, validate=False)
+    except Exception as exc:  # fmpy raises lxml / its own errors for unparsable XML
+        raise FMUError(f"FMU {path}: modelDescription.xml does not parse ({exc})") from None
+    if md.coSimulation is None:
+        raise FMUError(f"FMU {path}: not a co-simulation FMU")
+    if md.fmiVersion not in ("2.0", "3.0"):
+        raise FMUError(f"FMU {path}: FMI version {md.fmiVersion} cannot be run (2.0 and 3.0 "
+                       "can)")
+    return md
+
+
+def model_description(path: Path):
+    """fmpy's ModelDescription of an FMU, checked (cached per file and mtime)."""
+    path = Path(path)
+    if not path.exists():
+        raise FMUError(f"FMU {path}: file does not exist")
+    return _description(str(path.resolve()), path.stat().st_mtime)
+
+
+def group_variables(md) -> tuple[list[Variable], dict[str, list]]:
+    """Vector variables from structured scalar names, and each one's scalars (in order)."""
+    groups: dict[str, list] = {}
+    for sv in md.modelVariables:
+        if sv.causality not in ("input", "output", "parameter"):
+            continue
+        m = _STRUCTURED.match(sv.name)
+        base, idx = (m["base"], int(m["index"])) if m else (sv.name, 0)
+        groups.setdefault(base, []).append((idx, sv))
+    out, scal = [], {}
+    for base, items in groups.items():
+        items.sort(key=lambda x: x[0])
+        svs = [sv for _, sv in items]
+        idxs = [i for i, _ in items]
+        if len(svs) > 1 and idxs != list(range(1, len(svs) + 1)):
+            raise FMUError(f"{md.modelName}: the scalars of {base!r} are not numbered 1..n")
+        first = svs[0]
+        typ = _TYPES.get(first.type)
+        if typ is None or any(_TYPES.get(sv.type) != typ for sv in svs):
+            raise FMUError(f"{md.modelName}: variable {base!r} has an unsupported or mixed "
+                           f"type ({first.type})")
+        if any(sv.causality != first.causality for sv in svs):
+            raise FMUError(f"{md.modelName}: the scalars of {base!r} differ in causality")
+        units = tuple((sv.unit or (sv.declaredType.unit if sv.declaredType else None) or "1")
+                      for sv in svs)
+        start = ()
+        if first.causality != "output" and all(sv.start is not None for sv in svs):
+            if typ == "real":
+                start = tuple(float(sv.start) for sv in svs)
+            elif typ == "integer":
+                start = int(first.start)
+            elif typ == "boolean":
+                start = str(first.start).lower() in ("true", "1")
+            else:
+                start = str(first.start)
+        out.append(Variable(base, first.causality, len(svs), units[0],
+                            first.description or "", start=start, type=typ, units=units))
+        scal[base] = svs
+    return out, scal
+
+
+class FMUComponent(Component):
+    """An FMU run through fmpy, stepping like an in-process component."""
+
+    def __init__(self, path: str | Path, name: str, workdir: Path | None = None):
+        self.path = Path(path)
+        self.name = name
+        self.md = model_description(self.path)
+        self.variables, self._scalars = group_variables(self.md)
+        for v in self.variables:
+            if v.causality in ("input", "output") and v.type != "real":
+                raise FMUError(f"FMU {self.path}: {v.causality} {v.name!r} is a {v.type}; "
+                               "connections carry reals only")
+        self.version = int(self.md.fmiVersion[0])
+        self._workdir = workdir
+        self._own_dir = workdir is None
+        self._fmu = None
+        self.log: list[str] = []
+        super().__init__()
+
+    def accepts_any_parameter(self) -> bool:
+        return any(v.name == JSON_PARAMETER for v in self.variables)
+
+    def setup(self, parameters: dict | None = None) -> None:
+        params = dict(parameters or {})
+        declared = {v.name: v for v in self.of("parameter")}
+        unknown = [k for k in params if k not in declared]
+        if unknown and JSON_PARAMETER not in declared:
+            raise FMUError(f"FMU {self.path}: no parameter(s) {', '.join(sorted(unknown))}; "
+                           f"it has {', '.join(sorted(declared)) or 'none'}")
+        self.parameters = params
+
+    # -- FMI plumbing ------------------------------------------------------------------------
+    def _fail(self, what: str, exc: BaseException | None = None) -> FMUError:
+        self._failed = True
+        log = "\n".join(self.log[-40:]) or "(the FMU logged nothing)"
+        detail = f" ({exc})" if exc is not None and str(exc) else ""
+        return FMUError(f"FMU {self.path} ({self.name}): {what} failed{detail}; the FMU's "
+                        f"log:\n{log}")
+
+    def _logger2(self, env, instance, status, category, message):
+        self.log.append(f"[{_status(status)}] {_text(message)}")
+
+    def _logger3(self, env, status, category, message):
+        self.log.append(f"[{_status(status)}] {_text(message)}")
+
+    def _arrays(self, causality: str):
+        names = [v.name for v in self.variables
+                 if v.causality == causality and v.type == "real"]
+        vrs = [sv.valueReference for n in names for sv in self._scalars[n]]
+        vr_arr = (ctypes.c_uint32 * len(vrs))(*vrs)
+        val_arr = (ctypes.c_double * len(vrs))()
+        view = np.frombuffer(val_arr, dtype=np.float64) if vrs else np.zeros(0)
+        slices, k = {}, 0
+        for n in names:
+            size = len(self._scalars[n])
+            slices[n] = slice(k, k + size)
+            k += size
+        return vr_arr, val_arr, view, slices
+
+    def _set_parameters(self) -> None:
+        f = self._fmu
+        declared = {v.name: v for v in self.of("parameter")}
+        extra = {}
+        for name, value in self.parameters.items():
+            var = declared.get(name)
+            if var is None:
+                extra[name] = value
+                continue
+            vrs = [sv.valueReference for sv in self._scalars[name]]
+            try:
+                if var.type == "real":
+                    vals = np.asarray(value, dtype=float).reshape(-1)
+                    if vals.size != var.size:
+                        raise FMUError(f"FMU {self.path} ({self.name}): parameter {name!r} "
+                                       f"takes {var.size} values, got {vals.size}")
+                    (f.setReal if self.version == 2 else f.setFloat64)(vrs, list(vals))
+                elif var.type == "integer":
+                    (f.setInteger if self.version == 2 else f.setInt32)(vrs, [int(value)])
+                elif var.type == "boolean":
+                    f.setBoolean(vrs, [bool(value)])
+                else:
+                    f.setString(vrs, [str(value)])
+            except FMUError:
+                raise
+            except (TypeError, ValueError) as exc:
+                raise FMUError(f"FMU {self.path} ({self.name}): parameter {name!r}: "
+                               f"{exc}") from None
+            except Exception as exc:
+                raise self._fail(f"setting parameter {name!r}", exc) from None
+        if extra:
+            vr = [self._scalars[JSON_PARAMETER][0].valueReference]
+            try:
+                f.setString(vr, [json.dumps(extra)])
+            except Exception as exc:
+                raise self._fail("setting the JSON parameters", exc) from None
+
+    def initialize(self) -> None:
+        from fmpy import fmi2, fmi3
+
+        if self._own_dir:
+            self._workdir = Path(tempfile.mkdtemp(prefix=f"duet_fmu_{self.name}_"))
+        unzip = self._unzip = Path(self._workdir) / self.name
+        if unzip.exists():
+            shutil.rmtree(unzip)
+        safe_extract(self.path, unzip)
+        md = self.md
+        kw = dict(guid=md.guid, unzipDirectory=str(unzip),
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
+        try:
+            if self.version == 2:
+                self._fmu = fmi2.FMU2Slave(**kw)
+                self._cb = fmi2.fmi2CallbackFunctions()
+                self._cb.logger = fmi2.fmi2CallbackLoggerTYPE(self._logger2)
+                self._cb.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmi2.calloc)
+                self._cb.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmi2.free)
+                self._fmu.instantiate(callbacks=self._cb, loggingOn=True)
+            else:
+                self._fmu = fmi3.FMU3Slave(**kw)
+                self._fmu.instantiate(loggingOn=True, logMessage=self._logger3)
+        except FMUError:
+            raise
+        except Exception as exc:
+            raise self._fail("instantiation", exc) from None
+        self._set_parameters()
+        f = self._fmu
+        try:
+            if self.version == 2:
+                f.setupExperiment(startTime=0.0)
+                f.enterInitializationMode()
+                f.exitInitializationMode()
+            else:
+                f.enterInitializationMode(startTime=0.0)
+                f.exitInitializationMode()
+        except Exception as exc:
+            raise self._fail("initialization", exc) from None
+        self._in = self._arrays("input")
+        self._out_arr = self._arrays("output")
+        if self.version == 2:
+            self._set_fn, self._get_fn = f.fmi2SetReal, f.fmi2GetReal
+        else:
+            self._set_fn, self._get_fn = f.fmi3SetFloat64, f.fmi3GetFloat64
+            self._flags = [fmi3.fmi3Boolean() for _ in range(3)]
+            self._last = fmi3.fmi3Float64()
+            self._flag_refs = [ctypes.byref(x) for x in self._flags] + [ctypes.byref(self._last)]
+        for v in self.of("input"):
+            self._in[2][self._in[3][v.name]] = v.start_value()
+        self._fetch()
+
+    def _fetch(self) -> None:
+        vr, val, view, slices = self._out_arr
+        n = len(vr)
+        if n:
+            try:
+                if self.version == 2:
+                    self._get_fn(self._fmu.component, vr, n, val)
+                else:
+                    self._get_fn(self._fmu.component, vr, n, val, n)
+            except Exception as exc:
+                raise self._fail("getting the outputs", exc) from None
+        snap = view.copy()
+        self._outputs = {name: snap[sl] for name, sl in slices.items()}
+
+    def set_inputs(self, values: dict) -> None:
+        _vr, _val, view, slices = self._in
+        for name, v in values.items():
+            sl = slices.get(name)
+            if sl is None:
+                raise FMUError(f"FMU {self.path} ({self.name}): no input {name!r}")
+            view[sl] = v
+
+    def do_step(self, t: float, h: float) -> None:
+        f = self._fmu
+        vr, val, _view, _sl = self._in
+        n = len(vr)
+        try:
+            if self.version == 2:
+                if n:
+                    self._set_fn(f.component, vr, n, val)
+                f.fmi2DoStep(f.component, t, h, 1)
+            else:
+                if n:
+                    self._set_fn(f.component, vr, n, val, n)
+                f.fmi3DoStep(f.component, t, h, True, *self._flag_refs)
+        except Exception as exc:
+            raise self._fail(f"doStep at t = {t:.6g} s", exc) from None
+        self._fetch()
+
+    def get_outputs(self) -> dict:
+        return self._outputs
+
+    def terminate(self) -> None:
+        f, self._fmu = self._fmu, None
+        if f is not None and getattr(f, "component", None):
+            try:
+                if not getattr(self, "_failed", False):
+                    f.terminate()
+            finally:
+                try:
+                    f.freeInstance()
+                except Exception:  # an FMU in error may refuse; its folder goes anyway
+                    pass
+        if getattr(self, "_unzip", None) is not None:
+            shutil.rmtree(self._unzip, ignore_errors=True)
+            if not self._own_dir and not any(self._unzip.parent.iterdir()):
+                self._unzip.parent.rmdir()
+        if self._own_dir and self._workdir is not None:
+            shutil.rmtree(self._workdir, ignore_errors=True)
+
+
+def _status(code) -> str:
+    names = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
+    return names[code] if 0 <= code < len(names) else str(code)
+
+
+def _text(message) -> str:
+    if isinstance(message, bytes):
+        return message.decode("utf-8", "replace")
+    return str(message)
