@@ -1,7 +1,10 @@
 """The multi-rate master: steps components at their own periods on an integer tick clock.
 
 Time. The base step is h0 seconds; time is the integer tick n, t = n h0 (10 000 ticks of
-1 ms end at exactly 10.0 s because n is counted, never t accumulated). Component c has the
+1 ms end at exactly 10.0 s because n is counted, never t accumulated). As in libcosim, time
+is kept in integer nanoseconds and turned into seconds only for the component: t_n =
+(n h0_ns) / 1e9 and a step of p ticks from t_n is h = t_(n+p) - t_n, so t + h is exactly
+the next time point and a component sees the same doubles under both masters. Component c has the
 period P_c = p_c h0 with p_c a whole number of ticks; it steps at the ticks n = 0, p_c,
 2 p_c, ... < N, i.e. N/p_c times over a run of N ticks. Rates that do not divide each other
 (e.g. 3 and 7 ticks) are exact for the same reason: each component's ticks are multiples
@@ -82,6 +85,9 @@ class Master:
         if not base_step > 0:
             raise ValueError(f"base step must be positive, got {base_step}")
         self.h0 = float(base_step)
+        self._h0_ns = round(self.h0 * 1e9)
+        if self._h0_ns < 1 or abs(self._h0_ns - self.h0 * 1e9) > 1e-6 * self._h0_ns:
+            raise ValueError(f"base step must be a whole number of nanoseconds, got {base_step}")
         self.slots = {s.name: s for s in slots}
         self.connections = connections
         self.order = list(order) if order else None
@@ -133,7 +139,7 @@ class Master:
             self._history[n] = {k: dict(v) for k, v in self._visible.items()}
             self._history.pop(n - self._history_len, None)
         due = [s for s in self.slots.values() if n % s.period == 0]
-        t, gs = n * self.h0, set(self.order or ())
+        t, gs = self.time_of(n), set(self.order or ())
         # Jacobi: every due component reads before any writes.
         reads = {s.name: {c.input: self._value(c, n) for c in self._inputs_of[s.name]}
                  for s in due if s.name not in gs}
@@ -154,7 +160,7 @@ class Master:
     def _run(self, s: Slot, inputs: dict, t: float, n: int, publish: bool = True):
         comp = s.component
         comp.set_inputs(inputs)
-        h = s.period * self.h0
+        h = self.time_of(n + s.period) - t
         if self.time_steps:
             t0 = time.perf_counter()
             comp.do_step(t, h)
@@ -167,6 +173,10 @@ class Master:
             heapq.heappush(self._pending, (n + s.delay_of_outputs(), self._seq, s.name, outs))
             self._seq += 1
         return outs
+
+    def time_of(self, n: int) -> float:
+        """Seconds at tick n, from integer nanoseconds (see the module docstring)."""
+        return (n * self._h0_ns) / 1e9
 
     def visible(self, name: str, output: str) -> np.ndarray:
         """The value of ``name.output`` visible at the current tick (after publishing)."""

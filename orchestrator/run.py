@@ -162,7 +162,7 @@ def run(cfg: RunConfig, out_dir: str | Path, progress: bool = True, realtime: bo
                 if master.visible("contact_qp", "saturated")[0] > 0:
                     track["saturated"].append(round((n - 1) * master.h0, 9))
             if n % rec_every == 0:
-                recorder.add(n * master.h0, master)
+                recorder.add(master.time_of(n), master)
             if bar is not None and k % 200 == 0:
                 wall = time.perf_counter() - t_wall
                 bar.set_postfix(t=f"{n * master.h0:.2f}s", rtf=f"{n * master.h0 / wall:.2f}")

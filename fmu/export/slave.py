@@ -110,6 +110,7 @@ class SlaveCore:
         self._param_vr = {vr for vr, s in enumerate(self.scalars) if s.causality == "parameter"}
         self.component = cls()
         self._ready = False
+        self._exited = False  # initialization mode ended
 
     # -- values ----------------------------------------------------------------------------
     def core_get(self, vrs) -> list:
@@ -122,9 +123,14 @@ class SlaveCore:
         v = self.values
         for r, x in zip(vrs, values, strict=True):
             v[r] = x
-            if r in self._param_vr:
+        if not self._param_vr.isdisjoint(vrs):
+            if self._exited:
+                names = sorted({self.scalars[r].name for r in self._param_vr.intersection(vrs)})
+                raise SlaveError(f"{self.component_kind}: parameter(s) {', '.join(names)} are "
+                                 "fixed; set them before initialization ends")
+            for r in self._param_vr.intersection(vrs):
                 self._given.add(self.scalars[r].variable or JSON_PARAMETER)
-                self._ready = False  # a parameter changed: set the component up again
+            self._ready = False  # a parameter changed: set the component up again
 
     # -- lifecycle -------------------------------------------------------------------------
     def _parameters(self) -> dict:
@@ -171,12 +177,15 @@ class SlaveCore:
     def core_exit_initialization(self) -> None:
         if not self._ready:
             self._initialize_component()
+        self._exited = True
 
     def core_do_step(self, t: float, h: float) -> None:
         if not self._ready:
             self._initialize_component()
         v = self.values
-        self.component.set_inputs({name: np.array(v[sl], dtype=float) for name, sl in self._in})
+        inputs = self.component.inputs  # sizes hold by construction: skip set_inputs' checks
+        for name, sl in self._in:
+            inputs[name] = np.array(v[sl], dtype=float)
         self.component.do_step(t, h)
         self._read_outputs()
 

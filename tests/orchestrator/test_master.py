@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.linalg import expm
 
 from fmu.component import Component, Variable
@@ -18,6 +20,7 @@ class Counter(Component):
 
     def do_step(self, t, h):
         self.times.append(t)
+        self.steps = getattr(self, "steps", []) + [h]
         self.n += 1
 
     def get_outputs(self):
@@ -46,7 +49,20 @@ def test_a_10_hz_component_steps_100_times_in_10_s_at_its_ticks():
     m.run(10_000)
     assert m.tick * m.h0 == 10.0 and m.tick == 10_000
     assert c.n == 100 and m.slots["fast"].calls == 10_000
-    np.testing.assert_array_equal(np.array(c.times), np.arange(100) * 100 * 1e-3)
+    # Integer nanoseconds, as libcosim: t_k = (k 10^8 ns) / 1e9, the nearest double to k/10.
+    np.testing.assert_array_equal(np.array(c.times), np.arange(100) / 10)
+
+
+@settings(max_examples=60, deadline=None)
+@given(base_ns=st.integers(1, 10**8), period=st.integers(1, 500), steps=st.integers(1, 40))
+def test_each_step_ends_exactly_where_the_next_begins(base_ns, period, steps):
+    c = Counter()
+    m = Master(base_ns / 1e9, [Slot("c", c, period)], [])
+    m.initialize()
+    m.run(period * steps)
+    t, h = np.array(c.times), np.array(c.steps)
+    np.testing.assert_array_equal(t[1:], t[:-1] + h[:-1])  # t + h is the next time point
+    np.testing.assert_array_equal(t, np.arange(steps) * period * base_ns / 1e9)
 
 
 @pytest.mark.parametrize("delay", [0, 1, 37])
