@@ -6,6 +6,11 @@ fmpy's ``FMU2Slave`` / ``FMU3Slave``. Value transfer uses fmpy's low-level funct
 ctypes arrays allocated once, with value references resolved once: one set call for all
 inputs, one doStep, one get call for all outputs per step.
 
+Extraction. Each FMU file is extracted once per process, after its archive is checked, into
+one temporary folder that is removed when the process ends: FMUs in one process share
+``sys.modules``, so a module one FMU imported from its folder may serve the next one, and
+its folder must outlive the instance.
+
 Parameters of a run configuration go to the FMU's parameters of the same name; those it has
 no variable for go, as JSON, into its string parameter ``parameters`` when it has one (Duet's
 FMUs do). Every problem is an :class:`FMUError` naming the FMU and what is wrong; a failed
@@ -31,6 +36,7 @@ _STRUCTURED = re.compile(r"^(?P<base>.+)\[(?P<index>\d+)\]$")
 _TYPES = {"Real": "real", "Float64": "real", "Integer": "integer", "Int32": "integer",
           "Enumeration": "integer", "Boolean": "boolean", "String": "string"}
 JSON_PARAMETER = "parameters"
+_KEEP_LOADED: list = []  # FMU libraries are never unloaded (see FMUComponent.terminate)
 
 
 class FMUError(ValueError):
@@ -66,20 +72,50 @@ def safe_extract(path: Path, dest: Path) -> None:
         z.extractall(dest)
 
 
+_EXTRACTED: dict[tuple, Path] = {}
+_EXTRACT_ROOT: list[Path] = []
+
+
+def extracted(path: Path) -> Path:
+    """The folder an FMU is extracted into, once per process and file content."""
+    path = Path(path).resolve()
+    st = path.stat()
+    key = (str(path), st.st_mtime_ns, st.st_size)
+    if key not in _EXTRACTED:
+        if not _EXTRACT_ROOT:
+            import atexit
+
+            _EXTRACT_ROOT.append(Path(tempfile.mkdtemp(prefix="duet_fmus_")))
+            atexit.register(shutil.rmtree, _EXTRACT_ROOT[0], True)
+        dest = _EXTRACT_ROOT[0] / f"{len(_EXTRACTED)}_{path.stem}"
+        safe_extract(path, dest)
+        _EXTRACTED[key] = dest
+    return _EXTRACTED[key]
+
+
 @lru_cache(maxsize=64)
 def _description(path: str, mtime: float):
+    import xml.etree.ElementTree as ET
+
     from fmpy import read_model_description
 
     check_archive(Path(path))
+    with zipfile.ZipFile(path) as z:
+        text = z.read("modelDescription.xml")
+    try:
+        version = ET.fromstring(text).get("fmiVersion")
+    except ET.ParseError as exc:
+        raise FMUError(f"FMU {path}: modelDescription.xml does not parse ({exc})") from None
+    if version not in ("2.0", "3.0"):
+        raise FMUError(f"FMU {path}: FMI version {version} cannot be run (the adapter runs "
+                       "2.0 and 3.0)")
     try:
         md = read_model_description(path, validate=False)
-    except Exception as exc:  # fmpy raises lxml / its own errors for unparsable XML
-        raise FMUError(f"FMU {path}: modelDescription.xml does not parse ({exc})") from None
+    except Exception as exc:  # fmpy raises its own errors for a malformed description
+        raise FMUError(f"FMU {path}: modelDescription.xml is not a valid FMI {version} "
+                       f"description ({exc})") from None
     if md.coSimulation is None:
         raise FMUError(f"FMU {path}: not a co-simulation FMU")
-    if md.fmiVersion not in ("2.0", "3.0"):
-        raise FMUError(f"FMU {path}: FMI version {md.fmiVersion} cannot be run (2.0 and 3.0 "
-                       "can)")
     return md
 
 
@@ -135,7 +171,7 @@ def group_variables(md) -> tuple[list[Variable], dict[str, list]]:
 class FMUComponent(Component):
     """An FMU run through fmpy, stepping like an in-process component."""
 
-    def __init__(self, path: str | Path, name: str, workdir: Path | None = None):
+    def __init__(self, path: str | Path, name: str):
         self.path = Path(path)
         self.name = name
         self.md = model_description(self.path)
@@ -145,8 +181,6 @@ class FMUComponent(Component):
                 raise FMUError(f"FMU {self.path}: {v.causality} {v.name!r} is a {v.type}; "
                                "connections carry reals only")
         self.version = int(self.md.fmiVersion[0])
-        self._workdir = workdir
-        self._own_dir = workdir is None
         self._fmu = None
         self.log: list[str] = []
         super().__init__()
@@ -170,6 +204,9 @@ class FMUComponent(Component):
         detail = f" ({exc})" if exc is not None and str(exc) else ""
         return FMUError(f"FMU {self.path} ({self.name}): {what} failed{detail}; the FMU's "
                         f"log:\n{log}")
+
+    def _logged_error(self) -> bool:
+        return any(m.startswith(("[ERROR]", "[FATAL]")) for m in self.log)
 
     def _logger2(self, env, instance, status, category, message):
         self.log.append(f"[{_status(status)}] {_text(message)}")
@@ -231,12 +268,7 @@ class FMUComponent(Component):
     def initialize(self) -> None:
         from fmpy import fmi2, fmi3
 
-        if self._own_dir:
-            self._workdir = Path(tempfile.mkdtemp(prefix=f"duet_fmu_{self.name}_"))
-        unzip = self._unzip = Path(self._workdir) / self.name
-        if unzip.exists():
-            shutil.rmtree(unzip)
-        safe_extract(self.path, unzip)
+        unzip = extracted(self.path)
         md = self.md
         kw = dict(guid=md.guid, unzipDirectory=str(unzip),
                   modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
@@ -255,6 +287,8 @@ class FMUComponent(Component):
             raise
         except Exception as exc:
             raise self._fail("instantiation", exc) from None
+        if self._logged_error():
+            raise self._fail("instantiation")
         self._set_parameters()
         f = self._fmu
         try:
@@ -267,6 +301,8 @@ class FMUComponent(Component):
                 f.exitInitializationMode()
         except Exception as exc:
             raise self._fail("initialization", exc) from None
+        if self._logged_error():  # Duet's FMUs report a failed initialization in their log
+            raise self._fail("initialization")
         self._in = self._arrays("input")
         self._out_arr = self._arrays("output")
         if self.version == 2:
@@ -330,15 +366,14 @@ class FMUComponent(Component):
                     f.terminate()
             finally:
                 try:
-                    f.freeInstance()
+                    # Free the instance but keep the library loaded: pythonfmu's wrapper
+                    # leaves Python objects behind whose code lives in it, and unloading
+                    # it (fmpy's freeInstance does) crashes the interpreter later.
+                    free = f.fmi2FreeInstance if self.version == 2 else f.fmi3FreeInstance
+                    free(f.component)
+                    _KEEP_LOADED.append(f)
                 except Exception:  # an FMU in error may refuse; its folder goes anyway
                     pass
-        if getattr(self, "_unzip", None) is not None:
-            shutil.rmtree(self._unzip, ignore_errors=True)
-            if not self._own_dir and not any(self._unzip.parent.iterdir()):
-                self._unzip.parent.rmdir()
-        if self._own_dir and self._workdir is not None:
-            shutil.rmtree(self._workdir, ignore_errors=True)
 
 
 def _status(code) -> str:

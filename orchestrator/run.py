@@ -27,18 +27,14 @@ from .master import Connection, Master, Slot
 CHUNK_ROWS = 2000
 
 
-def build_master(cfg: RunConfig, workdir: Path | None = None) -> Master:
-    """Components (set up with their parameters) and connections in tick units.
-
-    FMU components are extracted into ``workdir/fmus/NAME`` (a temporary folder when None)
-    and removed again when the master terminates.
-    """
+def build_master(cfg: RunConfig) -> Master:
+    """Components (set up with their parameters) and connections in tick units."""
     sim = cfg.sim
     base = float(sim["base_step"])
     slots = []
     for name, c in cfg.data["components"].items():
         if "fmu" in c:
-            comp = FMUComponent(c["fmu"], name, None if workdir is None else workdir / "fmus")
+            comp = FMUComponent(c["fmu"], name)
         else:
             comp = BUILTIN[c["kind"]]()
         params = dict(c.get("parameters", {}))
@@ -106,7 +102,7 @@ def run(cfg: RunConfig, out_dir: str | Path, progress: bool = True, realtime: bo
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.toml").write_text(tomli_w.dumps(cfg.data))
-    master = build_master(cfg, out)
+    master = build_master(cfg)
     sim = cfg.sim
     n_ticks = cfg.ticks(sim["stop_time"])
     rec_cfg = cfg.data.get("record", {})

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import sys
 import tempfile
 import zipfile
 from pathlib import Path
@@ -39,6 +40,9 @@ build-fmus; the behaviour is fmu.export.slave's, the law is in the bundled packa
 from {lib} import {base}
 
 from fmu.export.fmi{version} import {adapter}
+from fmu.export.slave import hold_namespace
+
+hold_namespace(globals())  # works around a reference-count bug of the wrapper
 
 
 class {kind}({adapter}, {base}):
@@ -112,6 +116,8 @@ def build_fmus(version: int = 2, out: Path | None = None, kinds=KINDS, force: bo
                                            project_files=[*staged, work / "requirements.txt",
                                                           work / BUNDLE_INFO])
             shutil.move(tmp_fmu, target)
+            # The builder imported the script; an FMU loaded later must import its own.
+            sys.modules.pop(script.stem, None)
             log(f"built {target}")
             built.append(target)
     return built

@@ -20,12 +20,9 @@ class Fmi2Adapter(SlaveCore, Fmi2Slave):
 
     def __init__(self, **kwargs):
         Fmi2Slave.__init__(self, **kwargs)
-        try:
-            self._core_init()
-        except Exception as exc:
-            # pythonfmu reports a failed instantiation without the reason; print it too.
-            self.log(self.describe(exc), Fmi2Status.fatal)
-            raise
+        self._core_init()
+        if self.error is not None:
+            self.report(self.error)
         cls = BUILTIN[self.component_kind]
         self.description = (cls.__doc__ or self.component_kind).strip().split("\n\n")[0]
         self.default_experiment = DefaultExperiment(start_time=0.0,
@@ -52,27 +49,19 @@ class Fmi2Adapter(SlaveCore, Fmi2Slave):
     get_integer = get_boolean = get_string = get_real
     set_integer = set_boolean = set_string = set_real
 
-    # -- lifecycle ----------------------------------------------------------------------------
+    # -- lifecycle (errors are logged and returned, never raised into the wrapper) --------
     def exit_initialization_mode(self):
-        self._guard(self.core_exit_initialization)
+        self.guarded(self.core_exit_initialization)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        try:
-            self.core_do_step(current_time, step_size)
-        except Exception as exc:
-            self.log(self.describe(exc), Fmi2Status.error)
-            return False
-        return True
+        ok = self.guarded(self.core_do_step, current_time, step_size)
+        return ok
 
     def terminate(self):
-        self._guard(self.core_terminate)
+        self.guarded(self.core_terminate)
 
-    def _guard(self, fn):
-        try:
-            fn()
-        except Exception as exc:
-            self.log(self.describe(exc), Fmi2Status.error)
-            raise
+    def report(self, text: str) -> None:
+        self.log(text, Fmi2Status.error)
 
     # -- model description: units and initial unknowns ---------------------------------------
     def to_xml(self, model_options=None) -> Element:

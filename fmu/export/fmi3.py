@@ -21,11 +21,9 @@ class Fmi3Adapter(SlaveCore, Fmi3Slave):
 
     def __init__(self, **kwargs):
         Fmi3Slave.__init__(self, **kwargs)
-        try:
-            self._core_init()
-        except Exception as exc:
-            self.log(self.describe(exc), Fmi3Status.fatal)
-            raise
+        self._core_init()
+        if self.error is not None:
+            self.report(self.error)
         cls = BUILTIN[self.component_kind]
         self.description = (cls.__doc__ or self.component_kind).strip().split("\n\n")[0]
         self.default_experiment = DefaultExperiment(start_time=0.0,
@@ -63,28 +61,21 @@ class Fmi3Adapter(SlaveCore, Fmi3Slave):
     get_int32 = get_boolean = get_string = get_float64
     set_int32 = set_boolean = set_string = set_float64
 
-    # -- lifecycle ----------------------------------------------------------------------------
+    # -- lifecycle (errors are logged and returned, never raised into the wrapper) --------
     def exit_initialization_mode(self):
-        self._guard(self.core_exit_initialization)
+        self.guarded(self.core_exit_initialization)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        try:
-            self.core_do_step(current_time, step_size)
-        except Exception as exc:
-            self.log(self.describe(exc), Fmi3Status.error)
-            return False
-        self.values[self._time_vr] = current_time + step_size
-        return True
+        ok = self.guarded(self.core_do_step, current_time, step_size)
+        if ok:
+            self.values[self._time_vr] = current_time + step_size
+        return ok
 
     def terminate(self):
-        self._guard(self.core_terminate)
+        self.guarded(self.core_terminate)
 
-    def _guard(self, fn):
-        try:
-            fn()
-        except Exception as exc:
-            self.log(self.describe(exc), Fmi3Status.error)
-            raise
+    def report(self, text: str) -> None:
+        self.log(text, Fmi3Status.error)
 
     def to_xml(self, model_options=None) -> Element:
         root = super().to_xml(model_options or {})

@@ -20,6 +20,7 @@ after it.
 from __future__ import annotations
 
 import json
+import sys
 import traceback
 from dataclasses import dataclass
 
@@ -31,6 +32,7 @@ from .bundle import loaded_fingerprint
 from .units import fmi_unit
 
 JSON_PARAMETER = "parameters"
+_MODULE_DICT_REFS: list = []
 
 
 @dataclass(frozen=True)
@@ -75,6 +77,18 @@ def scalars(kind: str) -> list[Scalar]:
     return out
 
 
+def hold_namespace(namespace: dict) -> None:
+    """Keep a reference to an FMU script's module namespace, for good.
+
+    pythonfmu 0.7's C++ wrapper releases, at every instantiation and before the slave's
+    ``__init__`` runs, one reference to the script module's ``__dict__`` that it never took:
+    the namespace is freed, and the next instance of that FMU in the process finds a dead
+    module (or crashes the interpreter). The generated script holds one reference at import
+    and every instance one more, which keeps the count above zero.
+    """
+    _MODULE_DICT_REFS.append(namespace)
+
+
 class SlaveError(RuntimeError):
     """A problem inside the slave; the adapter logs its text as the FMU's error."""
 
@@ -87,8 +101,15 @@ class SlaveCore:
     bundle_fingerprint: str = ""
 
     def _core_init(self) -> None:
+        # One reference per instance to the script's namespace (see hold_namespace).
+        module = sys.modules.get(type(self).__module__)
+        if module is not None:
+            hold_namespace(vars(module))
+        #: the error that makes this instance unusable (reported, never raised into the
+        #: wrapper: pythonfmu's C++ side corrupts the interpreter on a Python exception)
+        self.error: str | None = None
         if self.bundle_fingerprint and self.bundle_fingerprint != loaded_fingerprint():
-            raise SlaveError(
+            self.error = (
                 f"{self.component_kind}: this FMU was built from other Duet sources "
                 f"(fingerprint {self.bundle_fingerprint}) than the Duet code already loaded "
                 f"in this process ({loaded_fingerprint()}); FMUs in one process share "
@@ -114,23 +135,25 @@ class SlaveCore:
 
     # -- values ----------------------------------------------------------------------------
     def core_get(self, vrs) -> list:
-        if not self._ready:
-            self._initialize_component()
+        if not self._ready and self.error is None:
+            self.guarded(self._initialize_component)
         v = self.values
         return [v[r] for r in vrs]
 
     def core_set(self, vrs, values) -> None:
         v = self.values
-        for r, x in zip(vrs, values, strict=True):
-            v[r] = x
         if not self._param_vr.isdisjoint(vrs):
             if self._exited:
                 names = sorted({self.scalars[r].name for r in self._param_vr.intersection(vrs)})
-                raise SlaveError(f"{self.component_kind}: parameter(s) {', '.join(names)} are "
-                                 "fixed; set them before initialization ends")
+                self.error = (f"{self.component_kind}: parameter(s) {', '.join(names)} are "
+                              "fixed; set them before initialization ends")
+                self.report(self.error)
+                return
             for r in self._param_vr.intersection(vrs):
                 self._given.add(self.scalars[r].variable or JSON_PARAMETER)
             self._ready = False  # a parameter changed: set the component up again
+        for r, x in zip(vrs, values, strict=False):
+            v[r] = x
 
     # -- lifecycle -------------------------------------------------------------------------
     def _parameters(self) -> dict:
@@ -175,9 +198,26 @@ class SlaveCore:
             v[sl] = np.asarray(out[name], dtype=float).tolist()
 
     def core_exit_initialization(self) -> None:
+        self._exited = True
         if not self._ready:
             self._initialize_component()
-        self._exited = True
+
+    def guarded(self, fn, *args) -> bool:
+        """Run ``fn``; on an exception remember and report it (False), never raise."""
+        if self.error is not None:
+            self.report(self.error)
+            return False
+        try:
+            fn(*args)
+        except Exception as exc:
+            self.error = self.describe(exc)
+            self.report(self.error)
+            return False
+        return True
+
+    def report(self, text: str) -> None:
+        """Log ``text`` with error status (the adapter knows its FMI version's enum)."""
+        raise NotImplementedError
 
     def core_do_step(self, t: float, h: float) -> None:
         if not self._ready:

@@ -1,0 +1,176 @@
+"""The exported FMUs: built from the one generic slave, valid, self-describing, self-contained."""
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+import tomllib
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy.validation import validate_fmu
+
+from fmu.components import BUILTIN
+from fmu.export.build import KINDS
+from orchestrator.fmu_adapter import FMUComponent
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _description(path: Path) -> ET.Element:
+    with zipfile.ZipFile(path) as z:
+        return ET.fromstring(z.read("modelDescription.xml"))
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("kind", KINDS)
+def test_every_fmu_passes_fmpy_validation_with_zero_problems(fmus, version, kind):
+    assert validate_fmu(str(fmus[version] / f"{kind}.fmu")) == []
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("kind", KINDS)
+def test_model_description_declares_what_the_component_declares(fmus, version, kind):
+    root = _description(fmus[version] / f"{kind}.fmu")
+    cls = BUILTIN[kind]
+    cs = root.find("CoSimulation")
+    assert cs.get("canHandleVariableCommunicationStepSize") == "true"
+    assert float(root.find("DefaultExperiment").get("stepSize")) == cls.default_period
+    units = {u.get("name") for u in root.iter("Unit")}
+    if version == 2:
+        svs = list(root.find("ModelVariables"))
+        typed = [(sv, next(iter(sv))) for sv in svs]
+    else:
+        typed = [(sv, sv) for sv in root.find("ModelVariables")
+                 if sv.get("causality") != "independent"]
+    names = [sv.get("name") for sv, _ in typed]
+    expected = [n for v in cls.variables for n in
+                ([v.name] if v.size == 1 else [f"{v.name}[{i}]" for i in range(1, v.size + 1)])]
+    assert names == expected + ["parameters"]
+    for sv, t in typed:
+        assert sv.get("description"), sv.get("name")
+        if t.get("unit") is not None:
+            assert t.get("unit") in units
+        c = sv.get("causality")
+        if c == "output":
+            assert sv.get("initial") == "calculated"
+        else:  # FMI 3 writes a string's start as a <Start value=.../> child
+            start = t.get("start") if t.find("Start") is None else t.find("Start").get("value")
+            assert start is not None, sv.get("name")
+        if c == "parameter":
+            assert sv.get("variability") == "fixed"
+    # Starts of the parameters are the component's own defaults.
+    by_name = {sv.get("name"): t for sv, t in typed}
+    for v in cls.variables:
+        if v.causality == "parameter" and v.type == "real":
+            vals = [float(by_name[n].get("start")) for n in
+                    ([v.name] if v.size == 1 else [f"{v.name}[{i}]" for i in
+                                                   range(1, v.size + 1)])]
+            np.testing.assert_array_equal(vals, v.start_value())
+    # Units are SI: the wrench's torque is N.m = kg m^2 s^-2.
+    for u in root.iter("Unit"):
+        if u.get("name") == "N.m":
+            assert u.find("BaseUnit").attrib == {"kg": "1", "m": "2", "s": "-2"}
+
+
+def test_requirements_name_the_projects_ranges_and_only_the_plant_needs_dart(fmus):
+    deps = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["dependencies"]
+    for kind in KINDS:
+        with zipfile.ZipFile(fmus[2] / f"{kind}.fmu") as z:
+            reqs = z.read("resources/requirements.txt").decode().split()
+            info = json.loads(z.read("resources/duet_bundle.json"))
+            members = z.namelist()
+        assert set(reqs) <= set(deps)
+        assert any(r.startswith("dartpy") for r in reqs) == (kind == "plant")
+        assert info["component"] == kind
+        assert "resources/controller/models/kinova_gen3.urdf" in members
+        assert "resources/plant_dart/urdf/kinova_gen3_pad.urdf" in members
+
+
+def test_build_keeps_fmus_that_are_up_to_date(fmus):
+    from fmu.export.build import build_fmus
+
+    before = (fmus[2] / "reference.fmu").stat().st_mtime_ns
+    built = []
+    build_fmus(2, fmus[2], kinds=("reference",), log=built.append)
+    assert built == [] and (fmus[2] / "reference.fmu").stat().st_mtime_ns == before
+
+
+_FOREIGN = textwrap.dedent("""
+    import sys
+    # A foreign tool's Python: numpy, casadi, ... installed, but no Duet on the path.
+    sys.path[:] = [p for p in sys.path
+                   if p and not (p.startswith({root!r}) and "site-packages" not in p)]
+    sys.meta_path[:] = [f for f in sys.meta_path if "editable" not in repr(f).lower()]
+    from fmpy import simulate_fmu
+    r = simulate_fmu({path!r}, stop_time=0.05, output_interval=0.01,
+                     start_values={{"t0": 0.02}} if "reference" in {path!r} else {{}})
+    import controller
+    print(controller.__file__)
+    print(repr(float(r[r.dtype.names[1]][-1])))
+    print("dartpy" in sys.modules)
+""")
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_an_fmu_runs_under_fmpys_own_master_without_duet_installed(fmus, version, tmp_path):
+    path = str(fmus[version] / "reference.fmu")
+    out = subprocess.run([sys.executable, "-c", _FOREIGN.format(root=str(ROOT), path=path)],
+                         capture_output=True, text=True, cwd=tmp_path,
+                         env={k: v for k, v in os.environ.items() if k != "PYTHONPATH"})
+    assert out.returncode == 0, out.stderr[-2000:]
+    controller_file, last, dart = out.stdout.split()
+    assert not controller_file.startswith(str(ROOT))  # the bundled copy ran
+    assert float(last) == pytest.approx(0.30 + 0.4 * 0.03, abs=1e-12)  # p_ref x at 0.05 s
+    assert dart == "False"  # a controller FMU does not import DART
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_a_failing_initialization_shows_the_python_error_inside_the_fmu(fmus, version):
+    c = FMUComponent(fmus[version] / "reference.fmu", "reference")
+    c.setup({"t0": 1.0, "lift": 0.02, "lift_start": 5.0})
+    with pytest.raises(ValueError, match=r"lift_start must be in \[0, t0\), got 5.0"):
+        c.initialize()
+    c.terminate()
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_an_fmu_from_other_sources_refuses_to_instantiate_and_says_why(fmus, version,
+                                                                        tmp_path):
+    src = fmus[version] / "observer.fmu"
+    stale = tmp_path / "observer.fmu"
+    script = f"resources/duet_fmi{version}_observer.py"
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(stale, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == script:
+                text = data.decode()
+                fp = text.split("bundle_fingerprint = ")[1].split()[0]
+                data = text.replace(fp, "'0000000000000000'").encode()
+            zout.writestr(item, data)
+    c = FMUComponent(stale, "observer")
+    c.setup({})
+    with pytest.raises(ValueError, match="built from other Duet sources"):
+        c.initialize()
+    c.terminate()
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_parameters_reach_the_component_by_fmi_variable_and_by_json(fmus, version):
+    c = FMUComponent(fmus[version] / "plant.fmu", "plant")
+    c.setup({"box_position": [0.30, 0.0, 0.30], "seed": 3, "table": True,
+             "events": [{"type": "mass", "mass": 0.05, "start": 0.0}]})
+    c.initialize()
+    c.set_inputs({"qd_l": np.zeros(7), "qd_r": np.zeros(7)})
+    c.do_step(0.0, 0.001)
+    assert c.get_outputs()["box_pos"][0] == pytest.approx(0.30, abs=1e-3)
+    c.terminate()
+    both = FMUComponent(fmus[version] / "reference.fmu", "reference")
+    both.setup({"t0": 1.0, "parameters": '{"t0": 2.0}'})  # a declared name in the JSON text
+    with pytest.raises(ValueError, match="given both as an FMI variable"):
+        both.initialize()
+    both.terminate()
