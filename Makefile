@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: setup run test test-slow bench lint clean
+.PHONY: setup fmus run test test-slow bench lint clean
 
 setup: $(STAMP)
 
@@ -17,11 +17,16 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev,sweep]'
 	@touch $(STAMP)
 
+# FMI 2 and FMI 3 FMUs of every component in build/fmus/; an FMU whose bundled sources
+# match the tree is kept, so this is quick when nothing changed.
+fmus: $(STAMP)
+	$(BIN)/duet build-fmus
+
 # Main job: experiment A in mode mpc_neso_ac on the DART plant, results in runs/.
-run: $(STAMP)
+run: fmus
 	$(BIN)/duet run configs/experiment_a.toml --out runs/experiment_a
 
-test: $(STAMP)
+test: fmus
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q
 
@@ -29,8 +34,9 @@ test: $(STAMP)
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow
 
-bench: $(STAMP)
+bench: fmus
 	$(BIN)/python bench/controller.py
+	$(BIN)/python bench/fmu.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -269,6 +269,7 @@ class FMUComponent(Component):
         from fmpy import fmi2, fmi3
 
         unzip = extracted(self.path)
+        _evict_foreign_script(unzip)
         md = self.md
         kw = dict(guid=md.guid, unzipDirectory=str(unzip),
                   modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
@@ -374,6 +375,25 @@ class FMUComponent(Component):
                     _KEEP_LOADED.append(f)
                 except Exception:  # an FMU in error may refuse; its folder goes anyway
                     pass
+
+
+def _evict_foreign_script(unzip: Path) -> None:
+    """Let a pythonfmu FMU import its own script module.
+
+    The wrapper imports the module named in ``resources/slavemodule.txt``; when a module of
+    that name from another file (another build of the same FMU) is already in
+    ``sys.modules``, it would silently reuse that one. Instances made from it keep working.
+    """
+    import sys
+
+    name_file = unzip / "resources" / "slavemodule.txt"
+    if not name_file.exists():
+        return
+    name = name_file.read_text().strip()
+    mod = sys.modules.get(name)
+    own = (unzip / "resources").resolve()
+    if mod is not None and own not in Path(getattr(mod, "__file__", "") or "/").resolve().parents:
+        del sys.modules[name]
 
 
 def _status(code) -> str:
