@@ -21,7 +21,7 @@ import numpy as np
 
 from fmu.components import BUILTIN
 from orchestrator.config import load
-from orchestrator.fmu_adapter import FMUComponent
+from orchestrator.fmu_adapter import FMUComponent, exit_now
 from orchestrator.run import run
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -105,3 +105,4 @@ def main() -> None:
 
 if __name__ == "__main__":
     main()
+    exit_now(0)  # past pythonfmu's exit-time finalizer (orchestrator.fmu_adapter)

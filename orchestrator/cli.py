@@ -6,7 +6,7 @@ import argparse
 import sys
 
 from .config import ConfigError, load
-from .fmu_adapter import FMUError
+from .fmu_adapter import FMUError, exit_now, fmus_loaded
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -126,5 +126,13 @@ def main(argv=None) -> int:
     return 0
 
 
+def entry() -> None:
+    """The console script: main(), then exit (past native finalizers if FMUs ran)."""
+    code = main()
+    if fmus_loaded():
+        exit_now(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -36,7 +36,30 @@ _STRUCTURED = re.compile(r"^(?P<base>.+)\[(?P<index>\d+)\]$")
 _TYPES = {"Real": "real", "Float64": "real", "Integer": "integer", "Int32": "integer",
           "Enumeration": "integer", "Boolean": "boolean", "String": "string"}
 JSON_PARAMETER = "parameters"
-_KEEP_LOADED: list = []  # FMU libraries are never unloaded (see FMUComponent.terminate)
+_LOADED: list[str] = []  # FMUs instantiated in this process (see fmus_loaded)
+
+
+def fmus_loaded() -> bool:
+    """Whether this process instantiated an FMU.
+
+    pythonfmu's and pythonfmu3's native wrappers run a finalizer when the process exits
+    that reads state their own static destructors have already freed (upstream: PythonFMU
+    issue 228, "free(): corrupted unsorted chunks" after a simulation); it aborts the
+    process now and then, after all work is done. Duet's own entry points (the CLI, the
+    test session, the benchmark) therefore end such a process with ``os._exit`` once
+    their output is flushed.
+    """
+    return bool(_LOADED)
+
+
+def exit_now(code: int) -> None:
+    """Flush and end the process without running native finalizers (see fmus_loaded)."""
+    import os
+    import sys
+
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 class FMUError(ValueError):
@@ -288,6 +311,7 @@ class FMUComponent(Component):
             raise
         except Exception as exc:
             raise self._fail("instantiation", exc) from None
+        _LOADED.append(str(self.path))
         if self._logged_error():
             raise self._fail("instantiation")
         self._set_parameters()
@@ -367,13 +391,8 @@ class FMUComponent(Component):
                     f.terminate()
             finally:
                 try:
-                    # Free the instance but keep the library loaded: pythonfmu's wrapper
-                    # leaves Python objects behind whose code lives in it, and unloading
-                    # it (fmpy's freeInstance does) crashes the interpreter later.
-                    free = f.fmi2FreeInstance if self.version == 2 else f.fmi3FreeInstance
-                    free(f.component)
-                    _KEEP_LOADED.append(f)
-                except Exception:  # an FMU in error may refuse; its folder goes anyway
+                    f.freeInstance()
+                except Exception:  # an FMU in error may refuse to be freed
                     pass
 
 

@@ -112,7 +112,10 @@ _FOREIGN = textwrap.dedent("""
     import controller
     print(controller.__file__)
     print(repr(float(r[r.dtype.names[1]][-1])))
-    print("dartpy" in sys.modules)
+    print("dartpy" in sys.modules, flush=True)
+    # pythonfmu's exit-time finalizer aborts now and then (upstream; README, Known problems)
+    import os
+    os._exit(0)
 """)
 
 
