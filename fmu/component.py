@@ -39,6 +39,8 @@ class Variable:
     type: str = "real"
     #: per-scalar units when they do not follow the ``unit`` pattern (FMUs read from XML)
     units: tuple = ()
+    #: a parameter the component can take new values of between steps (Component.tune)
+    tunable: bool = False
 
     def __post_init__(self):
         if self.causality not in CAUSALITIES:
@@ -71,13 +73,15 @@ class Variable:
         return {"integer": int, "boolean": bool, "string": str}[self.type](self.start)
 
 
-def law_parameters(cls, doc: dict, skip: tuple = ()) -> tuple[Variable, ...]:
+def law_parameters(cls, doc: dict, skip: tuple = (),
+                   tunable: tuple = ()) -> tuple[Variable, ...]:
     """Parameter variables for the fields of a law's parameter dataclass ``cls``.
 
     ``doc`` maps each field to ``(unit, description)``; the start is the field's default,
-    so a component and its FMU fall back to the same value. Fields in ``skip`` and fields
-    whose default is not a number, flag, text or tuple of numbers are left out (an FMU
-    takes those in its ``parameters`` JSON text).
+    so a component and its FMU fall back to the same value; those in ``tunable`` may change
+    between steps (the component implements :meth:`Component.tune`). Fields in ``skip``
+    and fields whose default is not a number, flag, text or tuple of numbers are left out
+    (an FMU takes those in its ``parameters`` JSON text).
     """
     out = []
     for f in dataclasses.fields(cls):
@@ -99,7 +103,8 @@ def law_parameters(cls, doc: dict, skip: tuple = ()) -> tuple[Variable, ...]:
         if f.name not in doc:
             raise ValueError(f"{cls.__name__}.{f.name}: no (unit, description) given")
         unit, desc = doc[f.name]
-        out.append(Variable(f.name, "parameter", size, unit, desc, start=d, type=typ))
+        out.append(Variable(f.name, "parameter", size, unit, desc, start=d, type=typ,
+                            tunable=f.name in tunable))
     return tuple(out)
 
 
@@ -181,6 +186,23 @@ class Component(ABC):
         if name in self.parameters:
             return self.parameters[name]
         return self.variable(name).default()
+
+    def tune(self, changes: dict) -> None:
+        """New values of tunable parameters, taking effect from the next step.
+
+        Components with tunable parameters override :meth:`apply_tuning`; the check that
+        every name is declared tunable is here.
+        """
+        for name in changes:
+            var = self.variable(name)
+            if var.causality != "parameter" or not var.tunable:
+                raise ValueError(f"{type(self).__name__}: {name!r} is not a tunable parameter")
+        self.parameters = {**self.parameters, **changes}
+        self.apply_tuning(changes)
+
+    def apply_tuning(self, changes: dict) -> None:
+        """Apply tuned parameters (``self.parameters`` already holds them)."""
+        raise ValueError(f"{type(self).__name__}: no tunable parameters")
 
     def accepts_any_parameter(self) -> bool:
         """Components whose parameters are a free-form mapping (e.g. the plant) say True."""

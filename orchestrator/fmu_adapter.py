@@ -186,7 +186,8 @@ def group_variables(md) -> tuple[list[Variable], dict[str, list]]:
             else:
                 start = str(first.start)
         out.append(Variable(base, first.causality, len(svs), units[0],
-                            first.description or "", start=start, type=typ, units=units))
+                            first.description or "", start=start, type=typ, units=units,
+                            tunable=first.variability == "tunable"))
         scal[base] = svs
     return out, scal
 
@@ -354,6 +355,22 @@ class FMUComponent(Component):
                 raise self._fail("getting the outputs", exc) from None
         snap = view.copy()
         self._outputs = {name: snap[sl] for name, sl in slices.items()}
+
+    def tune(self, changes: dict) -> None:
+        """Set tunable parameters of the running FMU (they take effect at its next step)."""
+        for name in changes:
+            var = self.variable(name)
+            if var.causality != "parameter":
+                raise FMUError(f"FMU {self.path} ({self.name}): {name!r} is not a parameter")
+        before = len(self.log)
+        self.parameters = {**self.parameters, **changes}
+        saved, self.parameters = self.parameters, dict(changes)
+        try:
+            self._set_parameters()
+        finally:
+            self.parameters = saved
+        if any(m.startswith(("[ERROR]", "[FATAL]")) for m in self.log[before:]):
+            raise self._fail(f"tuning {', '.join(changes)}")
 
     def set_inputs(self, values: dict) -> None:
         _vr, _val, view, slices = self._in

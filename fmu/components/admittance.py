@@ -34,15 +34,25 @@ class AdmittanceComponent(Component):
         "period": ("s", "loop period of the discrete admittance"),
         "damping_max": ("m", "largest damping of the pseudo-inverse, lambda_max (eq. 25)"),
         "manipulability_threshold": ("1", "manipulability w0 below which damping starts"),
-    })
+    }, tunable=("M", "B", "K"))
 
     def initialize(self) -> None:
-        p = as_law_kwargs(self.parameters)
         self.arms = ArmModels()
-        lim = tuple(self.arms.chain.velocity_limits)
-        prm = AdmittanceParams(**{"joint_velocity_limits": lim, **p})
-        self.ctrl = {s: ArmAdmittance(self.arms.chain, prm) for s in ("l", "r")}
+        self.ctrl = {s: ArmAdmittance(self.arms.chain, self._params()) for s in ("l", "r")}
         self._out = {"qd_l": np.zeros(7), "qd_r": np.zeros(7), "f_measured": np.zeros(3)}
+
+    def _params(self) -> AdmittanceParams:
+        lim = tuple(self.arms.chain.velocity_limits)
+        return AdmittanceParams(**{"joint_velocity_limits": lim,
+                                   **as_law_kwargs(self.parameters)})
+
+    def apply_tuning(self, changes: dict) -> None:
+        """New M, B, K: the step function is generated anew, the admittance state kept."""
+        prm = self._params()
+        for s, old in self.ctrl.items():
+            new = ArmAdmittance(self.arms.chain, prm)
+            new.twist, new.x_err = old.twist.copy(), old.x_err.copy()
+            self.ctrl[s] = new
 
     def do_step(self, t: float, h: float) -> None:
         T_wb = pose(self.inputs["box_pose"])

@@ -38,16 +38,24 @@ class ContactQPComponent(Component):
         "ls_regularization": ("1", "regularization of the least-squares phase"),
         "backend": ("1", "QP solver: 'daqp' or 'proxsuite'"),
         "tolerance": ("N", "demand residual below which phase 1 counts as exact"),
-    }, skip=("fallback",))  # None is allowed there: given in the JSON parameters
+    # fallback may be None, which has no FMI form: it goes in an FMU's JSON parameters
+    }, skip=("fallback",), tunable=("mu", "margin", "f_lower", "f_upper"))
 
     def initialize(self) -> None:
-        p = as_law_kwargs(self.parameters)
         self.pad_size = tuple(self.param("pad_size"))
-        p.pop("pad_size", None)
-        self.qp = ContactQP(ContactQPParams(**p))
+        self.qp = self._qp()
         self.arms = ArmModels()
         self._out = {"wrench_des_l": np.zeros(6), "wrench_des_r": np.zeros(6),
                      "saturated": np.zeros(1)}
+
+    def _qp(self) -> ContactQP:
+        p = as_law_kwargs(self.parameters)
+        p.pop("pad_size", None)
+        return ContactQP(ContactQPParams(**p))
+
+    def apply_tuning(self, changes: dict) -> None:
+        """New friction or force bounds: the QP (stateless between solves) is set up anew."""
+        self.qp = self._qp()
 
     def do_step(self, t: float, h: float) -> None:
         inp = self.inputs

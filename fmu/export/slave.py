@@ -14,7 +14,10 @@ Lifecycle. The component is set up and initialized when the importer first needs
 (``get`` in initialization mode, ``exitInitializationMode`` or the first ``doStep``) with the
 parameters the importer set; a parameter it did not set takes its start value, which is the
 component's own default. Inputs are handed to the component before every step, outputs read
-after it.
+after it. Tunable parameters (variability ``tunable``: the admittance's M, B, K, the contact
+QP's friction and force bounds) may be set between steps; the component takes them at the
+next step (:meth:`fmu.component.Component.tune`). Setting a fixed one after initialization
+is an error.
 """
 
 from __future__ import annotations
@@ -62,7 +65,7 @@ def scalars(kind: str) -> list[Scalar]:
             starts = list(var.start_value()) if var.causality != "output" else [None] * var.size
         else:
             starts = [var.default()]
-        variability = {"parameter": "fixed"}.get(
+        variability = {"parameter": "tunable" if var.tunable else "fixed"}.get(
             var.causality, "continuous" if var.type == "real" else "discrete")
         for i, sname in enumerate(scalar_names(var)):
             start = starts[i] if starts[i] is None or var.type != "real" else float(starts[i])
@@ -132,6 +135,7 @@ class SlaveCore:
         self.component = cls()
         self._ready = False
         self._exited = False  # initialization mode ended
+        self._tuned: set[str] = set()  # tunable parameters set since the last step
 
     # -- values ----------------------------------------------------------------------------
     def core_get(self, vrs) -> list:
@@ -144,10 +148,17 @@ class SlaveCore:
         v = self.values
         if not self._param_vr.isdisjoint(vrs):
             if self._exited:
-                names = sorted({self.scalars[r].name for r in self._param_vr.intersection(vrs)})
-                self.error = (f"{self.component_kind}: parameter(s) {', '.join(names)} are "
-                              "fixed; set them before initialization ends")
-                self.report(self.error)
+                hit = self._param_vr.intersection(vrs)
+                fixed = sorted({self.scalars[r].name for r in hit
+                                if self.scalars[r].variability != "tunable"})
+                if fixed:
+                    self.error = (f"{self.component_kind}: parameter(s) {', '.join(fixed)} "
+                                  "are fixed; set them before initialization ends")
+                    self.report(self.error)
+                    return
+                for r, x in zip(vrs, values, strict=False):
+                    v[r] = x
+                self._tuned.update(self.scalars[r].variable for r in hit)
                 return
             for r in self._param_vr.intersection(vrs):
                 self._given.add(self.scalars[r].variable or JSON_PARAMETER)
@@ -168,22 +179,24 @@ class SlaveCore:
                              "JSON object")
         params = {}
         for name in sorted(self._given - {JSON_PARAMETER}):
-            var = self._vars[name]
             if name in extra:
                 raise SlaveError(f"{self.component_kind}: parameter {name!r} is given both as "
                                  f"an FMI variable and in {JSON_PARAMETER!r}")
-            vals = self.values[self._slices[name]]
-            if var.type == "real":
-                params[name] = float(vals[0]) if var.size == 1 else [float(x) for x in vals]
-            else:
-                params[name] = {"integer": int, "boolean": bool, "string": str}[var.type](
-                    vals[0])
+            params[name] = self._value_of(name)
         for name in extra:
             if name in self._vars:
                 raise SlaveError(f"{self.component_kind}: {name!r} has an FMI variable; set "
                                  f"it there, not in {JSON_PARAMETER!r}")
         params.update(extra)
         return params
+
+    def _value_of(self, name: str):
+        """A parameter's current value as the component takes it."""
+        var = self._vars[name]
+        vals = self.values[self._slices[name]]
+        if var.type == "real":
+            return float(vals[0]) if var.size == 1 else [float(x) for x in vals]
+        return {"integer": int, "boolean": bool, "string": str}[var.type](vals[0])
 
     def _initialize_component(self) -> None:
         self.component.setup(self._parameters())
@@ -223,6 +236,10 @@ class SlaveCore:
         if not self._ready:
             self._initialize_component()
         v = self.values
+        if self._tuned:
+            changes = {n: self._value_of(n) for n in sorted(self._tuned)}
+            self._tuned.clear()
+            self.component.tune(changes)
         inputs = self.component.inputs  # sizes hold by construction: skip set_inputs' checks
         for name, sl in self._in:
             inputs[name] = np.array(v[sl], dtype=float)

@@ -61,8 +61,16 @@ def test_model_description_declares_what_the_component_declares(fmus, version, k
         else:  # FMI 3 writes a string's start as a <Start value=.../> child
             start = t.get("start") if t.find("Start") is None else t.find("Start").get("value")
             assert start is not None, sv.get("name")
-        if c == "parameter":
-            assert sv.get("variability") == "fixed"
+    variables = {v.name: v for v in cls.variables}
+    for sv, _t in typed:
+        base = sv.get("name").split("[")[0]
+        if sv.get("causality") == "parameter" and base in variables:
+            # the gains and friction bounds the laws can take between steps are tunable
+            want = "tunable" if variables[base].tunable else "fixed"
+            assert sv.get("variability") == want, sv.get("name")
+    tunable = {n for n, v in variables.items() if v.tunable}
+    assert tunable == {"admittance": {"M", "B", "K"},
+                       "contact_qp": {"mu", "margin", "f_lower", "f_upper"}}.get(kind, set())
     # Starts of the parameters are the component's own defaults.
     by_name = {sv.get("name"): t for sv, t in typed}
     for v in cls.variables:
@@ -177,3 +185,65 @@ def test_parameters_reach_the_component_by_fmi_variable_and_by_json(fmus, versio
     with pytest.raises(ValueError, match="given both as an FMI variable"):
         both.initialize()
     both.terminate()
+
+
+def _contact_inputs():
+    q = np.array([0.0, 0.26, 3.14, -2.27, 0.0, 0.96, 1.57])
+    return {"f_body": np.array([0.0, 0.5, 2.7468]),
+            "box_pose": np.array([0.3, 0, 0.3, 1, 0, 0, 0]), "q_l": q, "q_r": q}
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_tuned_friction_gives_what_a_component_set_up_with_it_gives(fmus, version):
+    """The contact QP is stateless between solves: after tuning mu and f_lower, the FMU's
+    wrenches are those of a fresh in-process QP with the new values."""
+    inputs = _contact_inputs()
+    fmu_qp = FMUComponent(fmus[version] / "contact_qp.fmu", "contact_qp")
+    fmu_qp.setup({})
+    fmu_qp.initialize()
+    fmu_qp.set_inputs(inputs)
+    fmu_qp.do_step(0.0, 0.1)
+    before = {k: v.copy() for k, v in fmu_qp.get_outputs().items()}
+    fmu_qp.tune({"mu": 0.3, "f_lower": 1.0})
+    fmu_qp.do_step(0.1, 0.1)
+    fresh = BUILTIN["contact_qp"]()
+    fresh.setup({"mu": 0.3, "f_lower": 1.0})
+    fresh.initialize()
+    fresh.set_inputs(inputs)
+    fresh.do_step(0.0, 0.1)
+    for k in ("wrench_des_l", "wrench_des_r"):
+        np.testing.assert_array_equal(fmu_qp.get_outputs()[k], fresh.get_outputs()[k])
+        assert not np.array_equal(before[k], fresh.get_outputs()[k])  # tuning did something
+    with pytest.raises(ValueError, match="pad_size.*fixed"):
+        fmu_qp.tune({"pad_size": [0.1, 0.05]})
+    fmu_qp.terminate()
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_tuned_admittance_damping_keeps_the_state_and_matches_in_process(fmus, version):
+    from controller.admittance import AdmittanceParams
+
+    q = np.array([0.0, 0.26, 3.14, -2.27, 0.0, 0.96, 1.57])
+    inputs = {"ft_l": np.array([0, 0, -1.0, 0, 0, 0]), "ft_r": np.zeros(6),
+              "wrench_des_l": np.zeros(6), "wrench_des_r": np.zeros(6), "q_l": q, "q_r": q,
+              "v_ref": np.zeros(3), "box_pose": np.array([0.3, 0, 0.3, 1, 0, 0, 0])}
+    a = FMUComponent(fmus[version] / "admittance.fmu", "admittance")
+    b = BUILTIN["admittance"]()
+    for c in (a, b):
+        c.setup({})
+        c.initialize()
+    for k in range(30):
+        for c in (a, b):
+            if k == 10:
+                c.tune({"B": [100.0] * 6})
+            c.set_inputs(inputs)
+            c.do_step(k * 1e-3, 1e-3)
+        np.testing.assert_array_equal(a.get_outputs()["qd_l"], b.get_outputs()["qd_l"])
+    # Independent of the component: the tuned arm is a fresh law with B = 100 and the state
+    # the old one had reached (discrete eq. 23: v+ = v + dt/M (e - B v), e = -1 N in z).
+    arm = b.ctrl["l"]
+    assert arm.p.B == (100.0,) * 6 and arm.p.M == AdmittanceParams().M
+    v10 = -1.0 * (1 - (1 - 200.0e-3) ** 10) / 200.0  # the z twist after 10 steps with B = 200
+    v30 = -1.0 / 100.0 + (v10 + 1.0 / 100.0) * (1 - 100.0e-3) ** 20
+    assert abs(arm.twist[2]) == pytest.approx(abs(v30), rel=1e-6)
+    a.terminate()
