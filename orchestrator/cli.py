@@ -37,6 +37,14 @@ def _parser() -> argparse.ArgumentParser:
                    "with one --fmi only)")
     q.add_argument("--force", action="store_true", help="rebuild FMUs that are up to date")
     q.add_argument("--kind", action="append", help="only this component kind")
+    q = sub.add_parser("sweep", help="many runs of one configuration (on Ray)")
+    q.add_argument("sweep_file")
+    q.add_argument("--workers", type=int, help="Ray workers (default: the cores); 1: in "
+                   "this process, one run after the other")
+    q.add_argument("--ray-address", help="an existing Ray cluster (e.g. ray://host:10001)")
+    q.add_argument("--out", help="results folder (default runs/sweeps/NAME)")
+    q.add_argument("--retry-failed", action="store_true", help="run failed points again")
+    q.add_argument("--no-plots", action="store_true")
     q = sub.add_parser("export", help="write the system for another co-simulation tool")
     q.add_argument("config")
     q.add_argument("--format", choices=("osp", "ssp"), required=True)
@@ -44,6 +52,40 @@ def _parser() -> argparse.ArgumentParser:
     q.add_argument("--mode", help="control mode (a file of configs/modes/)")
     q.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     return p
+
+
+def _sweep(args) -> int:
+    from pathlib import Path
+
+    from .sweep import load_sweep, run_sweep
+
+    try:
+        sw = load_sweep(args.sweep_file)
+    except ConfigError as exc:
+        print(f"duet: sweep: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out or f"runs/sweeps/{Path(args.sweep_file).stem}")
+    if args.workers is not None and args.workers < 1:
+        print("duet: sweep: --workers must be >= 1", file=sys.stderr)
+        return 2
+    try:
+        rows = run_sweep(sw, out, args.workers, args.ray_address, args.retry_failed)
+    except ConfigError as exc:
+        print(f"duet: sweep: {exc}", file=sys.stderr)
+        return 2
+    ok = [r for r in rows if r["status"] == "ok"]
+    print(f"{len(rows)} of {len(sw.points)} points done ({len(rows) - len(ok)} failed); "
+          f"results in {out}/sweep.parquet")
+    for mode in dict.fromkeys(r["mode"] for r in rows):
+        mine = [r for r in ok if r["mode"] == mode]
+        held = sum(bool(r.get("held")) for r in mine)
+        print(f"  {mode}: held in {held} of {len(mine)} runs")
+    if not args.no_plots:
+        from .sweep_plots import plot_sweep
+
+        for f in plot_sweep(rows, sw.varied, out):
+            print(f"  figure: {f}")
+    return 0
 
 
 def _build_fmus(args) -> int:
@@ -77,6 +119,8 @@ def main(argv=None) -> int:
         return 0
     if args.command == "build-fmus":
         return _build_fmus(args)
+    if args.command == "sweep":
+        return _sweep(args)
     try:
         cfg = load(args.config, args.mode, args.set, getattr(args, "fmus", None))
     except ConfigError as exc:

@@ -67,7 +67,9 @@ def _merge(base: dict, over: dict) -> dict:
     out = copy.deepcopy(base)
     for k, v in over.items():
         if k == "connections":
-            out[k] = list(out.get(k, [])) + list(v)
+            # joined; a connection the base already has is not repeated (a run folder's
+            # config.toml is resolved and names its mode: loading it merges the mode again)
+            out[k] = list(out.get(k, [])) + [c for c in v if c not in out.get(k, [])]
         elif isinstance(v, dict) and isinstance(out.get(k), dict):
             out[k] = _merge(out[k], v)
         else:

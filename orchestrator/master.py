@@ -34,7 +34,9 @@ Options (per component):
   then several results are in flight); it takes precedence over ``visible``;
 * Gauss-Seidel (``order=[...]``): components due at the same tick step one after the other
   in that order, and each one's outputs are visible at once (at n) to those after it; the
-  others keep the Jacobi rule.
+  others keep the Jacobi rule and see them from the next tick, or, for a component with a
+  ``latency`` L, from n + L (a pipeline computed together and applied L later, as the
+  paper's MPC + QP on another computer).
 """
 
 from __future__ import annotations
@@ -147,14 +149,22 @@ class Master:
             if s.name in gs:
                 continue
             self._run(s, reads[s.name], t, n)
-        # Gauss-Seidel components, in the configured order, see each other at once.
+        # Gauss-Seidel components, in the configured order, see each other at once; the
+        # others see a GS component's outputs from the next tick, or after its latency.
+        fresh: dict[str, dict] = {}
         for name in self.order or ():
             s = self.slots[name]
             if n % s.period:
                 continue
-            inputs = {c.input: self._value(c, n) for c in self._inputs_of[name]}
+            inputs = {c.input: (fresh[c.source][c.output] if c.source in fresh and not c.delay
+                                else self._value(c, n)) for c in self._inputs_of[name]}
             outs = self._run(s, inputs, t, n, publish=False)
-            self._visible[name] = outs
+            fresh[name] = outs
+            if s.latency > 0:
+                heapq.heappush(self._pending, (n + s.latency, self._seq, name, outs))
+                self._seq += 1
+            else:
+                self._visible[name] = outs
         self.tick = n + 1
 
     def _run(self, s: Slot, inputs: dict, t: float, n: int, publish: bool = True):

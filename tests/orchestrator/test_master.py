@@ -111,6 +111,22 @@ def test_gauss_seidel_order_is_as_configured():
     assert a == [0, 1, 2, 3, 4] and b == [0, 0, 1, 2, 3]
 
 
+def test_a_gauss_seidel_pipeline_with_latency_is_seen_at_once_inside_and_late_outside():
+    # src -> a (same tick, in the order) -> probe (Jacobi): with a latency of 30 ticks on a,
+    # a sees src's new count at once, and the probe sees a's output 30 ticks after a ran.
+    src, a, probe = Counter(), Probe(), Probe()
+    m = Master(1e-3, [Slot("src", src, 100), Slot("a", a, 100, latency=30),
+                      Slot("probe", probe, 1)],
+               [Connection("src", "count", "a", "x"), Connection("a", "y", "probe", "x")],
+               order=["src", "a"])
+    m.initialize()
+    m.run(400)
+    assert a.seen == [1, 2, 3, 4]  # the same tick's count
+    seen = np.array(probe.seen)
+    np.testing.assert_array_equal(np.flatnonzero(np.diff(seen)) + 1, [30, 130, 230, 330])
+    assert seen[30] == 1 and seen[130] == 2
+
+
 class DoubleIntegrator(Component):
     """x'' = u, exact zero-order-hold step; output x, v."""
 

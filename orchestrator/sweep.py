@@ -1,0 +1,309 @@
+"""Sweeps: many independent runs of one base configuration, on Ray or one after the other.
+
+A sweep file (TOML)::
+
+    [sweep]
+    base = "experiment_a.toml"      # relative to the sweep file
+    modes = ["mpc_ac", "mpc_neso_ac"]
+    seed = 7
+    metrics = ["held", "dropped_at", "max_slip_mm"]   # keys of each run's summary.json
+    set = ["simulation.stop_time=6.0"]               # optional overrides for every point
+    timeout = 600                                    # s per run (Ray only), optional
+
+    [grid]                                # every combination, or
+    "components.plant.parameters.box_mass" = [0.2, 0.4]
+
+    [random]                              # `samples` uniform draws from the ranges
+    samples = 20
+    "components.plant.parameters.mu" = [0.1, 0.4]
+
+The points are the varied values times the modes, numbered in that order. Point i runs with
+``simulation.seed`` drawn from the sweep seed and i, so the sweep is reproducible and any
+point can be re-run alone: its resolved configuration is ``OUT/runs/NNNN/config.toml``.
+Results are appended to ``OUT/results.jsonl`` as runs finish (``OUT/sweep.parquet`` is
+rewritten from it); running the same sweep into the same folder skips finished points.
+A run that fails (invalid configuration, an exception, a timeout) is a row with status
+``failed`` and its error; the others go on.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import os
+import socket
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .config import ConfigError
+
+SWEEP_KEYS = {"base", "modes", "seed", "metrics", "set", "timeout"}
+DEFAULT_METRICS = ("held", "dropped_at", "max_slip_mm", "rms_tracking_error_mm",
+                   "max_friction_cone_violation", "rtf")
+
+
+@dataclass
+class Point:
+    """One run of a sweep."""
+
+    index: int
+    mode: str | None
+    values: dict  # dotted key -> value
+    seed: int
+    base: str
+    overrides: list = field(default_factory=list)
+
+    @property
+    def key(self) -> str:
+        return f"{self.index:04d}"
+
+    def override_list(self) -> list[str]:
+        return (list(self.overrides) + [f"{k}={_toml(v)}" for k, v in self.values.items()]
+                + [f"simulation.seed={self.seed}"])
+
+
+@dataclass
+class Sweep:
+    """A parsed sweep file."""
+
+    source: Path
+    base: Path
+    modes: list
+    seed: int
+    metrics: list
+    overrides: list
+    timeout: float | None
+    varied: list  # dotted keys
+    points: list
+
+
+def _toml(v) -> str:
+    import tomli_w
+
+    return tomli_w.dumps({"v": v}).split("=", 1)[1].strip()
+
+
+def point_seed(sweep_seed: int, index: int) -> int:
+    """A run's seed from the sweep's seed and the point's index."""
+    return int(np.random.SeedSequence([int(sweep_seed), int(index)]).generate_state(1)[0])
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """Read and check a sweep file; every problem is a ConfigError naming the field."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read the sweep file ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: TOML syntax error: {exc}") from None
+    for k in data:
+        if k not in ("sweep", "grid", "random"):
+            raise ConfigError(f"{path}: unknown section [{k}]; expected sweep, grid, random")
+    sw = data.get("sweep")
+    if not isinstance(sw, dict) or "base" not in sw:
+        raise ConfigError(f"{path}: [sweep] base (the run configuration) is missing")
+    for k in sw:
+        if k not in SWEEP_KEYS:
+            raise ConfigError(f"{path}: [sweep] unknown key {k!r}; expected "
+                              f"{', '.join(sorted(SWEEP_KEYS))}")
+    base = (path.parent / sw["base"]).resolve()
+    if not base.exists():
+        raise ConfigError(f"{path}: [sweep] base {sw['base']!r}: no file {base}")
+    modes = sw.get("modes", [None])
+    if not isinstance(modes, list) or not modes:
+        raise ConfigError(f"{path}: [sweep] modes must be a non-empty list")
+    seed = sw.get("seed", 0)
+    if not isinstance(seed, int) or isinstance(seed, bool):
+        raise ConfigError(f"{path}: [sweep] seed must be an integer, got {seed!r}")
+    metrics = sw.get("metrics", list(DEFAULT_METRICS))
+    timeout = sw.get("timeout")
+    if timeout is not None and not (isinstance(timeout, int | float) and timeout > 0):
+        raise ConfigError(f"{path}: [sweep] timeout must be a positive number of seconds")
+    grid, rnd = data.get("grid"), data.get("random")
+    if (grid is None) == (rnd is None):
+        raise ConfigError(f"{path}: give exactly one of [grid] or [random]")
+    if grid is not None:
+        for k, v in grid.items():
+            if not isinstance(v, list) or not v:
+                raise ConfigError(f"{path}: [grid] {k!r} must be a non-empty list of values")
+        varied = list(grid)
+        combos = [dict(zip(varied, c, strict=True)) for c in itertools.product(*grid.values())]
+    else:
+        rnd = dict(rnd)
+        n = rnd.pop("samples", None)
+        if not isinstance(n, int) or n < 1:
+            raise ConfigError(f"{path}: [random] samples must be a positive integer")
+        for k, v in rnd.items():
+            if (not isinstance(v, list) or len(v) != 2 or
+                    not all(isinstance(x, int | float) for x in v) or not v[0] < v[1]):
+                raise ConfigError(f"{path}: [random] {k!r} must be [low, high] with low < high")
+        varied = list(rnd)
+        rng = np.random.default_rng(seed)
+        draws = {k: rng.uniform(lo, hi, n) for k, (lo, hi) in rnd.items()}
+        combos = [{k: float(draws[k][i]) for k in varied} for i in range(n)]
+    points = []
+    for combo in combos:
+        for mode in modes:
+            i = len(points)
+            points.append(Point(i, mode, combo, point_seed(seed, i), str(base),
+                                list(sw.get("set", []))))
+    return Sweep(path, base, modes, seed, list(metrics), list(sw.get("set", [])), timeout,
+                 varied, points)
+
+
+# -- one run ---------------------------------------------------------------------------------
+
+
+def run_point(point: Point, out_dir: str, metrics: list, timeout: float | None = None) -> dict:
+    """Run one point (in whatever process calls it) and return its result row.
+
+    ``timeout`` (s) is enforced with SIGALRM in the calling thread when it is the main one
+    (Ray runs tasks there; so does --workers 1).
+    """
+    import signal
+    import threading
+
+    from .config import load
+    from .run import run
+
+    row = {"index": point.index, "mode": point.mode, **point.values, "seed": point.seed,
+           "worker": f"{socket.gethostname()}:{os.getpid()}"}
+    t0 = time.perf_counter()
+    run_dir = Path(out_dir) / "runs" / point.key
+    alarm = timeout is not None and threading.current_thread() is threading.main_thread()
+    if alarm:
+        def _expired(signum, frame):
+            raise TimeoutError(f"timed out after {timeout} s")
+        old = signal.signal(signal.SIGALRM, _expired)
+        signal.setitimer(signal.ITIMER_REAL, timeout)
+    try:
+        cfg = load(point.base, point.mode, point.override_list())
+        summary = run(cfg, run_dir, progress=False)
+        row.update({m: summary.get(m) for m in metrics})
+        row.update(status="ok", error="")
+    except Exception as exc:  # a failed point is a result, not the end of the sweep
+        row.update({m: None for m in metrics})
+        row.update(status="failed", error=f"{type(exc).__name__}: {exc}")
+    finally:
+        if alarm:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, old)
+    row["wall_s"] = time.perf_counter() - t0
+    return row
+
+
+# -- the sweep ---------------------------------------------------------------------------------
+
+
+class Results:
+    """results.jsonl (appended per run) and sweep.parquet (rewritten from it)."""
+
+    def __init__(self, out: Path):
+        self.out = out
+        self.jsonl = out / "results.jsonl"
+        self.rows = []
+        if self.jsonl.exists():
+            for line in self.jsonl.read_text().splitlines():
+                if line.strip():
+                    self.rows.append(json.loads(line))
+
+    def done(self, retry_failed: bool) -> set[int]:
+        return {r["index"] for r in self.rows
+                if r["status"] == "ok" or (r["status"] == "failed" and not retry_failed)}
+
+    def add(self, row: dict) -> None:
+        self.rows = [r for r in self.rows if r["index"] != row["index"]] + [row]
+        with self.jsonl.open("a") as f:
+            f.write(json.dumps(row) + "\n")
+        self.write_parquet()
+
+    def write_parquet(self) -> None:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        rows = sorted(self.rows, key=lambda r: r["index"])
+        keys = list(dict.fromkeys(k for r in rows for k in r))
+        cols = {k: [r.get(k) for r in rows] for k in keys}
+        pq.write_table(pa.table(cols), self.out / "sweep.parquet")
+
+
+def run_sweep(sweep: Sweep, out: str | Path, workers: int | None = None,
+              ray_address: str | None = None, retry_failed: bool = False,
+              stop_after: int | None = None, progress: bool = True) -> list[dict]:
+    """Run the sweep's unfinished points into ``out``; returns all rows, sorted by index.
+
+    ``workers=1`` runs in this process, one after the other; otherwise on Ray (a local
+    instance with ``workers`` CPUs, default all cores, or the cluster at ``ray_address``).
+    ``stop_after`` ends after that many new runs (as an interruption would).
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "sweep.toml").write_text(sweep.source.read_text())
+    results = Results(out)
+    todo = [p for p in sweep.points if p.index not in results.done(retry_failed)]
+    if stop_after is not None:
+        todo = todo[:stop_after]
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(todo), unit="run", desc="duet sweep", disable=None)
+
+    def finished(row):
+        results.add(row)
+        if bar is not None:
+            n_failed = sum(r["status"] == "failed" for r in results.rows)
+            bar.set_postfix(failed=n_failed)
+            bar.update(1)
+
+    try:
+        if workers == 1 and ray_address is None:
+            for p in todo:
+                finished(run_point(p, str(out), sweep.metrics, sweep.timeout))
+        elif todo:
+            _run_on_ray(sweep, todo, out, workers, ray_address, finished)
+    finally:
+        if bar is not None:
+            bar.close()
+    results.write_parquet()
+    return sorted(results.rows, key=lambda r: r["index"])
+
+
+def _run_on_ray(sweep, todo, out, workers, ray_address, finished) -> None:
+    try:
+        import ray
+    except ImportError:
+        raise ConfigError("duet sweep: Ray is not installed; install the sweep extra "
+                          "(pip install 'duet[sweep]', which make does) or run with "
+                          "--workers 1") from None
+    started_here = not ray.is_initialized()
+    if started_here:
+        kw = {"address": ray_address} if ray_address else {
+            "num_cpus": workers or os.cpu_count() or 1}
+        ray.init(include_dashboard=False, log_to_driver=False, **kw)
+    remote = ray.remote(num_cpus=1, max_retries=0)(run_point)
+    try:
+        pending = {remote.remote(p, str(out), sweep.metrics, sweep.timeout): p for p in todo}
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            for ref in ready:
+                p = pending.pop(ref)
+                try:
+                    finished(ray.get(ref))
+                except Exception as exc:  # the worker process died (the run's own errors
+                    finished(_failed_row(p, sweep, f"worker failed: {exc}"))  # are rows)
+    finally:
+        if started_here:
+            ray.shutdown()
+
+
+def _failed_row(p: Point, sweep: Sweep, error: str) -> dict:
+    return {"index": p.index, "mode": p.mode, **p.values, "seed": p.seed, "worker": "",
+            **{m: None for m in sweep.metrics}, "status": "failed", "error": error,
+            "wall_s": math.nan}

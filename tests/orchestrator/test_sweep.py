@@ -1,0 +1,140 @@
+"""Sweeps: the same rows on Ray and sequentially, resumable, failures as rows, any point
+re-runnable alone."""
+
+import json
+import re
+import sys
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+from orchestrator.cli import main
+from orchestrator.config import ConfigError
+from orchestrator.sweep import load_sweep, point_seed, run_sweep
+
+ROOT = Path(__file__).resolve().parents[2]
+BASE = ROOT / "configs" / "experiment_a.toml"
+METRICS = ["held", "max_slip_mm", "rms_tracking_error_mm", "max_friction_cone_violation"]
+
+
+def _sweep_file(tmp_path: Path, grid: str, name: str = "s.toml", stop: float = 0.3) -> Path:
+    p = tmp_path / name
+    p.write_text(f"""
+[sweep]
+base = "{BASE}"
+modes = ["mpc_ac", "mpc_neso_ac"]
+seed = 5
+metrics = {json.dumps(METRICS)}
+set = ["simulation.stop_time={stop}", "record.rate=10.0"]
+
+{grid}
+""")
+    return p
+
+
+MASS_GRID = '[grid]\n"components.plant.parameters.box_mass" = [0.25, 0.35]\n'
+
+
+def _metrics(rows):
+    return [(r["index"], r["mode"], r["seed"], *(r[m] for m in METRICS), r["status"])
+            for r in rows]
+
+
+def test_ray_with_two_workers_gives_the_sequential_rows(tmp_path):
+    sw = load_sweep(_sweep_file(tmp_path, MASS_GRID))
+    seq = run_sweep(sw, tmp_path / "seq", workers=1, progress=False)
+    ray_rows = run_sweep(sw, tmp_path / "ray", workers=2, progress=False)
+    assert len(seq) == 4 and all(r["status"] == "ok" for r in seq)
+    assert _metrics(seq) == _metrics(ray_rows)  # bit-identical metrics, point by point
+    assert len({r["worker"] for r in ray_rows}) >= 2
+    assert len({r["worker"] for r in seq}) == 1
+    table = pq.read_table(tmp_path / "ray" / "sweep.parquet").to_pylist()
+    assert [r["index"] for r in table] == [0, 1, 2, 3]
+    assert {"components.plant.parameters.box_mass", "mode", "wall_s", "worker"} <= set(table[0])
+
+
+def test_an_interrupted_sweep_resumes_with_only_the_missing_points(tmp_path):
+    sw = load_sweep(_sweep_file(tmp_path, MASS_GRID))
+    out = tmp_path / "out"
+    first = run_sweep(sw, out, workers=1, stop_after=2, progress=False)
+    assert [r["index"] for r in first] == [0, 1]
+    rest = run_sweep(sw, out, workers=1, progress=False)
+    assert [r["index"] for r in rest] == [0, 1, 2, 3]
+    lines = (out / "results.jsonl").read_text().splitlines()
+    assert len(lines) == 4  # points 0 and 1 were not run again
+    assert _metrics(rest[:2]) == _metrics(first)
+    again = run_sweep(sw, out, workers=1, progress=False)
+    assert len((out / "results.jsonl").read_text().splitlines()) == 4 and len(again) == 4
+
+
+def test_a_point_with_an_invalid_configuration_fails_alone_with_the_message(tmp_path):
+    grid = '[grid]\n"simulation.base_step" = [0.001, -1.0]\n'
+    sw = load_sweep(_sweep_file(tmp_path, grid))
+    rows = run_sweep(sw, tmp_path / "out", workers=1, progress=False)
+    ok = [r for r in rows if r["status"] == "ok"]
+    bad = [r for r in rows if r["status"] == "failed"]
+    assert len(ok) == 2 and len(bad) == 2
+    assert all("base_step" in r["error"] and "positive time" in r["error"] for r in bad)
+    assert all(r["held"] is None for r in bad)
+
+
+def test_any_point_can_be_rerun_alone_with_duet_run(tmp_path):
+    sw = load_sweep(_sweep_file(tmp_path, MASS_GRID))
+    rows = run_sweep(sw, tmp_path / "out", workers=1, progress=False)
+    cfg = tmp_path / "out" / "runs" / "0003" / "config.toml"
+    assert main(["run", str(cfg), "--out", str(tmp_path / "alone"), "--no-plots",
+                 "--no-progress"]) == 0
+    alone = json.loads((tmp_path / "alone" / "summary.json").read_text())
+    assert alone["max_slip_mm"] == rows[3]["max_slip_mm"]
+    assert alone["rms_tracking_error_mm"] == rows[3]["rms_tracking_error_mm"]
+
+
+def test_points_and_their_seeds_are_reproducible(tmp_path):
+    grid = ('[random]\nsamples = 5\n"components.plant.parameters.box_mass" = [0.2, 0.8]\n'
+            '"components.plant.parameters.mu" = [0.1, 0.4]\n')
+    a = load_sweep(_sweep_file(tmp_path, grid, "a.toml"))
+    b = load_sweep(_sweep_file(tmp_path, grid, "b.toml"))
+    assert len(a.points) == 10  # 5 samples x 2 modes
+    assert [(p.values, p.seed, p.mode) for p in a.points] == \
+        [(p.values, p.seed, p.mode) for p in b.points]
+    assert len({p.seed for p in a.points}) == 10
+    assert a.points[3].seed == point_seed(5, 3)
+    assert all(0.2 <= p.values["components.plant.parameters.box_mass"] <= 0.8
+               for p in a.points)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("[sweep]\nmodes = ['ac']\n[grid]\nx = [1]\n", "base (the run configuration) is missing"),
+    (f"[sweep]\nbase = '{BASE}'\n", "exactly one of [grid] or [random]"),
+    (f"[sweep]\nbase = '{BASE}'\n[random]\nsamples = 3\nx = [1.0, 0.5]\n", "low < high"),
+    (f"[sweep]\nbase = '{BASE}'\nworkers = 2\n[grid]\nx = [1]\n", "unknown key 'workers'"),
+    ("[sweep]\nbase = 'nowhere.toml'\n[grid]\nx = [1]\n", "no file"),
+])
+def test_a_bad_sweep_file_is_a_clear_error(tmp_path, capsys, text, message):
+    p = tmp_path / "bad.toml"
+    p.write_text(text)
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        load_sweep(p)
+    assert main(["sweep", str(p), "--workers", "1", "--out", str(tmp_path / "o")]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_without_ray_the_sweep_says_how_to_get_it(tmp_path, monkeypatch):
+    sw = load_sweep(_sweep_file(tmp_path, MASS_GRID))
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
+    with pytest.raises(ConfigError, match=r"Ray is not installed.*--workers 1"):
+        run_sweep(sw, tmp_path / "out", workers=2, progress=False)
+
+
+def test_maps_and_curves_are_drawn(tmp_path):
+    from orchestrator.sweep_plots import plot_sweep
+
+    rows = [{"index": i, "mode": m, "a": a, "b": b, "status": "ok", "held": a < 0.5,
+             "max_slip_mm": a, "rms_tracking_error_mm": b, "dropped_at": None}
+            for i, (m, a, b) in enumerate((m, a, b) for m in ("x", "y") for a in (0.2, 0.8)
+                                          for b in (1, 2))]
+    two = plot_sweep(rows, ["a", "b"], tmp_path)
+    one = plot_sweep(rows, ["a"], tmp_path)
+    assert [f.name for f in two] == ["map_a_b.png"] and [f.name for f in one] == ["curves_a.png"]
+    assert all(f.stat().st_size > 5000 for f in two + one)
