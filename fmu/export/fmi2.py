@@ -23,21 +23,9 @@ class Fmi2Adapter(SlaveCore, Fmi2Slave):
         self._core_init()
         if self.error is not None:
             self.report(self.error)
-        cls = BUILTIN[self.component_kind]
-        self.description = (cls.__doc__ or self.component_kind).strip().split("\n\n")[0]
-        self.default_experiment = DefaultExperiment(start_time=0.0,
-                                                    step_size=cls.default_period)
-        for vr, s in enumerate(self.scalars):
-            kw = dict(causality=getattr(Fmi2Causality, s.causality),
-                      variability=getattr(Fmi2Variability, s.variability),
-                      description=s.description,
-                      getter=lambda vr=vr: self.values[vr],
-                      setter=lambda x, vr=vr: self.core_set((vr,), (x,)))
-            if s.causality == "output":
-                kw["initial"] = Fmi2Initial.calculated
-            else:
-                kw["start"] = s.start
-            self.register_variable(_TYPES[s.type](s.name, **kw))
+        self.default_experiment = DefaultExperiment(
+            start_time=0.0, step_size=BUILTIN[self.component_kind].default_period)
+        self.register_scalars(_TYPES, Fmi2Causality, Fmi2Variability, Fmi2Initial.calculated)
 
     # -- fast value transfer (one list access per scalar) ----------------------------------
     def get_real(self, vrs):
@@ -48,17 +36,6 @@ class Fmi2Adapter(SlaveCore, Fmi2Slave):
 
     get_integer = get_boolean = get_string = get_real
     set_integer = set_boolean = set_string = set_real
-
-    # -- lifecycle (errors are logged and returned, never raised into the wrapper) --------
-    def exit_initialization_mode(self):
-        self.guarded(self.core_exit_initialization)
-
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        ok = self.guarded(self.core_do_step, current_time, step_size)
-        return ok
-
-    def terminate(self):
-        self.guarded(self.core_terminate)
 
     def report(self, text: str) -> None:
         self.log(text, Fmi2Status.error)

@@ -24,25 +24,12 @@ class Fmi3Adapter(SlaveCore, Fmi3Slave):
         self._core_init()
         if self.error is not None:
             self.report(self.error)
-        cls = BUILTIN[self.component_kind]
-        self.description = (cls.__doc__ or self.component_kind).strip().split("\n\n")[0]
-        self.default_experiment = DefaultExperiment(start_time=0.0,
-                                                    step_size=cls.default_period)
+        self.default_experiment = DefaultExperiment(
+            start_time=0.0, step_size=BUILTIN[self.component_kind].default_period)
         self.register_units([Unit(n, **UNITS[n])
                              for n in sorted({s.unit for s in self.scalars if s.unit} | {"s"})])
-        for vr, s in enumerate(self.scalars):
-            kw = dict(causality=getattr(Fmi3Causality, s.causality),
-                      variability=getattr(Fmi3Variability, s.variability),
-                      description=s.description,
-                      getter=lambda vr=vr: self.values[vr],
-                      setter=lambda x, vr=vr: self.core_set((vr,), (x,)))
-            if s.causality == "output":
-                kw["initial"] = Fmi3Initial.calculated
-            else:
-                kw["start"] = s.start
-            if s.unit:
-                kw["unit"] = s.unit
-            self.register_variable(_TYPES[s.type](s.name, **kw))
+        self.register_scalars(_TYPES, Fmi3Causality, Fmi3Variability, Fmi3Initial.calculated,
+                              {s: {"unit": s.unit} for s in self.scalars if s.unit})
         # FMI 3 wants one independent variable: time, after the component's scalars.
         self._time_vr = len(self.values)
         self.values.append(0.0)
@@ -61,18 +48,8 @@ class Fmi3Adapter(SlaveCore, Fmi3Slave):
     get_int32 = get_boolean = get_string = get_float64
     set_int32 = set_boolean = set_string = set_float64
 
-    # -- lifecycle (errors are logged and returned, never raised into the wrapper) --------
-    def exit_initialization_mode(self):
-        self.guarded(self.core_exit_initialization)
-
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        ok = self.guarded(self.core_do_step, current_time, step_size)
-        if ok:
-            self.values[self._time_vr] = current_time + step_size
-        return ok
-
-    def terminate(self):
-        self.guarded(self.core_terminate)
+    def after_step(self, t_end: float) -> None:
+        self.values[self._time_vr] = t_end
 
     def report(self, text: str) -> None:
         self.log(text, Fmi3Status.error)

@@ -138,6 +138,42 @@ class SlaveCore:
         self._tuned: set[str] = set()  # tunable parameters set since the last step
 
     # -- values ----------------------------------------------------------------------------
+    # -- what both adapters share --------------------------------------------------------
+    def register_scalars(self, types: dict, causality, variability, calculated,
+                         extra: dict | None = None):
+        """Register every scalar with the FMI version's variable classes and enums
+        (``extra``: more keyword arguments per scalar)."""
+        extra = extra or {}
+        cls = BUILTIN[self.component_kind]
+        self.description = (cls.__doc__ or self.component_kind).strip().split("\n\n")[0]
+        for vr, s in enumerate(self.scalars):
+            kw = dict(causality=getattr(causality, s.causality),
+                      variability=getattr(variability, s.variability),
+                      description=s.description,
+                      getter=lambda vr=vr: self.values[vr],
+                      setter=lambda x, vr=vr: self.core_set((vr,), (x,)), **extra.get(s, {}))
+            if s.causality == "output":
+                kw["initial"] = calculated
+            else:
+                kw["start"] = s.start
+            self.register_variable(types[s.type](s.name, **kw))
+
+    # FMI calls (errors are logged and returned, never raised into the wrapper)
+    def exit_initialization_mode(self):
+        self.guarded(self.core_exit_initialization)
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        ok = self.guarded(self.core_do_step, current_time, step_size)
+        if ok:
+            self.after_step(current_time + step_size)
+        return ok
+
+    def after_step(self, t_end: float) -> None:
+        """Hook for the adapter (FMI 3 keeps its time variable)."""
+
+    def terminate(self):
+        self.guarded(self.core_terminate)
+
     def core_get(self, vrs) -> list:
         if not self._ready and self.error is None:
             self.guarded(self._initialize_component)
