@@ -71,7 +71,11 @@ def _merge(base: dict, over: dict) -> dict:
             # config.toml is resolved and names its mode: loading it merges the mode again)
             out[k] = list(out.get(k, [])) + [c for c in v if c not in out.get(k, [])]
         elif isinstance(v, dict) and isinstance(out.get(k), dict):
-            out[k] = _merge(out[k], v)
+            base = out[k]
+            for a, b in (("fmu", "kind"), ("kind", "fmu")):
+                if a in v and b in base and b not in v:  # a component given as the other
+                    base = {kk: vv for kk, vv in base.items() if kk != b}
+            out[k] = _merge(base, v)
         else:
             out[k] = copy.deepcopy(v)
     return out

@@ -28,6 +28,7 @@ from xml.etree.ElementTree import Element, SubElement, tostring
 from fmu.component import scalar_names
 
 from .config import ConfigError, RunConfig, is_plant, variables_of
+from .fmu_adapter import model_description
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -206,6 +207,10 @@ def export(cfg: RunConfig, fmt: str, out: str | Path, warn=print) -> Path:
     data = copy.deepcopy(cfg.data)
     for name, c in data["components"].items():
         src = _fmu_of(name, c)
+        if fmt == "osp" and model_description(src).fmiVersion != "2.0":
+            raise ConfigError(f"{cfg.source}: [components.{name}] fmu {src}: OSP's master "
+                              "(libcosim) runs FMI 1.0 and 2.0 FMUs; give the FMI 2 build "
+                              "(build/fmus/fmi2)")
         target = out / f"{name}.fmu"
         if src.resolve() != target.resolve():
             shutil.copy2(src, target)

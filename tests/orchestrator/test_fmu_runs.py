@@ -111,6 +111,16 @@ def test_export_writes_osp_and_ssp_with_step_sizes_parameters_and_connections(fm
     assert any(p.get("name") == "seed" for p in pvals)
 
 
+def test_osp_export_refuses_fmi3_fmus_with_the_reason(fmus, tmp_path, capsys):
+    cfg = tmp_path / "a.toml"
+    cfg.write_text(EXPERIMENT_A.read_text())
+    code = main(["export", str(cfg), "--format", "osp", "--out", str(tmp_path / "osp"),
+                 "--set", f'components.plant.fmu="{fmus[3] / "plant.fmu"}"',
+                 "--set", 'simulation.mode="mpc_neso_ac"'])
+    err = capsys.readouterr().err
+    assert code == 2 and "FMI 1.0 and 2.0" in err
+
+
 def _size(cfg, endpoint: str) -> int:
     from orchestrator.config import variables_of
 
