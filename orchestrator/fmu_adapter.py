@@ -293,7 +293,7 @@ class FMUComponent(Component):
         from fmpy import fmi2, fmi3
 
         unzip = extracted(self.path)
-        _evict_foreign_script(unzip)
+        _prepare_python_fmu(unzip, f"FMU {self.path} ({self.name})")
         md = self.md
         kw = dict(guid=md.guid, unzipDirectory=str(unzip),
                   modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
@@ -413,23 +413,37 @@ class FMUComponent(Component):
                     pass
 
 
-def _evict_foreign_script(unzip: Path) -> None:
-    """Let a pythonfmu FMU import its own script module.
+def _prepare_python_fmu(unzip: Path, where: str) -> None:
+    """Import a pythonfmu FMU's own script before its wrapper does.
 
-    The wrapper imports the module named in ``resources/slavemodule.txt``; when a module of
+    The wrapper imports the module named in ``resources/slavemodule.txt``. When a module of
     that name from another file (another build of the same FMU) is already in
-    ``sys.modules``, it would silently reuse that one. Instances made from it keep working.
+    ``sys.modules`` it would silently reuse that one, so that one is dropped (instances made
+    from it keep working). And when the script cannot be imported (a package it needs is
+    missing), pythonfmu3's wrapper ends the process: importing it here first turns that
+    into an error with the Python exception.
     """
+    import importlib
     import sys
+    import traceback
 
     name_file = unzip / "resources" / "slavemodule.txt"
     if not name_file.exists():
-        return
+        return  # not a pythonfmu FMU
     name = name_file.read_text().strip()
-    mod = sys.modules.get(name)
     own = (unzip / "resources").resolve()
+    mod = sys.modules.get(name)
     if mod is not None and own not in Path(getattr(mod, "__file__", "") or "/").resolve().parents:
         del sys.modules[name]
+    if str(own) not in sys.path:
+        sys.path.insert(0, str(own))
+    try:
+        importlib.import_module(name)
+    except Exception as exc:
+        sys.modules.pop(name, None)
+        text = "".join(traceback.format_exception_only(exc)).strip()
+        raise FMUError(f"{where}: instantiation failed: its Python script {name} cannot be "
+                       f"imported:\n{text}") from None
 
 
 def _status(code) -> str:

@@ -247,3 +247,37 @@ def test_tuned_admittance_damping_keeps_the_state_and_matches_in_process(fmus, v
     v30 = -1.0 / 100.0 + (v10 + 1.0 / 100.0) * (1 - 100.0e-3) ** 20
     assert abs(arm.twist[2]) == pytest.approx(abs(v30), rel=1e-6)
     a.terminate()
+
+
+_BROKEN = textwrap.dedent("""
+    import os
+    from orchestrator.fmu_adapter import FMUComponent, FMUError
+    c = FMUComponent({path!r}, "observer")
+    c.setup({{}})
+    try:
+        c.initialize()
+        print("no error")
+    except FMUError as exc:
+        print(exc)
+    os._exit(0)  # the process may be damaged by the wrapper's failed import
+""")
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_an_fmu_that_cannot_instantiate_shows_the_python_error_inside_it(fmus, version,
+                                                                         tmp_path):
+    """Its script cannot be imported (as when a package it needs is missing): the error
+    names the FMU and carries the Python exception from the FMU's log."""
+    src, broken = fmus[version] / "observer.fmu", tmp_path / "observer.fmu"
+    script = f"resources/duet_fmi{version}_observer.py"
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(broken, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == script:
+                data = b"import package_that_is_not_installed\n" + data
+            zout.writestr(item, data)
+    out = subprocess.run([sys.executable, "-c", _BROKEN.format(path=str(broken))],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert "instantiation failed" in out.stdout, out.stdout + out.stderr[-1500:]
+    assert str(broken) in out.stdout
+    assert "No module named 'package_that_is_not_installed'" in out.stdout
