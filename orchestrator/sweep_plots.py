@@ -40,9 +40,14 @@ def plot_sweep(rows: list[dict], varied: list[str], out: Path) -> list[Path]:
             ax.set_xlabel(_short(a))
             ax.grid(alpha=0.3)
         axes[0][0].set_ylabel(_short(b))
-        axes[0][-1].legend(loc="upper right", fontsize=8)
+        legend = {}
+        for ax in axes[0]:
+            for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+                legend.setdefault(lab, h)
+        fig.legend(list(legend.values()), list(legend), loc="lower center", ncol=3,
+                   fontsize=8, frameon=False)
         fig.suptitle("where the box is held (green) and dropped (red)")
-        fig.tight_layout()
+        fig.tight_layout(rect=(0, 0.07, 1, 1))
         path = out / f"map_{_short(a)}_{_short(b)}.png"
         fig.savefig(path, dpi=110)
         plt.close(fig)
