@@ -54,7 +54,7 @@ def plot_sweep(rows: list[dict], varied: list[str], out: Path) -> list[Path]:
         files.append(path)
     elif len(varied) == 1:
         (a,) = varied
-        metrics = [m for m in CURVE_METRICS if any(m in r for r in rows)]
+        metrics = [m for m in CURVE_METRICS if any(r.get(m) is not None for r in rows)]
         fig, axes = plt.subplots(1, len(metrics), figsize=(4.2 * len(metrics), 3.6),
                                  squeeze=False)
         for ax, m in zip(axes[0], metrics, strict=True):
@@ -68,6 +68,9 @@ def plot_sweep(rows: list[dict], varied: list[str], out: Path) -> list[Path]:
             ax.set_ylabel(m)
             ax.grid(alpha=0.3)
         axes[0][0].legend(fontsize=8)
+        held = {m: sum(bool(r.get("held")) for r in rows if r["mode"] == m) for m in modes}
+        total = {m: sum(r["mode"] == m for r in rows) for m in modes}
+        fig.suptitle("held in " + ", ".join(f"{held[m]}/{total[m]} ({m})" for m in modes))
         fig.tight_layout()
         path = out / f"curves_{_short(a)}.png"
         fig.savefig(path, dpi=110)

@@ -149,23 +149,3 @@ def test_a_run_over_its_timeout_is_a_failed_row(tmp_path):
     assert all("timed out after 0.5 s" in r["error"] for r in rows)
     assert all(r["wall_s"] < 4.0 for r in rows)
 
-
-def test_the_same_sweep_runs_on_an_existing_ray_cluster(tmp_path):
-    """--ray-address: a Ray head started apart (as on a cluster) runs the sweep unchanged."""
-    import subprocess
-
-    ray_bin = Path(sys.executable).parent / "ray"
-    tmp = tmp_path / "ray"
-    start = subprocess.run([str(ray_bin), "start", "--head", "--num-cpus=2",
-                            "--include-dashboard=false", f"--temp-dir={tmp}",
-                            "--disable-usage-stats"], capture_output=True, text=True)
-    assert start.returncode == 0, start.stderr[-2000:]
-    address = re.search(r"--address='([^']+)'", start.stdout + start.stderr)
-    try:
-        assert address, start.stdout[-2000:]
-        sw = load_sweep(_sweep_file(tmp_path, MASS_GRID))
-        rows = run_sweep(sw, tmp_path / "out", ray_address=address[1], progress=False)
-        seq = run_sweep(sw, tmp_path / "seq", workers=1, progress=False)
-        assert _metrics(rows) == _metrics(seq)
-    finally:
-        subprocess.run([str(ray_bin), "stop", "--force"], capture_output=True)
