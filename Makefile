@@ -37,6 +37,7 @@ test-slow: $(STAMP)
 bench: fmus
 	$(BIN)/python bench/controller.py
 	$(BIN)/python bench/fmu.py
+	$(BIN)/python bench/sweep.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
