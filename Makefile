@@ -38,6 +38,7 @@ bench: fmus
 	$(BIN)/python bench/controller.py
 	$(BIN)/python bench/fmu.py
 	$(BIN)/python bench/sweep.py
+	$(BIN)/python bench/closed_loop.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
