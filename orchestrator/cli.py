@@ -6,7 +6,8 @@ import argparse
 import sys
 
 from .config import ConfigError, load
-from .fmu_adapter import FMUError, exit_now, fmus_loaded
+from .fmu_adapter import exit_now, fmus_loaded
+from .fmu_archive import FMUError
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -28,7 +28,7 @@ from xml.etree.ElementTree import Element, SubElement, tostring
 from fmu.component import scalar_names
 
 from .config import ConfigError, RunConfig, is_plant, variables_of
-from .fmu_adapter import model_description
+from .fmu_archive import model_description
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"

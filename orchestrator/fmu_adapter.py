@@ -1,15 +1,10 @@
 """FMUs as components: an FMI 2 or FMI 3 co-simulation FMU behind the Component interface.
 
-``FMUComponent(path, name, workdir)`` reads the FMU's modelDescription, groups structured
-scalar names (``ft_l[1]`` .. ``ft_l[6]``) back into vector variables, and runs the FMU with
-fmpy's ``FMU2Slave`` / ``FMU3Slave``. Value transfer uses fmpy's low-level functions on
-ctypes arrays allocated once, with value references resolved once: one set call for all
-inputs, one doStep, one get call for all outputs per step.
-
-Extraction. Each FMU file is extracted once per process, after its archive is checked, into
-one temporary folder that is removed when the process ends: FMUs in one process share
-``sys.modules``, so a module one FMU imported from its folder may serve the next one, and
-its folder must outlive the instance.
+``FMUComponent(path, name)`` takes the FMU's variables from its model description (vectors
+from structured names, :mod:`orchestrator.fmu_archive`) and runs it with fmpy's
+``FMU2Slave`` / ``FMU3Slave``. Value transfer uses fmpy's low-level functions on ctypes
+arrays allocated once, with value references resolved once: one set call for all inputs,
+one doStep, one get call for all outputs per step.
 
 Parameters of a run configuration go to the FMU's parameters of the same name; those it has
 no variable for go, as JSON, into its string parameter ``parameters`` when it has one (Duet's
@@ -21,20 +16,14 @@ from __future__ import annotations
 
 import ctypes
 import json
-import re
-import shutil
-import tempfile
-import zipfile
-from functools import lru_cache
-from pathlib import Path, PurePosixPath
+from pathlib import Path
 
 import numpy as np
 
-from fmu.component import Component, Variable
+from fmu.component import Component
 
-_STRUCTURED = re.compile(r"^(?P<base>.+)\[(?P<index>\d+)\]$")
-_TYPES = {"Real": "real", "Float64": "real", "Integer": "integer", "Int32": "integer",
-          "Enumeration": "integer", "Boolean": "boolean", "String": "string"}
+from .fmu_archive import FMUError, extracted, group_variables, model_description, prepare_python_fmu
+
 JSON_PARAMETER = "parameters"
 _LOADED: list[str] = []  # FMUs instantiated in this process (see fmus_loaded)
 
@@ -60,136 +49,6 @@ def exit_now(code: int) -> None:
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)
-
-
-class FMUError(ValueError):
-    """An FMU that cannot be used; the message names the FMU and the problem."""
-
-
-def check_archive(path: Path) -> None:
-    """The file exists, is a zip, and no member escapes the extraction folder."""
-    if not path.exists():
-        raise FMUError(f"FMU {path}: file does not exist")
-    if not zipfile.is_zipfile(path):
-        raise FMUError(f"FMU {path}: not an FMU (not a zip archive)")
-    with zipfile.ZipFile(path) as z:
-        for name in z.namelist():
-            p = PurePosixPath(name.replace("\\", "/"))
-            if p.is_absolute() or ".." in p.parts or re.match(r"^[A-Za-z]:", name):
-                raise FMUError(f"FMU {path}: member {name!r} would be extracted outside its "
-                               "folder; refusing the archive")
-        if "modelDescription.xml" not in z.namelist():
-            raise FMUError(f"FMU {path}: no modelDescription.xml in the archive")
-
-
-def safe_extract(path: Path, dest: Path) -> None:
-    """Extract a checked archive into ``dest``."""
-    check_archive(path)
-    dest.mkdir(parents=True, exist_ok=True)
-    root = dest.resolve()
-    with zipfile.ZipFile(path) as z:
-        for info in z.infolist():
-            target = (dest / info.filename).resolve()
-            if root not in target.parents and target != root:
-                raise FMUError(f"FMU {path}: member {info.filename!r} escapes {dest}")
-        z.extractall(dest)
-
-
-_EXTRACTED: dict[tuple, Path] = {}
-_EXTRACT_ROOT: list[Path] = []
-
-
-def extracted(path: Path) -> Path:
-    """The folder an FMU is extracted into, once per process and file content."""
-    path = Path(path).resolve()
-    st = path.stat()
-    key = (str(path), st.st_mtime_ns, st.st_size)
-    if key not in _EXTRACTED:
-        if not _EXTRACT_ROOT:
-            import atexit
-
-            _EXTRACT_ROOT.append(Path(tempfile.mkdtemp(prefix="duet_fmus_")))
-            atexit.register(shutil.rmtree, _EXTRACT_ROOT[0], True)
-        dest = _EXTRACT_ROOT[0] / f"{len(_EXTRACTED)}_{path.stem}"
-        safe_extract(path, dest)
-        _EXTRACTED[key] = dest
-    return _EXTRACTED[key]
-
-
-@lru_cache(maxsize=64)
-def _description(path: str, mtime: float):
-    import xml.etree.ElementTree as ET
-
-    from fmpy import read_model_description
-
-    check_archive(Path(path))
-    with zipfile.ZipFile(path) as z:
-        text = z.read("modelDescription.xml")
-    try:
-        version = ET.fromstring(text).get("fmiVersion")
-    except ET.ParseError as exc:
-        raise FMUError(f"FMU {path}: modelDescription.xml does not parse ({exc})") from None
-    if version not in ("2.0", "3.0"):
-        raise FMUError(f"FMU {path}: FMI version {version} cannot be run (the adapter runs "
-                       "2.0 and 3.0)")
-    try:
-        md = read_model_description(path, validate=False)
-    except Exception as exc:  # fmpy raises its own errors for a malformed description
-        raise FMUError(f"FMU {path}: modelDescription.xml is not a valid FMI {version} "
-                       f"description ({exc})") from None
-    if md.coSimulation is None:
-        raise FMUError(f"FMU {path}: not a co-simulation FMU")
-    return md
-
-
-def model_description(path: Path):
-    """fmpy's ModelDescription of an FMU, checked (cached per file and mtime)."""
-    path = Path(path)
-    if not path.exists():
-        raise FMUError(f"FMU {path}: file does not exist")
-    return _description(str(path.resolve()), path.stat().st_mtime)
-
-
-def group_variables(md) -> tuple[list[Variable], dict[str, list]]:
-    """Vector variables from structured scalar names, and each one's scalars (in order)."""
-    groups: dict[str, list] = {}
-    for sv in md.modelVariables:
-        if sv.causality not in ("input", "output", "parameter"):
-            continue
-        m = _STRUCTURED.match(sv.name)
-        base, idx = (m["base"], int(m["index"])) if m else (sv.name, 0)
-        groups.setdefault(base, []).append((idx, sv))
-    out, scal = [], {}
-    for base, items in groups.items():
-        items.sort(key=lambda x: x[0])
-        svs = [sv for _, sv in items]
-        idxs = [i for i, _ in items]
-        if len(svs) > 1 and idxs != list(range(1, len(svs) + 1)):
-            raise FMUError(f"{md.modelName}: the scalars of {base!r} are not numbered 1..n")
-        first = svs[0]
-        typ = _TYPES.get(first.type)
-        if typ is None or any(_TYPES.get(sv.type) != typ for sv in svs):
-            raise FMUError(f"{md.modelName}: variable {base!r} has an unsupported or mixed "
-                           f"type ({first.type})")
-        if any(sv.causality != first.causality for sv in svs):
-            raise FMUError(f"{md.modelName}: the scalars of {base!r} differ in causality")
-        units = tuple((sv.unit or (sv.declaredType.unit if sv.declaredType else None) or "1")
-                      for sv in svs)
-        start = ()
-        if first.causality != "output" and all(sv.start is not None for sv in svs):
-            if typ == "real":
-                start = tuple(float(sv.start) for sv in svs)
-            elif typ == "integer":
-                start = int(first.start)
-            elif typ == "boolean":
-                start = str(first.start).lower() in ("true", "1")
-            else:
-                start = str(first.start)
-        out.append(Variable(base, first.causality, len(svs), units[0],
-                            first.description or "", start=start, type=typ, units=units,
-                            tunable=first.variability == "tunable"))
-        scal[base] = svs
-    return out, scal
 
 
 class FMUComponent(Component):
@@ -293,7 +152,7 @@ class FMUComponent(Component):
         from fmpy import fmi2, fmi3
 
         unzip = extracted(self.path)
-        _prepare_python_fmu(unzip, f"FMU {self.path} ({self.name})")
+        prepare_python_fmu(unzip, f"FMU {self.path} ({self.name})")
         md = self.md
         kw = dict(guid=md.guid, unzipDirectory=str(unzip),
                   modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
@@ -411,39 +270,6 @@ class FMUComponent(Component):
                     f.freeInstance()
                 except Exception:  # an FMU in error may refuse to be freed
                     pass
-
-
-def _prepare_python_fmu(unzip: Path, where: str) -> None:
-    """Import a pythonfmu FMU's own script before its wrapper does.
-
-    The wrapper imports the module named in ``resources/slavemodule.txt``. When a module of
-    that name from another file (another build of the same FMU) is already in
-    ``sys.modules`` it would silently reuse that one, so that one is dropped (instances made
-    from it keep working). And when the script cannot be imported (a package it needs is
-    missing), pythonfmu3's wrapper ends the process: importing it here first turns that
-    into an error with the Python exception.
-    """
-    import importlib
-    import sys
-    import traceback
-
-    name_file = unzip / "resources" / "slavemodule.txt"
-    if not name_file.exists():
-        return  # not a pythonfmu FMU
-    name = name_file.read_text().strip()
-    own = (unzip / "resources").resolve()
-    mod = sys.modules.get(name)
-    if mod is not None and own not in Path(getattr(mod, "__file__", "") or "/").resolve().parents:
-        del sys.modules[name]
-    if str(own) not in sys.path:
-        sys.path.insert(0, str(own))
-    try:
-        importlib.import_module(name)
-    except Exception as exc:
-        sys.modules.pop(name, None)
-        text = "".join(traceback.format_exception_only(exc)).strip()
-        raise FMUError(f"{where}: instantiation failed: its Python script {name} cannot be "
-                       f"imported:\n{text}") from None
 
 
 def _status(code) -> str:
