@@ -22,6 +22,7 @@ _STRUCTURED = re.compile(r"^(?P<base>.+)\[(?P<index>\d+)\]$")
 _TYPES = {"Real": "real", "Float64": "real", "Integer": "integer", "Int32": "integer",
           "Enumeration": "integer", "Boolean": "boolean", "String": "string"}
 
+
 class FMUError(ValueError):
     """An FMU that cannot be used; the message names the FMU and the problem."""
 
