@@ -48,16 +48,19 @@ class Ramp:
 
     def sample_many(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Desired positions and velocities (len(t), 3) at the times t."""
-        _, sgn, T = self._span
-        tau = np.clip(np.asarray(t, float)[:, None] - self.t0, 0.0, T)
-        moving = (t[:, None] >= self.t0) & (t[:, None] - self.t0 < T)
-        sv = sgn * np.asarray(self.speed, float)
-        return np.asarray(self.start, float) + sv * tau, np.where(moving, sv, 0.0)
+        start, sv, T = self._span
+        dt = np.asarray(t, float)[:, None] - self.t0
+        tau = np.clip(dt, 0.0, T)
+        moving = (dt >= 0.0) & (dt < T)
+        return start + sv * tau, np.where(moving, sv, 0.0)
 
     @property
     def _span(self):
+        """start, signed speed and duration per axis, as arrays (computed once)."""
         if not hasattr(self, "_span_cache"):
-            object.__setattr__(self, "_span_cache", self._durations())
+            _, sgn, T = self._durations()
+            object.__setattr__(self, "_span_cache", (np.asarray(self.start, float),
+                                                     sgn * np.asarray(self.speed, float), T))
         return self._span_cache
 
     def preview(self, t: float, horizon: int, ts: float, R_wb=None) -> np.ndarray:
@@ -85,7 +88,7 @@ class RampSum:
         v = np.zeros((t.size, 3))
         for r in self.ramps:
             pr, vr = r.sample_many(t)
-            p += pr - np.asarray(r.start, float)
+            p += pr - r._span[0]
             v += vr
         return p, v
 

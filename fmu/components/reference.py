@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from controller.reference import Ramp, RampSum
 
 from ..component import Component, Variable
@@ -49,9 +51,10 @@ class ReferenceComponent(Component):
         self._eval(0.0)
 
     def _eval(self, t: float) -> None:
-        pos, vel = self.ramp.sample(t)
-        self._out = {"p_ref": pos, "v_ref": vel,
-                     "preview": self.ramp.preview(t, HORIZON, self.ts).reshape(-1)}
+        # One evaluation for the preview's N + 1 points; its first is the reference at t.
+        p, v = self.ramp.sample_many(t + self.ts * np.arange(HORIZON + 1))
+        self._out = {"p_ref": p[0].copy(), "v_ref": v[0].copy(),
+                     "preview": np.hstack([p, v]).reshape(-1)}
 
     def do_step(self, t: float, h: float) -> None:
         self._eval(t + h)
