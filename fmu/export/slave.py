@@ -254,8 +254,7 @@ class SlaveCore:
     def guarded(self, fn, *args) -> bool:
         """Run ``fn``; on an exception remember and report it (False), never raise."""
         if self.error is not None:
-            self.report(self.error)
-            return False
+            return False  # reported when it happened
         try:
             fn(*args)
         except Exception as exc:
