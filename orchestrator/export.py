@@ -8,7 +8,8 @@ FMI 1 and 2), every component's step size, the parameter values of the run confi
   base step = [simulation] base_step, each simulator's ``stepSize`` = its period).
 * ``ssp``: ``DIR/NAME.ssp``, an SSP 1.0 archive with ``SystemStructure.ssd`` and the FMUs in
   ``resources/`` (copies of ``DIR/NAME.fmu``); parameters are inline ParameterValues of
-  each component, and an OSP annotation gives libcosim the base step and step sizes.
+  each component, and OSP annotations give libcosim its algorithm (the default experiment's
+  ``osp:Algorithm``) and each component's ``osp:StepSizeHint``.
 
 What these formats cannot say is dropped with a warning: Gauss-Seidel ``order`` (libcosim
 steps all due components from the same visible values, as Duet's default Jacobi rule),
@@ -175,12 +176,12 @@ def write_ssp(cfg: RunConfig, out: Path, fmus: dict[str, Path]) -> Path:
     for s, a, t, b in scalar_connections(cfg):
         SubElement(conns, "ssd:Connection", startElement=s, startConnector=a, endElement=t,
                    endConnector=b)
-    ann = SubElement(SubElement(system, "ssd:Annotations"), "ssc:Annotation",
-                     type=OSP_ANNOTATION)
-    SubElement(SubElement(ann, "osp:SimulationInformation"), "osp:FixedStepMaster",
-               description="FixedStepAlgorithm", stepSize=repr(float(cfg.sim["base_step"])))
-    SubElement(root, "ssd:DefaultExperiment", startTime="0.0",
-               stopTime=repr(float(cfg.sim["stop_time"])))
+    experiment = SubElement(root, "ssd:DefaultExperiment", startTime="0.0",
+                            stopTime=repr(float(cfg.sim["stop_time"])))
+    ann = SubElement(SubElement(experiment, "ssd:Annotations"), "ssc:Annotation",
+                     type=OSP_ANNOTATION)  # where libcosim looks for its algorithm
+    SubElement(SubElement(ann, "osp:Algorithm"), "osp:FixedStepAlgorithm",
+               baseStepSize=repr(float(cfg.sim["base_step"])))
     path = out / f"{name}.ssp"
     with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr("SystemStructure.ssd", _pretty(root))

@@ -1,6 +1,7 @@
-"""Run an exported OSP system with libcosim (libcosimpy), the independent master.
+"""Run an exported system with libcosim (libcosimpy), the independent master.
 
-``run_osp(folder, stop_time, signals, record_every)`` loads ``OspSystemStructure.xml``,
+``run_osp(path, stop_time, signals, record_every)`` loads ``OspSystemStructure.xml`` from
+a folder, or an SSP archive (``.ssp``, whose own annotation gives the algorithm),
 steps libcosim's fixed-step algorithm ``record_every`` base steps at a time and returns the
 recorded real scalars (``"simulator.scalar"`` -> array, with ``"time"``), from
 t = record_every base steps on (libcosim initializes on its first step). libcosim keeps
@@ -16,16 +17,21 @@ import numpy as np
 
 def run_osp(folder: str | Path, stop_time: float, base_step: float, signals: list[str],
             record_every: int = 1) -> dict[str, np.ndarray]:
-    """Run the OSP system in ``folder`` to ``stop_time``; see the module docstring."""
+    """Run the OSP system in ``folder`` (or the SSP archive ``folder``) to ``stop_time``."""
+    from libcosimpy._internal import get_last_error_message
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
 
     log_output_level(CosimLogLevel.ERROR)
     try:
-        ex = CosimExecution.from_osp_config_file(str(folder))
-    except AssertionError as exc:  # libcosimpy reports a failed load this way
-        raise RuntimeError(f"libcosim could not load {folder}: {exc}") from None
+        if str(folder).endswith(".ssp"):
+            ex = CosimExecution.from_ssp_file(str(folder))
+        else:
+            ex = CosimExecution.from_osp_config_file(str(folder))
+    except AssertionError:  # libcosimpy reports a failed load this way
+        raise RuntimeError(f"libcosim could not load {folder}: "
+                           f"{get_last_error_message()}") from None
     obs = CosimObserver.create_last_value()
     ex.add_observer(obs)
     refs = {}

@@ -53,7 +53,8 @@ def test_experiment_a_gives_identical_signals_with_fmus(fmus, in_process, tmp_pa
     assert summary["held"]
 
 
-def test_libcosim_runs_the_exported_osp_system_like_duets_master(fmus, tmp_path):
+@pytest.mark.parametrize("fmt", ["osp", "ssp"])
+def test_libcosim_runs_the_exported_system_like_duets_master(fmus, tmp_path, fmt):
     """libcosim (OSP's C++ master) steps all due simulators from the values before the tick:
     Duet's default Jacobi rule, so the comparison clears mode mpc_neso_ac's Gauss-Seidel
     order. Both keep time in integer nanoseconds and hand the FMUs the same doubles."""
@@ -63,15 +64,16 @@ def test_libcosim_runs_the_exported_osp_system_like_duets_master(fmus, tmp_path)
     cfg = load(EXPERIMENT_A, overrides=[f"simulation.stop_time={stop}",
                                         "simulation.order=[]"], fmu_dir=fmus[2])
     warnings = []
-    export(cfg, "osp", tmp_path / "osp", warn=warnings.append)
-    assert warnings == []  # nothing of this configuration is lost in OSP
+    system = export(cfg, fmt, tmp_path / fmt, warn=warnings.append)
+    assert warnings == []  # nothing of this configuration is lost in OSP or SSP
     run(cfg, tmp_path / "duet", progress=False)
     names, values = _signals(tmp_path / "duet")
     signals = [n for n in names if n.startswith("plant.") and
                n.split(".")[1].split("[")[0] in ("box_pos", "box_quat", "q_l", "q_r", "ft_l",
                                                  "ft_r")]
     assert len(signals) >= 30
-    lc = run_osp(tmp_path / "osp", stop, 0.001, signals, record_every=10)
+    lc = run_osp(system if fmt == "ssp" else tmp_path / fmt, stop, 0.001, signals,
+                 record_every=10)
     t = values[:, names.index("time")]
     rows = np.searchsorted(t, lc["time"])
     np.testing.assert_array_equal(t[rows], lc["time"])
