@@ -65,12 +65,22 @@ class Variable:
             raise ValueError(f"variable {self.name!r}: start must have {self.size} values")
         return v
 
+    def coerce(self, value) -> list:
+        """A value given for this variable as its scalars' values (real: size checked)."""
+        if self.type == "real":
+            v = np.asarray(value, dtype=float).reshape(-1)
+            if v.size != self.size:
+                raise ValueError(f"variable {self.name!r} takes {self.size} values, "
+                                 f"got {v.size}")
+            return [float(x) for x in v]
+        return [{"integer": int, "boolean": bool, "string": str}[self.type](value)]
+
     def default(self):
         """The value a component uses when a parameter is not given: its declared start."""
         if self.type == "real":
-            v = self.start_value()
-            return float(v[0]) if self.size == 1 else tuple(float(x) for x in v)
-        return {"integer": int, "boolean": bool, "string": str}[self.type](self.start)
+            v = self.coerce(self.start_value())
+            return v[0] if self.size == 1 else tuple(v)
+        return self.coerce(self.start)[0]
 
 
 def law_parameters(cls, doc: dict, skip: tuple = (),

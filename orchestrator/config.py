@@ -164,6 +164,16 @@ def variables_of(comp: dict) -> dict:
     return {v.name: v for v in BUILTIN[comp["kind"]].variables}
 
 
+def component_parameters(cfg: RunConfig, comp: dict) -> dict:
+    """A component's parameters as it is set up: the plant also gets the run's seed and the
+    scenario's events unless its table gives them."""
+    params = dict(comp.get("parameters", {}))
+    if is_plant(comp):
+        params.setdefault("seed", int(cfg.sim.get("seed", 0)))
+        params.setdefault("events", cfg.data.get("scenario", {}).get("events", []))
+    return params
+
+
 def is_plant(comp: dict) -> bool:
     """The component that takes the scenario's events and the run's seed: kind plant, or
     Duet's plant FMU."""

@@ -28,13 +28,14 @@ from xml.etree.ElementTree import Element, SubElement, tostring
 
 from fmu.component import scalar_names
 
-from .config import ConfigError, RunConfig, is_plant, variables_of
-from .fmu_archive import model_description
+from .config import ConfigError, RunConfig, component_parameters, variables_of
+from .fmu_archive import JSON_PARAMETER, FMUError, model_description, split_parameters
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 OSP_ANNOTATION = "com.opensimulationplatform"
+_FMI_TYPE = {"real": "Real", "integer": "Integer", "boolean": "Boolean", "string": "String"}
 
 
 def _fmu_of(name: str, comp: dict) -> Path:
@@ -47,36 +48,17 @@ def _fmu_of(name: str, comp: dict) -> Path:
 
 def parameter_values(cfg: RunConfig, comp: dict) -> list[tuple[str, str, object]]:
     """(scalar name, FMI type, value) of a component's configured parameters; those without
-    an FMI variable go into the JSON text of ``parameters``."""
-    params = dict(comp.get("parameters", {}))
-    if is_plant(comp):
-        params.setdefault("seed", int(cfg.sim.get("seed", 0)))
-        params.setdefault("events", cfg.data.get("scenario", {}).get("events", []))
-    declared = {n: v for n, v in variables_of(comp).items() if v.causality == "parameter"}
-    out, extra = [], {}
-    for name, value in params.items():
-        var = declared.get(name)
-        if var is None or name == "parameters":
-            extra[name] = value
-            continue
-        if var.type == "real":
-            vals = value if isinstance(value, list | tuple) else [value]
-            if len(vals) != var.size:
-                raise ConfigError(f"{cfg.source}: parameter {name!r} takes {var.size} values, "
-                                  f"got {len(vals)}")
-            out += [(s, "Real", float(x)) for s, x in zip(scalar_names(var), vals, strict=True)]
-        elif var.type == "integer":
-            out.append((name, "Integer", int(value)))
-        elif var.type == "boolean":
-            out.append((name, "Boolean", bool(value)))
-        else:
-            out.append((name, "String", str(value)))
+    an FMI variable go into the FMU's JSON parameter."""
+    fmu = comp["fmu"]
+    try:
+        assigned, extra = split_parameters(list(variables_of(comp).values()),
+                                           component_parameters(cfg, comp), f"FMU {fmu}")
+    except FMUError as exc:
+        raise ConfigError(f"{cfg.source}: {exc}") from None
     if extra:
-        if "parameters" not in declared:
-            raise ConfigError(f"{cfg.source}: the FMU has no parameter(s) "
-                              f"{', '.join(sorted(extra))}")
-        out.append(("parameters", "String", json.dumps(extra)))
-    return out
+        assigned.append((variables_of(comp)[JSON_PARAMETER], [json.dumps(extra)]))
+    return [(s, _FMI_TYPE[var.type], v) for var, values in assigned
+            for s, v in zip(scalar_names(var), values, strict=True)]
 
 
 def scalar_connections(cfg: RunConfig) -> list[tuple[str, str, str, str]]:

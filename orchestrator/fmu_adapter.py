@@ -22,9 +22,16 @@ import numpy as np
 
 from fmu.component import Component
 
-from .fmu_archive import FMUError, extracted, group_variables, model_description, prepare_python_fmu
+from .fmu_archive import (
+    JSON_PARAMETER,
+    FMUError,
+    extracted,
+    group_variables,
+    model_description,
+    prepare_python_fmu,
+    split_parameters,
+)
 
-JSON_PARAMETER = "parameters"
 _LOADED: list[str] = []  # FMUs instantiated in this process (see fmus_loaded)
 
 
@@ -73,11 +80,7 @@ class FMUComponent(Component):
 
     def setup(self, parameters: dict | None = None) -> None:
         params = dict(parameters or {})
-        declared = {v.name: v for v in self.of("parameter")}
-        unknown = [k for k in params if k not in declared]
-        if unknown and JSON_PARAMETER not in declared:
-            raise FMUError(f"FMU {self.path}: no parameter(s) {', '.join(sorted(unknown))}; "
-                           f"it has {', '.join(sorted(declared)) or 'none'}")
+        split_parameters(self.variables, params, f"FMU {self.path}")  # checks, early
         self.parameters = params
 
     # -- FMI plumbing ------------------------------------------------------------------------
@@ -111,42 +114,21 @@ class FMUComponent(Component):
             k += size
         return vr_arr, val_arr, view, slices
 
-    def _set_parameters(self) -> None:
+    def _set_parameters(self, params: dict) -> None:
         f = self._fmu
-        declared = {v.name: v for v in self.of("parameter")}
-        extra = {}
-        for name, value in self.parameters.items():
-            var = declared.get(name)
-            if var is None:
-                extra[name] = value
-                continue
-            vrs = [sv.valueReference for sv in self._scalars[name]]
-            try:
-                if var.type == "real":
-                    vals = np.asarray(value, dtype=float).reshape(-1)
-                    if vals.size != var.size:
-                        raise FMUError(f"FMU {self.path} ({self.name}): parameter {name!r} "
-                                       f"takes {var.size} values, got {vals.size}")
-                    (f.setReal if self.version == 2 else f.setFloat64)(vrs, list(vals))
-                elif var.type == "integer":
-                    (f.setInteger if self.version == 2 else f.setInt32)(vrs, [int(value)])
-                elif var.type == "boolean":
-                    f.setBoolean(vrs, [bool(value)])
-                else:
-                    f.setString(vrs, [str(value)])
-            except FMUError:
-                raise
-            except (TypeError, ValueError) as exc:
-                raise FMUError(f"FMU {self.path} ({self.name}): parameter {name!r}: "
-                               f"{exc}") from None
-            except Exception as exc:
-                raise self._fail(f"setting parameter {name!r}", exc) from None
+        where = f"FMU {self.path} ({self.name})"
+        assigned, extra = split_parameters(self.variables, params, where)
+        setters = {"real": f.setReal if self.version == 2 else f.setFloat64,
+                   "integer": f.setInteger if self.version == 2 else f.setInt32,
+                   "boolean": f.setBoolean, "string": f.setString}
         if extra:
-            vr = [self._scalars[JSON_PARAMETER][0].valueReference]
+            assigned.append((self.variable(JSON_PARAMETER), [json.dumps(extra)]))
+        for var, values in assigned:
             try:
-                f.setString(vr, [json.dumps(extra)])
+                setters[var.type]([sv.valueReference for sv in self._scalars[var.name]],
+                                  values)
             except Exception as exc:
-                raise self._fail("setting the JSON parameters", exc) from None
+                raise self._fail(f"setting parameter {var.name!r}", exc) from None
 
     def initialize(self) -> None:
         from fmpy import fmi2, fmi3
@@ -174,7 +156,7 @@ class FMUComponent(Component):
         _LOADED.append(str(self.path))
         if self._logged_error():
             raise self._fail("instantiation")
-        self._set_parameters()
+        self._set_parameters(self.parameters)
         f = self._fmu
         try:
             if self.version == 2:
@@ -222,12 +204,8 @@ class FMUComponent(Component):
             if var.causality != "parameter":
                 raise FMUError(f"FMU {self.path} ({self.name}): {name!r} is not a parameter")
         before = len(self.log)
+        self._set_parameters(changes)
         self.parameters = {**self.parameters, **changes}
-        saved, self.parameters = self.parameters, dict(changes)
-        try:
-            self._set_parameters()
-        finally:
-            self.parameters = saved
         if any(m.startswith(("[ERROR]", "[FATAL]")) for m in self.log[before:]):
             raise self._fail(f"tuning {', '.join(changes)}")
 

@@ -17,6 +17,7 @@ from functools import lru_cache
 from pathlib import Path, PurePosixPath
 
 from fmu.component import Variable
+from fmu.export.slave import JSON_PARAMETER
 
 _STRUCTURED = re.compile(r"^(?P<base>.+)\[(?P<index>\d+)\]$")
 _TYPES = {"Real": "real", "Float64": "real", "Integer": "integer", "Int32": "integer",
@@ -45,14 +46,9 @@ def check_archive(path: Path) -> None:
 
 def safe_extract(path: Path, dest: Path) -> None:
     """Extract a checked archive into ``dest``."""
-    check_archive(path)
+    check_archive(path)  # refuses members that would land outside dest
     dest.mkdir(parents=True, exist_ok=True)
-    root = dest.resolve()
     with zipfile.ZipFile(path) as z:
-        for info in z.infolist():
-            target = (dest / info.filename).resolve()
-            if root not in target.parents and target != root:
-                raise FMUError(f"FMU {path}: member {info.filename!r} escapes {dest}")
         z.extractall(dest)
 
 
@@ -151,6 +147,27 @@ def group_variables(md) -> tuple[list[Variable], dict[str, list]]:
                             tunable=first.variability == "tunable"))
         scal[base] = svs
     return out, scal
+
+
+def split_parameters(variables: list[Variable], params: dict,
+                     where: str) -> tuple[list[tuple[Variable, list]], dict]:
+    """Configured parameters as FMI values: (variable, its scalars' values) for those the FMU
+    declares, and the others for its JSON parameter (an FMUError when it has none)."""
+    declared = {v.name: v for v in variables if v.causality == "parameter"}
+    assigned, extra = [], {}
+    for name, value in params.items():
+        var = declared.get(name)
+        if var is None:
+            extra[name] = value
+            continue
+        try:
+            assigned.append((var, var.coerce(value)))
+        except (TypeError, ValueError) as exc:
+            raise FMUError(f"{where}: parameter {name!r}: {exc}") from None
+    if extra and JSON_PARAMETER not in declared:
+        raise FMUError(f"{where}: no parameter(s) {', '.join(sorted(extra))}; it has "
+                       f"{', '.join(sorted(declared)) or 'none'}")
+    return assigned, extra
 
 
 def prepare_python_fmu(unzip: Path, where: str) -> None:

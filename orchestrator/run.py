@@ -20,7 +20,7 @@ import tomli_w
 from fmu.component import Variable, scalar_names
 from fmu.components import BUILTIN
 
-from .config import RunConfig, is_plant
+from .config import RunConfig, component_parameters
 from .fmu_adapter import FMUComponent
 from .master import Connection, Master, Slot
 
@@ -37,11 +37,7 @@ def build_master(cfg: RunConfig) -> Master:
             comp = FMUComponent(c["fmu"], name)
         else:
             comp = BUILTIN[c["kind"]]()
-        params = dict(c.get("parameters", {}))
-        if is_plant(c):
-            params.setdefault("seed", int(sim.get("seed", 0)))
-            params.setdefault("events", cfg.data.get("scenario", {}).get("events", []))
-        comp.setup(params)
+        comp.setup(component_parameters(cfg, c))
         slots.append(Slot(name, comp, int(round(c["period"] / base)),
                           c.get("visible", "period"), int(round(c.get("latency", 0) / base))))
     conns = []
@@ -207,7 +203,7 @@ def _write_results(cfg, master, out: Path, wall: float, track: dict) -> dict:
                                "reason": "starts at or after the stop time"})
         plant = master.slots["plant"].component
         if hasattr(plant, "extra"):  # in-process only; an FMU has just its outputs
-            extra = {k: v for k, v in plant.extra().items() if k != "dropped_at"}
+            extra = plant.extra()
     events += [{"type": "saturated", "time": t} for t in track["saturated"]]
     for name, c in comps.items():
         if c["deadline_misses"]:

@@ -172,8 +172,7 @@ def run_point(point: Point, out_dir: str, metrics: list, timeout: float | None =
     from .config import load
     from .run import run
 
-    row = {"index": point.index, "mode": point.mode, **point.values, "seed": point.seed,
-           "worker": f"{socket.gethostname()}:{os.getpid()}"}
+    row = _row(point, f"{socket.gethostname()}:{os.getpid()}")
     t0 = time.perf_counter()
     run_dir = Path(out_dir) / "runs" / point.key
     alarm = timeout is not None and threading.current_thread() is threading.main_thread()
@@ -303,7 +302,10 @@ def _run_on_ray(sweep, todo, out, workers, ray_address, finished) -> None:
             ray.shutdown()
 
 
+def _row(p: Point, worker: str) -> dict:
+    return {"index": p.index, "mode": p.mode, **p.values, "seed": p.seed, "worker": worker}
+
+
 def _failed_row(p: Point, sweep: Sweep, error: str) -> dict:
-    return {"index": p.index, "mode": p.mode, **p.values, "seed": p.seed, "worker": "",
-            **{m: None for m in sweep.metrics}, "status": "failed", "error": error,
-            "wall_s": math.nan}
+    return {**_row(p, ""), **{m: None for m in sweep.metrics}, "status": "failed",
+            "error": error, "wall_s": math.nan}

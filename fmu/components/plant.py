@@ -71,6 +71,5 @@ class PlantComponent(Component):
         return self._out
 
     def extra(self) -> dict:
-        """Counters for the run summary."""
-        return {"clipped_commands": self.plant.clipped, "limit_hits": self.plant.limit_hits,
-                "dropped_at": self.plant.dropped_at}
+        """Counters for the run summary (the drop time it reads from the ``dropped`` output)."""
+        return {"clipped_commands": self.plant.clipped, "limit_hits": self.plant.limit_hits}

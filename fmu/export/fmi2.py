@@ -7,7 +7,6 @@ from xml.etree.ElementTree import Element, SubElement
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Slave, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status, Fmi2Variability
 
-from ..components import BUILTIN
 from .slave import SlaveCore
 from .units import UNITS
 
@@ -20,11 +19,7 @@ class Fmi2Adapter(SlaveCore, Fmi2Slave):
 
     def __init__(self, **kwargs):
         Fmi2Slave.__init__(self, **kwargs)
-        self._core_init()
-        if self.error is not None:
-            self.report(self.error)
-        self.default_experiment = DefaultExperiment(
-            start_time=0.0, step_size=BUILTIN[self.component_kind].default_period)
+        self._core_init(DefaultExperiment)
         self.register_scalars(_TYPES, Fmi2Causality, Fmi2Variability, Fmi2Initial.calculated)
 
     # -- fast value transfer (one list access per scalar) ----------------------------------

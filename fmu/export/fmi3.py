@@ -9,7 +9,6 @@ from pythonfmu3.enums import Fmi3Initial, Fmi3Status, Fmi3Variability
 from pythonfmu3.unit import Unit
 from pythonfmu3.variables import Int32
 
-from ..components import BUILTIN
 from .slave import SlaveCore
 from .units import UNITS
 
@@ -21,11 +20,7 @@ class Fmi3Adapter(SlaveCore, Fmi3Slave):
 
     def __init__(self, **kwargs):
         Fmi3Slave.__init__(self, **kwargs)
-        self._core_init()
-        if self.error is not None:
-            self.report(self.error)
-        self.default_experiment = DefaultExperiment(
-            start_time=0.0, step_size=BUILTIN[self.component_kind].default_period)
+        self._core_init(DefaultExperiment)
         self.register_units([Unit(n, **UNITS[n])
                              for n in sorted({s.unit for s in self.scalars if s.unit} | {"s"})])
         self.register_scalars(_TYPES, Fmi3Causality, Fmi3Variability, Fmi3Initial.calculated,

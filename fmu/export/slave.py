@@ -50,7 +50,6 @@ class Scalar:
     unit: str | None
     description: str
     variable: str  # the component variable it belongs to ("" for the JSON parameter)
-    index: int  # position inside that variable
 
 
 def scalars(kind: str) -> list[Scalar]:
@@ -73,10 +72,10 @@ def scalars(kind: str) -> list[Scalar]:
                               fmi_unit(units[i], f"{kind}.{sname}") if var.type == "real"
                               else None,
                               var.description + (f" [{i + 1}]" if var.size > 1 else ""),
-                              var.name, i))
+                              var.name))
     out.append(Scalar(JSON_PARAMETER, "string", "parameter", "fixed", "{}", None,
                       "further parameters as a JSON object (those without an FMI "
-                      "variable, e.g. the plant's events)", "", 0))
+                      "variable, e.g. the plant's events)", ""))
     return out
 
 
@@ -103,7 +102,8 @@ class SlaveCore:
     component_kind: str = ""
     bundle_fingerprint: str = ""
 
-    def _core_init(self) -> None:
+    def _core_init(self, default_experiment) -> None:
+        """Set up the slave (``default_experiment``: the FMI library's DefaultExperiment)."""
         # One reference per instance to the script's namespace (see hold_namespace).
         module = sys.modules.get(type(self).__module__)
         if module is not None:
@@ -136,8 +136,11 @@ class SlaveCore:
         self._ready = False
         self._exited = False  # initialization mode ended
         self._tuned: set[str] = set()  # tunable parameters set since the last step
+        self.default_experiment = default_experiment(start_time=0.0,
+                                                     step_size=cls.default_period)
+        if self.error is not None:
+            self.report(self.error)
 
-    # -- values ----------------------------------------------------------------------------
     # -- what both adapters share --------------------------------------------------------
     def register_scalars(self, types: dict, causality, variability, calculated,
                          extra: dict | None = None):
@@ -174,6 +177,7 @@ class SlaveCore:
     def terminate(self):
         self.guarded(self.core_terminate)
 
+    # -- values ----------------------------------------------------------------------------
     def core_get(self, vrs) -> list:
         if not self._ready and self.error is None:
             self.guarded(self._initialize_component)
@@ -213,16 +217,14 @@ class SlaveCore:
         if not isinstance(extra, dict):
             raise SlaveError(f"{self.component_kind}: parameter {JSON_PARAMETER!r} must be a "
                              "JSON object")
-        params = {}
-        for name in sorted(self._given - {JSON_PARAMETER}):
-            if name in extra:
+        for name in extra:
+            if name in self._vars and name in self._given:
                 raise SlaveError(f"{self.component_kind}: parameter {name!r} is given both as "
                                  f"an FMI variable and in {JSON_PARAMETER!r}")
-            params[name] = self._value_of(name)
-        for name in extra:
             if name in self._vars:
                 raise SlaveError(f"{self.component_kind}: {name!r} has an FMI variable; set "
                                  f"it there, not in {JSON_PARAMETER!r}")
+        params = {name: self._value_of(name) for name in sorted(self._given - {JSON_PARAMETER})}
         params.update(extra)
         return params
 
@@ -230,9 +232,8 @@ class SlaveCore:
         """A parameter's current value as the component takes it."""
         var = self._vars[name]
         vals = self.values[self._slices[name]]
-        if var.type == "real":
-            return float(vals[0]) if var.size == 1 else [float(x) for x in vals]
-        return {"integer": int, "boolean": bool, "string": str}[var.type](vals[0])
+        c = var.coerce(vals if var.type == "real" else vals[0])
+        return c if var.size > 1 else c[0]
 
     def _initialize_component(self) -> None:
         self.component.setup(self._parameters())
