@@ -8,6 +8,8 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+LCP_SOLVERS = ("dantzig", "fbf")
+
 
 @dataclass
 class PlantParams:
@@ -16,7 +18,7 @@ class PlantParams:
     time_step: float = 1e-3  # s, DART step
     substeps: int = 1  # DART steps per plant step
     gravity: float = 9.81  # m/s^2, along -z
-    lcp_solver: str = "dantzig"  # DART's Dantzig boxed LCP (the only one dartpy constructs)
+    lcp_solver: str = "dantzig"  # contact solver: "dantzig" (boxed LCP) or "fbf" (isotropic cone)
     box_mass: float = 0.28  # kg
     box_size: tuple = (0.210, 0.250, 0.110)  # m; the pads grip the faces normal to y
     box_position: tuple = (0.45, 0.0, 0.30)  # m, initial centre in the world
@@ -87,9 +89,9 @@ class PlantParams:
         if int(self.substeps) != self.substeps or self.substeps < 1:
             raise ValueError(f"plant parameter substeps must be an integer >= 1, "
                              f"got {self.substeps!r}")
-        if self.lcp_solver != "dantzig":
-            raise ValueError(f"plant parameter lcp_solver must be 'dantzig', "
-                             f"got {self.lcp_solver!r}")
+        if self.lcp_solver not in LCP_SOLVERS:
+            raise ValueError(f"plant parameter lcp_solver must be one of "
+                             f"{', '.join(LCP_SOLVERS)}, got {self.lcp_solver!r}")
         for n, k in (("box_size", 3), ("box_position", 3), ("pad_size", 2), ("ft_bias", 6)):
             v = np.asarray(getattr(self, n), dtype=float)
             if v.shape != (k,) or not np.all(np.isfinite(v)):

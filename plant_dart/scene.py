@@ -138,6 +138,15 @@ def solve_ik(sk, R_des, p_des, seeds, iters: int = 300, tol: float = 1e-9) -> np
     return best
 
 
+def set_lcp_solver(cs, name: str) -> None:
+    """Choose the contact solver: DART's Dantzig boxed LCP (default; linearized friction box,
+    matches the analytic slip threshold) or the FBF friction solver (Fischer-Burmeister on the
+    isotropic Coulomb cone, about twice the cost per step)."""
+    # Dantzig is the world's default (dartpy 6.20 has no constructor for it, nor for PGS).
+    if name == "fbf":
+        cs.setBoxedLcpSolver(dart.constraint.FbfFrictionSolver())
+
+
 def build_world(p: PlantParams):
     """World, both arms (posed on the box), box and table; returns a dict of handles."""
     world = dart.simulation.World()
@@ -145,8 +154,7 @@ def build_world(p: PlantParams):
     world.setTimeStep(p.time_step)
     cs = world.getConstraintSolver()
     cs.setCollisionDetector(dart.collision.FCLCollisionDetector())
-    # DART's default boxed LCP solver is Dantzig's, which matches the analytic slip threshold
-    # (the other solvers have no Python constructor in dartpy 6.20).
+    set_lcp_solver(cs, p.lcp_solver)
     deact = world.getDeactivationOptions()
     deact.mEnabled = False
     world.setDeactivationOptions(deact)

@@ -11,7 +11,7 @@ _DOC = {
     "time_step": ("s", "DART time step"),
     "substeps": ("1", "DART steps per plant step"),
     "gravity": ("m/s2", "gravitational acceleration, along -z"),
-    "lcp_solver": ("1", "contact solver: 'dantzig' (DART's boxed LCP)"),
+    "lcp_solver": ("1", "contact solver: 'dantzig' (DART's boxed LCP) or 'fbf' (isotropic cone)"),
     "box_mass": ("kg", "mass of the box"),
     "box_size": ("m", "box edges along x, y, z; the pads grip the faces normal to y"),
     "box_position": ("m", "initial centre of the box, world"),

@@ -81,3 +81,33 @@ def test_commands_beyond_the_velocity_limits_are_clipped_and_counted():
     out = pl.step(cmd, 0.002)
     assert pl.clipped == 7  # counted once per command
     assert np.all(np.abs(out["qd_meas_l"]) <= np.array([1.39] * 4 + [1.22] * 3) + 1e-6)
+
+
+def test_fbf_solver_keeps_the_slip_threshold():
+    """The FBF option gives the same vertical slip threshold as Dantzig's boxed LCP."""
+    _, held = run({"pad_preload": 1.1 * N_STAR, "table": False, "lcp_solver": "fbf"}, 1.2)
+    z = np.array([o["box_pos"][2] for o in held])
+    assert abs(z[-1] - z[199]) < 1e-4
+    _, slid = run({"pad_preload": 0.9 * N_STAR, "table": False, "lcp_solver": "fbf"}, 0.2)
+    assert slid[-1]["box_pos"][2] < slid[0]["box_pos"][2] - 5e-3
+
+
+@pytest.mark.parametrize("solver, holds", [("dantzig", True), ("fbf", False)])
+def test_a_diagonal_load_tells_the_friction_pyramid_from_the_cone(solver, holds):
+    """Weight plus an equal horizontal push: a tangential load of sqrt(2) m g at 45 degrees.
+    With 2 mu N = 1.2 m g, Dantzig's box (each axis up to mu N) holds it, the isotropic cone
+    (|f_t| <= mu N) does not."""
+    N = 1.2 * M * G / (2 * MU)
+    push = {"type": "force", "direction": [1.0, 0.0, 0.0], "magnitude": M * G, "start": 0.3,
+            "duration": 5.0, "ramp": 0.0, "frame": "world"}
+    _, out = run({"pad_preload": N, "table": False, "lcp_solver": solver, "events": [push]}, 1.0)
+    moved = np.linalg.norm(out[-1]["box_pos"] - out[299]["box_pos"])
+    if holds:
+        assert moved < 2e-3  # the pads' shear springs only (0.7 mm)
+    else:
+        assert moved > 0.05
+
+
+def test_unknown_solver_is_named():
+    with pytest.raises(ValueError, match="lcp_solver"):
+        Plant({"lcp_solver": "pgs"})
