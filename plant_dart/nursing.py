@@ -1,31 +1,53 @@
 """The estimation paper's scene: a nursing-care upper body holding a cylinder on its arms
-(estimation paper, Sec. 4, Tables 1-2).
+(estimation paper, Sec. 4, Tables 1-2, Figs. 5-6).
 
-Model (the tables are garbled; each choice below is a parameter):
+Model (the tables are garbled and leave the rotation axes unnamed; each choice below is a
+parameter or can be overridden with ``angles``):
 
-* World: z up, x forward, y left; the torso origin {O} at ``torso_height``. In the zero
-  posture every link frame has its z axis along the arm, pointing outwards (left arm +y,
-  right arm -y), so Table 1's vectors (all along z) lay the arm out sideways: shoulder A at
-  0.2 m from O, then B, D, the F/T sensor S, the elbow pivot E and the flexion axis H.
-  Table 1 prints the left arm's B->D as [0 0 -0.1], which breaks the left/right mirror; the
-  mirrored +0.1 is used (``left_bd_sign``).
-* Joints, in Table 2's order (O-A, A-B, B-D, D-S, S-E, E-H): O-A turns the arm about the
-  vertical (mirrored between the arms, so +90 deg points both arms forward), A-B and S-E roll
-  about the arm's axis, B-D pitches, D-S is the sensor mount (fixed), E-H is the elbow
-  flexion. Section 4.2's offsets: the 10 deg of the shoulder splay both arms outwards (the
-  turn O-A is 90 - 10 deg), the 30 deg of the arm add to the A-B roll.
+* World: z up, x forward, y left; the torso origin {O} at ``torso_height``. Table 1's vectors
+  are all along the link frames' z axes: from O the shoulder A lies 0.2 m out along the
+  lateral axis, then B, D, the F/T sensor S, the elbow pivot E and the flexion axis H follow
+  along the arm. Table 1 prints the left arm's B->D as [0 0 -0.1], which breaks the
+  left/right mirror; the mirrored +0.1 is used (``left_bd_sign``).
+* Joints, in Table 2's order (O-A, A-B, B-D, D-S, S-E, E-H), read so that both rows of Table 2
+  give the postures the text describes:
+  - O-A is the shoulder's elevation about the lateral axis (world -y for both arms): 0 hangs
+    the arm down, 90 deg holds it horizontal, posture (2)'s 60 deg tilts it 30 deg below
+    the horizontal, which is Fig. 6's theta_1 = 30 deg;
+  - A-B turns the arm from the lateral axis towards the front (mirrored): Table 2's -80/+80
+    deg point both arms forward splayed 10 deg outwards, which is the 10 deg of the shoulder
+    Sec. 4.2 mentions; with it the two contacts of posture (1) at u = 0.10 m are 0.58 m
+    apart, against the paper's L_RL = 0.597 m;
+  - B-D and S-E roll about the arm's axis, D-S is the sensor mount (fixed);
+  - E-H is the elbow's flexion (mirrored): posture (2)'s +90/-90 deg lift the forearm 60 deg
+    above the horizontal, Fig. 6's theta_2 = 60 deg, so that upper arm and forearm form a
+    right-angled crook under the cylinder.
+  The 30 deg of the arm of Sec. 4.2 is then posture (2)'s 30 deg elevation; both offsets of
+  Sec. 4.2 are kept as parameters (``shoulder_offset_deg`` adds to the splay,
+  ``arm_offset_deg`` to the elevation), 0 by default because the table already has them.
 * The forearm beyond H is a cylinder of radius 0.05 m (``arm_radius``) along H's z axis,
   ``forearm_length`` long; the other links are cylinders of the same radius.
 * The F/T sensor sits on the upper arm between D and S: it reads the wrench the distal part
   (sensor, elbow, forearm) receives from the environment, tared for that part's weight, in
   the S frame (force; moment about S).
 
-Posture (1) of Table 2 (single contact): with the rolls only orienting the frames, both
-arms point straight forward, horizontal, splayed 10 deg out. The cylinder (L = 1 m,
-R = 0.0825 m, 3.8 kg) lies across both forearms with its axis along y, touching each forearm
-on top at distance u from H. On two horizontal cylinders it is in neutral equilibrium: it is
-placed exactly above the contacts and nothing pushes it, so it stays (a push makes it roll).
-Posture (2) (two-point contact) is not built yet.
+Posture (1) (Fig. 5, single contact): both arms straight forward, horizontal. The cylinder
+(L = 1 m, R = 0.0825 m, 3.8 kg) lies across both forearms with its axis along y, touching each
+forearm on top at distance u from H. On two horizontal cylinders it is in neutral
+equilibrium: it is placed exactly above the contacts and nothing pushes it, so it stays.
+
+Posture (2) (Fig. 6, two-point contact): each arm cradles the cylinder in its crook, touching
+it at A on the upper arm and at B on the forearm, both (R + r) tan 45 deg = 0.1325 m from the
+flexion axis (the paper's eq. 30). Table 1 puts the sensor only 0.115 m before H, so A would
+lie behind the sensor, where eq. 28 (F_S = F_A + F_B) cannot hold; posture (2) therefore
+lengthens S->E by ``elbow_extension`` (0.06 m). The cylinder is placed where it touches both
+links of both arms; the crook holds it (no rolling), u plays no part. The contacts of
+posture (2) are frictionless by default (``mu`` = 0): a cylinder wedged in a crook with
+friction is statically indeterminate, and DART's LCP then locks in an arbitrary internal
+squeeze (at mu = 0.5 the forces on one arm leave at 46 and 79 deg from the vertical instead
+of 30 and 60 deg, and the two arms differ), while eq. 29 of the paper assumes the
+frictionless split ||F_A|| = ||F|| cos theta_1, ||F_B|| = ||F|| cos theta_2. Without
+friction the crook alone holds the cylinder (it moves less than a micrometre in 1 s).
 """
 
 from __future__ import annotations
@@ -43,14 +65,15 @@ TABLE1_LEFT = ((0, 0, 0.2), (0, 0, 0.1), (0, 0, -0.1), (0, 0, 0.11), (0, 0, 0.04
 TABLE2 = {1: {"left": (90, -80, 0, 0, 0, 0), "right": (90, 80, 0, 0, 0, 0)},
           2: {"left": (60, -80, 0, 0, 0, 90), "right": (60, 80, 0, 0, 0, -90)}}
 LINKS = ("A", "B", "D", "S", "E", "H")
+ACTUATED = ("A", "B", "D", "E", "H")  # D-S is the sensor mount
 
 
 @dataclass
 class NursingParams:
     """Parameters of the estimation paper's scene (defaults: its Sec. 4)."""
 
-    posture: int = 1
-    u: float = 0.10  # m, contact distance from the flexion axis origin along the forearm
+    posture: int = 1  # 1: single contact (Fig. 5), 2: two-point contact (Fig. 6)
+    u: float = 0.10  # m, posture (1): contact distance from the flexion axis along the forearm
     time_step: float = 1e-3
     gravity: float = 9.8  # the paper's value
     torso_height: float = 1.0
@@ -60,12 +83,13 @@ class NursingParams:
     object_mass: float = 3.8
     object_length: float = 1.0
     object_radius: float = 0.0825
-    mu: float = 0.5
-    shoulder_offset_deg: float = 10.0
-    arm_offset_deg: float = 30.0
+    mu: float | None = None  # arm-cylinder friction; None: 0.5 (posture 1), 0 (posture 2)
+    shoulder_offset_deg: float = 0.0  # added to the splay (Table 2 already has 10 deg)
+    arm_offset_deg: float = 0.0  # added to the elevation below the horizontal
     left_bd_sign: float = 1.0  # +1: mirror the right arm's B->D; -1: Table 1 as printed
-    ft_force_noise: float = 0.0
-    ft_torque_noise: float = 0.0
+    elbow_extension: float | None = None  # m added to S->E; None: 0 (posture 1), 0.06 (2)
+    ft_force_noise: float = 0.0  # N, std of each force channel
+    ft_torque_noise: float = 0.0  # N m
     angles: dict = field(default_factory=dict)  # optional override of Table 2, per arm
 
     @classmethod
@@ -76,9 +100,13 @@ class NursingParams:
         if unknown:
             raise ValueError(f"nursing plant: unknown parameter(s) {', '.join(unknown)}")
         p = cls(**values)
-        if p.posture not in (1,):
-            raise ValueError(f"nursing plant: posture must be 1 (posture 2 is not built yet), "
-                             f"got {p.posture!r}")
+        if p.posture not in (1, 2):
+            raise ValueError(f"nursing plant parameter posture must be 1 or 2, got "
+                             f"{p.posture!r}")
+        if p.elbow_extension is None:
+            p.elbow_extension = 0.0 if p.posture == 1 else 0.06
+        if p.mu is None:
+            p.mu = 0.5 if p.posture == 1 else 0.0
         for n in ("time_step", "gravity", "arm_radius", "forearm_length", "link_mass",
                   "object_mass", "object_length", "object_radius"):
             v = getattr(p, n)
@@ -87,8 +115,14 @@ class NursingParams:
         if not 0 < p.u < p.forearm_length - p.object_radius:
             raise ValueError(f"nursing plant parameter u must be in (0, forearm_length - "
                              f"object_radius), got {p.u!r}")
-        if p.mu < 0:
-            raise ValueError(f"nursing plant parameter mu must be >= 0, got {p.mu!r}")
+        for n in ("mu", "elbow_extension", "ft_force_noise", "ft_torque_noise"):
+            v = getattr(p, n)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"nursing plant parameter {n} must be >= 0, got {v!r}")
+        for arm, a in p.angles.items():
+            if arm not in ("left", "right") or len(a) != 6 or not np.all(np.isfinite(a)):
+                raise ValueError(f"nursing plant parameter angles.{arm} must be 6 finite "
+                                 f"angles (deg) of the left or right arm, got {a!r}")
         return p
 
 
@@ -109,11 +143,30 @@ def _iso(R, p):
 def _cylinder_node(bn, radius, length, center_z, mu):
     shape = dart.dynamics.CylinderShape(radius, length)
     sn = bn.createShapeNode(shape)
+    sn.setName(f"{bn.getName()}/shape")
     sn.setRelativeTransform(_iso(np.eye(3), (0.0, 0.0, center_z)))
     sn.createCollisionAspect()
     sn.createDynamicsAspect()
     sn.getDynamicsAspect().setFrictionCoeff(mu)
     return sn
+
+
+def arm_layout(p: NursingParams, arm: str):
+    """Link lengths, joint axes (in the link frames), base rotation and joint angles (deg) of
+    one arm, as the module docstring reads Tables 1-2."""
+    side = 1.0 if arm == "left" else -1.0
+    vecs = [np.array(v, float) for v in (TABLE1_LEFT if arm == "left" else TABLE1_RIGHT)]
+    if arm == "left":
+        vecs[2] = vecs[2] * -p.left_bd_sign  # B->D as the mirror of the right arm
+    lengths = [abs(v[2]) for v in vecs]
+    lengths[4] += p.elbow_extension
+    # Base frame at O: z along the lateral axis outwards, x down (the arm hanging).
+    R0 = np.column_stack([(0, 0, -1), (-side, 0, 0), (0, side, 0)]).astype(float)
+    axes = [(0, 0, -side), (0, -side, 0), (0, 0, 1), None, (0, 0, 1), (1, 0, 0)]
+    a = list(p.angles.get(arm, TABLE2[p.posture][arm]))
+    a[0] -= p.arm_offset_deg
+    a[1] -= side * p.shoulder_offset_deg
+    return lengths, axes, R0, a
 
 
 class NursingPlant:
@@ -124,34 +177,19 @@ class NursingPlant:
                   else NursingParams.from_mapping(params))
         self.reset(0)
 
-    def _angles(self, arm: str):
-        a = list(self.p.angles.get(arm, TABLE2[self.p.posture][arm]))
-        mirror = 1.0 if arm == "left" else -1.0
-        a[0] = a[0] - self.p.shoulder_offset_deg
-        a[1] = a[1] - mirror * self.p.arm_offset_deg
-        return a
-
     def _build_arm(self, arm: str):
         p = self.p
-        side = 1.0 if arm == "left" else -1.0
-        vecs = [np.array(v, float) for v in (TABLE1_LEFT if arm == "left" else TABLE1_RIGHT)]
-        if arm == "left":
-            vecs[2] = vecs[2] * -p.left_bd_sign  # B->D as the mirror of the right arm
-        lengths = [abs(v[2]) for v in vecs]
-        # Link frames: z along the arm outwards; base rotation from the world.
-        R0 = _rot((1, 0, 0), -90.0 * side)  # z -> +y (left) or -y (right)
-        yaw_axis = R0.T @ np.array([0.0, 0.0, -side])  # +90 deg points the arm forward
-        axes = [yaw_axis, (0, 0, 1), (1, 0, 0), None, (0, 0, 1), (1, 0, 0)]
+        lengths, axes, R0, angles = arm_layout(p, arm)
         sk = dart.dynamics.Skeleton(f"nursing_{arm}")
         parent = None
         bodies = {}
-        angles = self._angles(arm)
         for i, name in enumerate(LINKS):
-            offset = np.array([0.0, 0.0, lengths[i]])
-            if i == 0:
-                T = _iso(R0, np.array([0.0, 0.0, p.torso_height]) + R0 @ offset)
+            if i == 0:  # the elevation, about the lateral axis through O and A
+                T = _iso(R0, np.array([0.0, 0.0, p.torso_height]) + R0 @ (0, 0, lengths[0]))
+            elif i == 1:  # the turn forward acts at the shoulder A; B is 0.1 m along the arm
+                T = _iso(np.eye(3), (0.0, 0.0, 0.0))
             else:
-                T = _iso(np.eye(3), offset)
+                T = _iso(np.eye(3), (0.0, 0.0, lengths[i]))
             if axes[i] is None:
                 j, bn = sk.createWeldJointAndBodyNodePair(parent)
             else:
@@ -159,17 +197,25 @@ class NursingPlant:
                 j.setAxis(np.asarray(axes[i], float))
                 j.setActuatorType(dart.dynamics.ActuatorType.VELOCITY)
             j.setTransformFromParentBodyNode(T)
+            if i == 1:
+                j.setTransformFromChildBodyNode(_iso(np.eye(3), (0.0, 0.0, -lengths[1])))
             j.setName(f"{arm}_{'OABDSE'[i]}{name}")
             bn.setName(f"{arm}_{name}")
-            nxt = lengths[i + 1] if i + 1 < len(LINKS) else p.forearm_length
+            seg = (0.0, 0.0) if i == 0 else (-lengths[1] if i == 1 else 0.0,
+                                              lengths[i + 1] if i + 1 < len(LINKS)
+                                              else p.forearm_length)
+            length = seg[1] - seg[0]
             inertia = dart.dynamics.Inertia()
             inertia.setMass(p.link_mass)
-            inertia.setLocalCOM(np.array([0.0, 0.0, nxt / 2]))
-            inertia.setMoment(dart.dynamics.CylinderShape(p.arm_radius, nxt)
-                              .computeInertia(p.link_mass))
+            if length > 0:
+                inertia.setLocalCOM(np.array([0.0, 0.0, 0.5 * (seg[0] + seg[1])]))
+                inertia.setMoment(dart.dynamics.CylinderShape(p.arm_radius, length)
+                                  .computeInertia(p.link_mass))
+                _cylinder_node(bn, p.arm_radius, length, 0.5 * (seg[0] + seg[1]), p.mu)
+            else:
+                inertia.setMoment(1e-3 * np.eye(3))
             bn.setInertia(inertia)
             bn.setGravityMode(True)
-            _cylinder_node(bn, p.arm_radius, nxt, nxt / 2, p.mu)
             bodies[name] = bn
             parent = bn
         q = np.radians([a for a, ax in zip(angles, axes, strict=True) if ax is not None])
@@ -194,14 +240,12 @@ class NursingPlant:
             sk, bodies = self._build_arm(arm)
             self.world.addSkeleton(sk)
             self.arms[arm], self.bodies[arm] = sk, bodies
-        # The cylinder across both forearms, touching each on top at distance u from H.
-        pts = [self.forearm_point(a, p.u) for a in ("left", "right")]
-        up = np.array([0.0, 0.0, 1.0])
-        centre = 0.5 * (pts[0] + pts[1]) + p.object_radius * up
+        centre = self.cradle_centre() if p.posture == 2 else self._centre_on_forearms()
         obj = dart.dynamics.Skeleton("cylinder")
         j, bn = obj.createFreeJointAndBodyNodePair()
         shape = dart.dynamics.CylinderShape(p.object_radius, p.object_length)
         sn = bn.createShapeNode(shape)
+        sn.setName("cylinder/shape")
         sn.createCollisionAspect()
         sn.createDynamicsAspect()
         sn.getDynamicsAspect().setFrictionCoeff(p.mu)
@@ -215,6 +259,31 @@ class NursingPlant:
         self.object_bn = bn
         self.time = 0.0
         return self.read()
+
+    def _centre_on_forearms(self) -> np.ndarray:
+        """Posture (1): the cylinder's axis above the two contacts at distance u from H."""
+        pts = [self.forearm_point(a, self.p.u) for a in ("left", "right")]
+        return 0.5 * (pts[0] + pts[1]) + self.p.object_radius * np.array([0.0, 0.0, 1.0])
+
+    def link_lines(self, arm: str) -> dict:
+        """Axes of the two links the cylinder rests on in posture (2): A on the upper arm
+        (through E), B on the forearm (through H); (origin, unit direction), world."""
+        E, H = self.frame(arm, "E"), self.frame(arm, "H")
+        return {"A": (E[:3, 3], E[:3, 2]), "B": (H[:3, 3], H[:3, 2])}
+
+    def cradle_centre(self) -> np.ndarray:
+        """Posture (2): the cylinder (axis along y) touching both links of the left arm (the
+        right one mirrors it): n.(c - o) = R + r for each link axis, n the unit common normal
+        of the two axes pointing up."""
+        y = np.array([0.0, 1.0, 0.0])
+        rows, rhs = [], []
+        for o, d in self.link_lines("left").values():
+            n = np.cross(y, d)
+            n = n / np.linalg.norm(n) * np.sign(np.cross(y, d)[2])
+            rows.append(n[[0, 2]])
+            rhs.append(n @ o + self.p.object_radius + self.p.arm_radius)
+        x, z = np.linalg.solve(np.array(rows), np.array(rhs))
+        return np.array([x, 0.0, z])
 
     def forearm_point(self, arm: str, u: float) -> np.ndarray:
         """Point on the forearm's top surface at distance u from H along its axis (world)."""
@@ -264,4 +333,27 @@ class NursingPlant:
             out[f"ft_{s}"] = ft
         T = np.asarray(self.object_bn.getWorldTransform().matrix())
         out["object_pos"] = T[:3, 3].copy()
+        out["object_com"] = np.asarray(self.object_bn.getCOM(), float).copy()
+        for arm in ("left", "right"):
+            out[f"q_{arm}"] = np.asarray(self.arms[arm].getPositions(), float).copy()
         return out
+
+    def contacts(self, arm: str) -> list[tuple[str, np.ndarray, np.ndarray]]:
+        """Ground truth of the last step: (link, point, force on the link) of every contact
+        between the cylinder and the arm, world frame. The force is taken as pushing the link
+        away from the cylinder's axis (contacts only push), whichever body DART lists first."""
+        res = self.world.getLastCollisionResult()
+        names = {bn.getName(): link for link, bn in self.bodies[arm].items()}
+        T = np.asarray(self.object_bn.getWorldTransform().matrix())
+        axis, c0 = T[:3, 2], T[:3, 3]  # the cylinder shape's axis is its z
+        found = []
+        for c in res.getContacts():
+            pair = {c.collisionObject1.getShapeFrame().getName().split("/")[0],
+                    c.collisionObject2.getShapeFrame().getName().split("/")[0]}
+            link = [names[b] for b in pair if b in names]
+            if "cylinder" not in pair or not link:
+                continue
+            pt, f = np.asarray(c.point, float).copy(), np.asarray(c.force, float).copy()
+            radial = (pt - c0) - ((pt - c0) @ axis) * axis
+            found.append((link[0], pt, f if f @ radial >= 0 else -f))
+        return found

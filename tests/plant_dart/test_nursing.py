@@ -54,9 +54,94 @@ def test_the_controller_finds_the_contact_from_the_plant_sensor(u):
         np.testing.assert_allclose(est.point, true_H, atol=5e-3)
 
 
+def _crook_statics(pl, arm):
+    """Hand statics of posture (2): the frictionless split of half the weight between the
+    normals of the two links (in the plane normal to the cylinder's axis), the contacts at
+    the feet of the common normals, the reaction on the arm and its moment about S."""
+    c = pl.read()["object_com"]
+    y = np.array([0.0, 1.0, 0.0])
+    lines, normals, points = pl.link_lines(arm), [], []
+    for o, d in lines.values():
+        n = np.cross(y, d)
+        n = n / np.linalg.norm(n) * np.sign(n[2])
+        # foot on the link's axis of the common normal through the cylinder's axis
+        t = np.linalg.solve(np.array([[d @ d, -(d @ y)], [d @ y, -1.0]]),
+                            np.array([(c - o) @ d, (c - o) @ y]))[0]
+        points.append(o + t * d + 0.05 * n)
+        normals.append(n)
+    N = np.column_stack(normals)[[0, 2]]
+    fa, fb = np.linalg.solve(N, [0.0, M * G / 2])
+    forces = [-fa * normals[0], -fb * normals[1]]  # on the arm
+    T = pl.frame(arm, "S")
+    R, o = T[:3, :3], T[:3, 3]
+    F = forces[0] + forces[1]
+    Mo = np.cross(points[0] - o, forces[0]) + np.cross(points[1] - o, forces[1])
+    return np.concatenate([R.T @ F, R.T @ Mo]), normals, points
+
+
+def test_two_point_posture_sensor_readings_equal_the_hand_statics():
+    pl = NursingPlant({"posture": 2})
+    p0 = pl.read()["object_com"]
+    out = pl.step(1.0)
+    assert np.linalg.norm(out["object_com"] - p0) < 1e-4  # the crooks hold it
+    for arm, s in (("left", "l"), ("right", "r")):
+        expected, normals, _ = _crook_statics(pl, arm)
+        # Fig. 6: the contact normals at theta_1 = 30 and theta_2 = 60 deg from the vertical
+        angles = [np.degrees(np.arccos(n[2])) for n in normals]
+        np.testing.assert_allclose(angles, [30.0, 60.0], atol=0.6)
+        np.testing.assert_allclose(out[f"ft_{s}"], expected, rtol=0,
+                                   atol=0.01 * np.abs(expected).max())
+
+
+def test_two_point_contacts_lie_on_the_sensed_links():
+    pl = NursingPlant({"posture": 2})
+    pl.step(0.2)
+    for arm in ("left", "right"):
+        found = pl.contacts(arm)
+        assert sorted(link for link, _, _ in found) == ["H", "S"]  # both distal of the sensor
+        _, _, points = _crook_statics(pl, arm)
+        for (link, pt, _), ref in zip(sorted(found, key=lambda c: c[0] != "S"), points,
+                                      strict=True):
+            assert np.linalg.norm(pt - ref) < 1e-3, link
+
+
+@pytest.mark.parametrize("posture", [1, 2])
+def test_the_controller_arm_model_matches_the_plant(posture):
+    from controller.nursing_arm import NursingArmModel
+
+    pl = NursingPlant({"posture": posture})
+    out = pl.read()
+    model = NursingArmModel(elbow_extension=pl.p.elbow_extension)
+    for arm in ("left", "right"):
+        frames = model.frames(arm, out[f"q_{arm}"])
+        for link in "ABDSEH":
+            np.testing.assert_allclose(frames[link], pl.frame(arm, link), atol=1e-12)
+
+
+def test_the_two_point_estimate_finds_the_contacts_and_the_centre_of_gravity():
+    from controller.held_cylinder import estimate_held_cylinder
+    from controller.nursing_arm import NursingArmModel
+
+    pl = NursingPlant({"posture": 2})
+    out = pl.step(0.5)
+    est = estimate_held_cylinder(NursingArmModel(elbow_extension=0.06), 2, out["ft_l"],
+                                 out["ft_r"], out["q_left"], out["q_right"])
+    assert est.mass == pytest.approx(M, rel=1e-3)
+    for arm, s in (("left", "L"), ("right", "R")):
+        truth = {link: pt for link, pt, _ in pl.contacts(arm)}
+        assert np.linalg.norm(est.contacts[s + "A"] - truth["S"]) < 1e-3
+        assert np.linalg.norm(est.contacts[s + "B"] - truth["H"]) < 1e-3
+    for k in ("LA", "LB", "RA", "RB"):
+        assert np.linalg.norm(est.cog[k] - out["object_com"]) < 1e-3
+
+
 def test_bad_parameters_are_named():
     with pytest.raises(ValueError, match="posture"):
-        NursingPlant({"posture": 2})
+        NursingPlant({"posture": 3})
+    with pytest.raises(ValueError, match="angles.left"):
+        NursingPlant({"angles": {"left": (0, 0)}})
+    with pytest.raises(ValueError, match="mu"):
+        NursingPlant({"mu": -0.1})
     with pytest.raises(ValueError, match="u must"):
         NursingPlant({"u": 0.5})
     with pytest.raises(ValueError, match="unknown"):
