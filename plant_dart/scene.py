@@ -141,7 +141,7 @@ def solve_ik(sk, R_des, p_des, seeds, iters: int = 300, tol: float = 1e-9) -> np
 def set_lcp_solver(cs, name: str) -> None:
     """Choose the contact solver: DART's Dantzig boxed LCP (default; linearized friction box,
     matches the analytic slip threshold) or the FBF friction solver (Fischer-Burmeister on the
-    isotropic Coulomb cone, about twice the cost per step)."""
+    isotropic Coulomb cone; its DART step costs about 6x Dantzig's)."""
     # Dantzig is the world's default (dartpy 6.20 has no constructor for it, nor for PGS).
     if name == "fbf":
         cs.setBoxedLcpSolver(dart.constraint.FbfFrictionSolver())
