@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: setup fmus run test test-slow bench lint clean
+.PHONY: setup fmus run test test-slow bench reproduce lint clean
 
 setup: $(STAMP)
 
@@ -35,10 +35,16 @@ test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow
 
 bench: fmus
+	$(BIN)/python bench/plant.py
 	$(BIN)/python bench/controller.py
 	$(BIN)/python bench/fmu.py
 	$(BIN)/python bench/sweep.py
 	$(BIN)/python bench/closed_loop.py
+
+# Both papers' experiments afresh: report/README.md, report/index.html, and the Results
+# section of this README (about 10 minutes).
+reproduce: $(STAMP)
+	$(BIN)/duet reproduce --out report --readme README.md
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -37,13 +37,18 @@ class TwoPointContact:
     residual: float
 
 
-def estimate_two_point_contact(force, moment, dir_a, dir_b, line_a, line_b) -> TwoPointContact:
+def estimate_two_point_contact(force, moment, dir_a, dir_b, line_a, line_b,
+                               equal_distance: bool = False,
+                               distance: float | None = None) -> TwoPointContact:
     """Two contacts from one wrench with known force directions (estimation paper, eq. 28-30).
 
     ``dir_a``, ``dir_b``: unit directions of the contact forces at A and B. ``line_a`` and
     ``line_b`` = (origin, axis): the line each contact point lies on (the contact line of the
-    link surface, at the link radius on the side the force comes from). Returns points and
-    forces in the frame of the inputs.
+    link surface, at the link radius on the side the force comes from). With
+    ``equal_distance`` the points are origin + s axis with the same s on both lines (eq. 30,
+    ||P_HCA|| = ||P_HCB|| with the origins at the crook's corner; the axes' lengths set the
+X Returns points and forces in the
+    frame of the inputs.
     """
     F = np.asarray(force, float)
     M = np.asarray(moment, float)
@@ -55,12 +60,19 @@ def estimate_two_point_contact(force, moment, dir_a, dir_b, line_a, line_b) -> T
     Fa, Fb = a * da, b * db
     oa, ua = (np.asarray(v, float) for v in line_a)
     ob, ub = (np.asarray(v, float) for v in line_b)
-    ua = ua / np.linalg.norm(ua)
-    ub = ub / np.linalg.norm(ub)
+    if not equal_distance and distance is None:
+        ua = ua / np.linalg.norm(ua)
+        ub = ub / np.linalg.norm(ub)
     # M = (oa + sa ua) x Fa + (ob + sb ub) x Fb, linear in (sa, sb).
     A = np.column_stack([np.cross(ua, Fa), np.cross(ub, Fb)])
     rhs = M - np.cross(oa, Fa) - np.cross(ob, Fb)
-    (sa, sb), *_ = np.linalg.lstsq(A, rhs, rcond=None)
+    if distance is not None:
+        sa = sb = float(distance)
+    elif equal_distance:
+        col = A.sum(axis=1)
+        sa = sb = float(col @ rhs / (col @ col))
+    else:
+        (sa, sb), *_ = np.linalg.lstsq(A, rhs, rcond=None)
     Pa, Pb = oa + sa * ua, ob + sb * ub
     res = float(np.linalg.norm(np.cross(Pa, Fa) + np.cross(Pb, Fb) - M))
     return TwoPointContact(Pa, Pb, Fa, Fb, res)

@@ -5,7 +5,9 @@ centre of gravity (estimation paper, eq. 1-33).
 Each sensor's wrench is moved into the world (eq. 31 read backwards). Single contact
 (posture 1): the contact point on the forearm from eq. 6-27 in the flexion-axis frame {H}.
 Two-point contact (posture 2): the points A and B from eq. 28-30, with the force directions
-the posture gives (normal to the link and to the cylinder's axis). The centre of gravity by
+the posture gives (normal to the link and to the cylinder's axis) and the two points at
+equal distances from the crook's corner (eq. 30), by default the distance eq. 30 computes
+from the geometry. The centre of gravity by
 contact k is P_G = P_HC + P_CG (eq. 33's last line): P_CG goes R from the contact along the
 contact normal to the cylinder's axis, then along the axis to the lever-rule point of
 eq. 32-33, L_L = ||F_R|| / (||F_L|| + ||F_R||) L_RL from the left arm's contact position,
@@ -57,11 +59,29 @@ def _single_contact(F, M, T_H, r):
     return P, radial / np.linalg.norm(radial)
 
 
+def crook_distance(geo: dict, object_radius: float, radius: float) -> float:
+    """Distance of both contacts from the crook's corner, (R + r) tan theta_5 (estimation
+    paper, eq. 30), with theta_5 = 90 deg - half the crook's angle in the plane of the
+    cylinder's cross-section (the directions in ``geo`` have unit length there)."""
+    ua, ub = geo["A"][1][1], geo["B"][1][1]
+    cos_phi = float(np.clip((ua @ ub) / np.sqrt((ua @ ua) * (ub @ ub)), -1.0, 1.0))
+    return (object_radius + radius) / np.tan(0.5 * np.arccos(cos_phi))
+
+
 def estimate_held_cylinder(model: NursingArmModel, posture: int, ft_l, ft_r, q_l, q_r,
-                           axis=(0.0, 1.0, 0.0), gravity: float = 9.8) -> HeldCylinderEstimate:
-    """Contacts and CoG of the cylinder held on both arms (estimation paper, eq. 1-33)."""
+                           axis=(0.0, 1.0, 0.0), gravity: float = 9.8,
+                           two_point: str = "paper") -> HeldCylinderEstimate:
+    """Contacts and CoG of the cylinder held on both arms (estimation paper, eq. 1-33).
+
+    ``two_point`` (posture 2): "paper" places A and B where eq. 30 puts them from the
+    geometry; "fitted" fits their common distance from the corner to the measured moment
+    (eq. 28 under eq. 30's equal distances), which the sensor noise moves by millimetres
+    because the two lever arms act against each other."""
     if posture not in (1, 2):
         raise ValueError(f"estimate_held_cylinder: posture must be 1 or 2, got {posture!r}")
+    if two_point not in ("paper", "fitted"):
+        raise ValueError(f"estimate_held_cylinder: two_point must be 'paper' or 'fitted', "
+                         f"got {two_point!r}")
     y = np.asarray(axis, float) / np.linalg.norm(axis)
     points, normals, forces, arm_force, arm_pos = {}, {}, {}, {}, {}
     for (arm, s), ft, q in zip(ARMS, (ft_l, ft_r), (q_l, q_r), strict=True):
@@ -75,8 +95,10 @@ def estimate_held_cylinder(model: NursingArmModel, posture: int, ft_l, ft_r, q_l
             forces[s] = F
         else:
             geo = cradle_geometry(frames, model.radius, y)
+            d = (crook_distance(geo, model.object_radius, model.radius)
+                 if two_point == "paper" else None)
             two = estimate_two_point_contact(F, M, geo["A"][0], geo["B"][0], geo["A"][1],
-                                             geo["B"][1])
+                                             geo["B"][1], equal_distance=True, distance=d)
             for k, P, f in (("A", two.point_a, two.force_a), ("B", two.point_b, two.force_b)):
                 points[s + k], normals[s + k], forces[s + k] = P, -geo[k][0], f
         mine = [k for k in points if k.startswith(s)]

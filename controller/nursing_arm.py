@@ -36,6 +36,7 @@ class NursingArmModel:
     radius: float = 0.05  # m, the arm's cylinder radius r
     object_radius: float = 0.0825  # m, the held cylinder's R
     lengths_override: dict = field(default_factory=dict)  # per arm: 6 lengths
+    joint_offsets: tuple = (0.0, 0.0, 0.0, 0.0, 0.0)  # rad added to the encoders' angles
 
     def lengths(self, arm: str) -> list[float]:
         L = list(self.lengths_override.get(arm, self.link_lengths))
@@ -48,6 +49,7 @@ class NursingArmModel:
         q = np.asarray(q, float)
         if q.shape != (5,) or not np.all(np.isfinite(q)):
             raise ValueError(f"nursing arm model: q_{arm} must be 5 finite joint angles")
+        q = q + np.asarray(self.joint_offsets, float)
         side = 1.0 if arm == "left" else -1.0
         L = self.lengths(arm)
         R0 = np.column_stack([(0, 0, -1), (-side, 0, 0), (0, side, 0)]).astype(float)
@@ -68,19 +70,22 @@ class NursingArmModel:
 
 
 def cradle_geometry(frames: dict, radius: float, axis=(0.0, 1.0, 0.0)):
-    """Posture (2): for the upper-arm link (through E) and the forearm (through H), the
-    direction of the contact force on the link and the line on its surface where an object
-    lying along ``axis`` touches it (estimation paper, Fig. 4 and eq. 29-30): the force is
-    normal to both axes, pointing down into the link, the contact line is the link's axis
-    shifted by r towards the object. Returns {"A": (dir, (origin, direction)), "B": ...}."""
+    """Posture (2): for the upper-arm link (A) and the forearm (B), the direction of the
+    contact force on the link and the line on its surface where an object lying along
+    ``axis`` touches it (estimation paper, Fig. 4 and eq. 29-30): the force is normal to
+    both axes, pointing down into the link; each line starts at the crook's corner (the
+    flexion axis H, shifted by r towards the object) and runs away from it, back along the
+    upper arm and out along the forearm, its direction scaled to unit length in the plane
+    normal to ``axis`` (where eq. 30's two distances are equal). Returns
+    {"A": (dir, (origin, direction)), "B": ...}.
+    """
     y = np.asarray(axis, float)
+    corner = frames["H"][:3, 3]
     out = {}
-    for key, link in (("A", "E"), ("B", "H")):
-        T = frames[link]
-        o, d = T[:3, 3], T[:3, 2]
+    for key, d in (("A", -frames["E"][:3, 2]), ("B", frames["H"][:3, 2])):
         n = np.cross(y, d)
         n = n / np.linalg.norm(n)
         if n[2] < 0:
             n = -n  # towards the object, up
-        out[key] = (-n, (o + radius * n, d))
+        out[key] = (-n, (corner + radius * n, d / np.linalg.norm(d - (d @ y) * y)))
     return out

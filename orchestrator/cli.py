@@ -46,6 +46,15 @@ def _parser() -> argparse.ArgumentParser:
     q.add_argument("--out", help="results folder (default runs/sweeps/NAME)")
     q.add_argument("--retry-failed", action="store_true", help="run failed points again")
     q.add_argument("--no-plots", action="store_true")
+    q = sub.add_parser("reproduce", help="both papers' experiments afresh, with a report")
+    q.add_argument("--quick", action="store_true",
+                   help="the two experiments in every mode and a shorter estimation part "
+                   "(for CI)")
+    q.add_argument("--out", default="report", help="report folder (default: report)")
+    q.add_argument("--workers", type=int, help="processes for the runs (default: the cores)")
+    q.add_argument("--readme", metavar="README.md",
+                   help="also rewrite this README's Results section (between its markers)")
+    q.add_argument("--no-progress", action="store_true")
     q = sub.add_parser("export", help="write the system for another co-simulation tool")
     q.add_argument("config")
     q.add_argument("--format", choices=("osp", "ssp"), required=True)
@@ -106,6 +115,28 @@ def _build_fmus(args) -> int:
     return 0
 
 
+def _reproduce(args) -> int:
+    from .reproduce.main import reproduce
+    from .reproduce.tables import outcome
+
+    if args.workers is not None and args.workers < 1:
+        print("duet: reproduce: --workers must be >= 1", file=sys.stderr)
+        return 2
+    try:
+        res = reproduce(args.out, args.quick, args.workers, args.readme,
+                        progress=not args.no_progress)
+    except (ValueError, OSError) as exc:
+        print(f"duet: reproduce: {exc} (results so far are in {args.out}/)", file=sys.stderr)
+        return 2
+    for r in res["rows"]:
+        if r["group"] == "main":
+            print(f"{r['name']:<28} {outcome(r)}")
+    failed = [r["name"] for r in res["rows"] if r.get("status") != "ok"]
+    print(f"report in {res['out']}/ (README.md, index.html); {len(res['rows'])} runs in "
+          f"{res['wall_s'] / 60:.1f} min" + (f"; FAILED: {', '.join(failed)}" if failed else ""))
+    return 1 if failed else 0
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     if args.command == "plot":
@@ -122,6 +153,8 @@ def main(argv=None) -> int:
         return _build_fmus(args)
     if args.command == "sweep":
         return _sweep(args)
+    if args.command == "reproduce":
+        return _reproduce(args)
     try:
         cfg = load(args.config, args.mode, args.set, getattr(args, "fmus", None))
     except ConfigError as exc:

@@ -14,6 +14,7 @@ whose message names the file, the field and what was expected.
 from __future__ import annotations
 
 import copy
+import json
 import math
 import tomllib
 from dataclasses import dataclass
@@ -79,6 +80,22 @@ def _merge(base: dict, over: dict) -> dict:
         else:
             out[k] = copy.deepcopy(v)
     return out
+
+
+def toml_value(v) -> str:
+    """A value as inline TOML, the form ``--set KEY=VALUE`` parses (tables inline too)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k} = {toml_value(x)}" for k, x in v.items()) + "}"
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, int | float):
+        return repr(v) if math.isfinite(v) else ("nan" if v != v else
+                                                  ("inf" if v > 0 else "-inf"))
+    raise ConfigError(f"toml_value: {v!r} has no TOML form")
 
 
 def parse_override(item: str) -> tuple[list[str], object]:

@@ -15,14 +15,22 @@ import numpy as np  # noqa: E402
 import pyarrow.parquet as pq  # noqa: E402
 
 
-def _cols(table, prefix: str, n: int):
+def read_signals(run_dir: str | Path) -> dict:
+    """A run's signals.parquet as {column: numpy array}."""
+    table = pq.read_table(Path(run_dir) / "signals.parquet")
+    return {n: c.to_numpy() for n, c in zip(table.column_names, table.columns, strict=True)}
+
+
+def columns(table: dict, prefix: str, n: int):
+    """Columns ``prefix[1]..prefix[n]`` (or ``prefix`` when n = 1) stacked, or None."""
     names = [f"{prefix}[{i}]" for i in range(1, n + 1)] if n > 1 else [prefix]
     if not all(c in table for c in names):
         return None
     return np.column_stack([table[c] for c in names])
 
 
-def _shade(ax, events):
+def shade_events(ax, events):
+    """Grey spans for the force events, grey lines at the mass events."""
     for ev in events:
         if ev.get("type") == "force":
             ax.axvspan(ev["start"], ev["start"] + ev["duration"], color="0.9", zorder=0)
@@ -36,8 +44,7 @@ def plot_run(run_dir: str | Path) -> list[Path]:
     pq_path = run / "signals.parquet"
     if not pq_path.exists():
         raise FileNotFoundError(f"{run}: no signals.parquet (is this a duet run folder?)")
-    t = {n: c.to_numpy() for n, c in zip(pq.read_table(pq_path).column_names,
-                                          pq.read_table(pq_path).columns, strict=True)}
+    t = read_signals(run)
     time = t["time"]
     summary = json.loads((run / "summary.json").read_text()) if (run / "summary.json").exists() \
         else {}
@@ -53,7 +60,7 @@ def plot_run(run_dir: str | Path) -> list[Path]:
         fig, axes = plt.subplots(len(panels), 1, figsize=(8, 2.2 * len(panels)), sharex=True,
                                  squeeze=False)
         for ax, draw in zip(axes[:, 0], panels, strict=True):
-            _shade(ax, events)
+            shade_events(ax, events)
             draw(ax)
             ax.grid(alpha=0.3)
         axes[-1, 0].set_xlabel("time [s]")
@@ -66,7 +73,7 @@ def plot_run(run_dir: str | Path) -> list[Path]:
 
     def versus(name, title, ref_sig, ref_label, sig, label, ylabel):
         """Three axes of a signal against its reference (dashed)."""
-        a, b = _cols(t, ref_sig, 3), _cols(t, sig, 3)
+        a, b = columns(t, ref_sig, 3), columns(t, sig, 3)
         if a is None or b is None:
             missing.append(name)
             return
@@ -85,8 +92,8 @@ def plot_run(run_dir: str | Path) -> list[Path]:
     versus("external_force", "External force: estimated vs applied (world)",
            "plant.external_force", "applied push", "observer.f_e_world", "NESO estimate",
            "f_{} [N]")
-    pads = {s: _cols(t, f"plant.pad_force_{s}", 3) for s in ("l", "r")}
-    margin = {s: _cols(t, f"plant.cone_margin_{s}", 1) for s in ("l", "r")}
+    pads = {s: columns(t, f"plant.pad_force_{s}", 3) for s in ("l", "r")}
+    margin = {s: columns(t, f"plant.cone_margin_{s}", 1) for s in ("l", "r")}
     if all(v is not None for v in pads.values()) and all(v is not None for v in margin.values()):
         def pad(s):
             def draw(ax):
@@ -101,7 +108,7 @@ def plot_run(run_dir: str | Path) -> list[Path]:
                [pad("l"), pad("r")])
     else:
         missing.append("contact_forces")
-    fts = {s: _cols(t, f"plant.ft_{s}", 6) for s in ("l", "r")}
+    fts = {s: columns(t, f"plant.ft_{s}", 6) for s in ("l", "r")}
     if all(v is not None for v in fts.values()):
         def ft(s):
             def draw(ax):
@@ -114,7 +121,7 @@ def plot_run(run_dir: str | Path) -> list[Path]:
                [ft("l"), ft("r")])
     else:
         missing.append("ft_sensors")
-    slips = [_cols(t, f"plant.slip_{s}", 1) for s in ("l", "r")]
+    slips = [columns(t, f"plant.slip_{s}", 1) for s in ("l", "r")]
     if all(v is not None for v in slips):
         def slip(ax):
             ax.plot(time, slips[0][:, 0], label="left")

@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import ConfigError
+from .config import ConfigError, toml_value
 
 SWEEP_KEYS = {"base", "modes", "seed", "metrics", "set", "timeout"}
 DEFAULT_METRICS = ("held", "dropped_at", "max_slip_mm", "rms_tracking_error_mm",
@@ -63,7 +63,7 @@ class Point:
         return f"{self.index:04d}"
 
     def override_list(self) -> list[str]:
-        return (list(self.overrides) + [f"{k}={_toml(v)}" for k, v in self.values.items()]
+        return (list(self.overrides) + [f"{k}={toml_value(v)}" for k, v in self.values.items()]
                 + [f"simulation.seed={self.seed}"])
 
 
@@ -80,12 +80,6 @@ class Sweep:
     timeout: float | None
     varied: list  # dotted keys
     points: list
-
-
-def _toml(v) -> str:
-    import tomli_w
-
-    return tomli_w.dumps({"v": v}).split("=", 1)[1].strip()
 
 
 def point_seed(sweep_seed: int, index: int) -> int:

@@ -63,3 +63,34 @@ def test_two_point_contact_recovers_points_and_forces():
         np.testing.assert_allclose(est.force_a, Fa, atol=1e-9)
         np.testing.assert_allclose(est.point_a, Pa, atol=1e-8)
         np.testing.assert_allclose(est.point_b, Pb, atol=1e-8)
+
+
+@settings(max_examples=60, deadline=None)
+@given(theta1=st.floats(10, 45), spread=st.floats(15, 40), d=st.floats(0.05, 0.3),
+       weight=st.floats(5, 40))
+def test_planar_crook_needs_and_uses_eq_30(theta1, spread, d, weight):
+    """A crook in the x-z plane: both lever arms act about y only, so the moment alone
+    cannot place A and B; with eq. 30's equal distances from the corner it can (only in an
+    asymmetric crook: in a symmetric one the two shifts' moments cancel), and the given
+    distance reproduces the measured moment."""
+    theta2 = theta1 + spread
+    t1, t2 = np.radians(theta1), np.radians(theta2)
+    na = np.array([np.sin(t1), 0.0, np.cos(t1)])  # normals at theta from the vertical
+    nb = np.array([-np.sin(t2), 0.0, np.cos(t2)])
+    ua = np.array([-np.cos(t1), 0.0, np.sin(t1)])  # from the corner along each link
+    ub = np.array([np.cos(t2), 0.0, np.sin(t2)])
+    corner = np.array([0.4, 0.3, 0.9])
+    oa, ob = corner + 0.05 * na, corner + 0.05 * nb
+    Pa, Pb = oa + d * ua, ob + d * ub
+    # the frictionless split of a vertical load between the two normals (eq. 29)
+    a, b = np.linalg.solve(np.column_stack([na, nb])[[0, 2]], [0.0, weight])
+    Fa, Fb = -a * na, -b * nb
+    F, M = Fa + Fb, np.cross(Pa, Fa) + np.cross(Pb, Fb)
+    fitted = estimate_two_point_contact(F, M, -na, -nb, (oa, ua), (ob, ub),
+                                        equal_distance=True)
+    np.testing.assert_allclose(fitted.point_a, Pa, atol=1e-8)
+    np.testing.assert_allclose(fitted.point_b, Pb, atol=1e-8)
+    given_d = estimate_two_point_contact(F, M, -na, -nb, (oa, ua), (ob, ub), distance=d)
+    assert given_d.residual < 1e-9
+    wrong = estimate_two_point_contact(F, M, -na, -nb, (oa, ua), (ob, ub), distance=d + 0.01)
+    assert wrong.residual > 1e-4

@@ -1,0 +1,209 @@
+"""``duet reproduce``: both papers' experiments afresh, and a report (README.md, index.html,
+figures) a reader can check at a glance.
+
+The transport runs go to a pool of processes (one per core by default); their rows are
+appended to ``OUT/results.jsonl`` as they finish, so what ran is kept if the job stops. The
+estimation simulations run afterwards in the main process. Nothing is read from earlier
+invocations: ``OUT/runs`` is emptied first.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import os
+import shutil
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from multiprocessing import get_context
+from pathlib import Path
+
+from . import estimation, figures, tables
+from .transport import jobs, run_job
+
+FIG_DIR = "figures"
+RESULTS_START = "<!-- results:start (written by duet reproduce --readme) -->"
+RESULTS_END = "<!-- results:end -->"
+
+
+def _run_transport(out: Path, quick: bool, workers: int, progress: bool) -> list[dict]:
+    """Run the transport jobs (in a pool when workers > 1); returns the rows in job order."""
+    todo = jobs(quick)
+    order = {j.name: i for i, j in enumerate(todo)}
+    rows = []
+    log = (out / "results.jsonl").open("w")
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(todo), unit="run", desc="duet reproduce", disable=None)
+    try:
+        if workers <= 1:
+            for row in (run_job(j, str(out)) for j in todo):
+                rows.append(row)
+                log.write(json.dumps(row) + "\n")
+                log.flush()
+                if bar is not None:
+                    bar.update(1)
+        else:
+            # One thread per run: the runs share the cores, and their loop timings would
+            # otherwise measure the native libraries' thread pools fighting over them.
+            for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+                os.environ.setdefault(var, "1")
+            with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
+                futures = [pool.submit(run_job, j, str(out)) for j in todo]
+                for fut in as_completed(futures):
+                    row = fut.result()
+                    rows.append(row)
+                    log.write(json.dumps(row) + "\n")
+                    log.flush()
+                    if bar is not None:
+                        bar.update(1)
+                        bar.set_postfix(last=row["name"])
+    finally:
+        log.close()
+        if bar is not None:
+            bar.close()
+    return sorted(rows, key=lambda r: order[r["name"]])
+
+
+def _md_table(header, body) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in body]
+    return "\n".join(lines)
+
+
+def _html_table(header, body) -> str:
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    rows = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in r) + "</tr>"
+                   for r in body)
+    return f"<table><tr>{head}</tr>{rows}</table>"
+
+
+def _sections(rows, est, figs, quick):
+    """(title, text, table or None, figures) of the report, in order."""
+    failed = [r for r in rows if r.get("status") != "ok"]
+    s = [("Transport paper: outcomes",
+          "Experiments A (pushes of 2 N along the box's z, then x) and B (weights of 50, 100, "
+          "200, 100, 200, 100 g, one by one) on the DART plant, each in every mode; the box "
+          "counts as dropped when it slips 20 mm on a pad. Mode `ac` runs with the paper's "
+          "literal desired normal force mu m g / 2 and with m g / (2 mu). Slip and tracking "
+          "error cover the time the box was held; the disturbance estimate error compares "
+          "the NESO's estimate with the applied force plus the added weight.",
+          tables.outcome_table(rows), [figs[k] for k in ("slip_A", "slip_B") if k in figs])]
+    s.append(("Figures like the paper's Fig. 6 and Fig. 8 (MPC + NESO + AC)",
+              "(a) the NESO's estimate against the true disturbance, (b) position error, "
+              "(c)-(d) the F/T forces of each sensor in its frame; pushes shaded, weights as "
+              "grey lines, the drop dotted red.", None,
+              [figs[k] for k in ("fig6_A", "fig8_B") if k in figs]))
+    if not quick:
+        s.append(("Experiment A with pushes from 1 to 4 N", "", tables.push_table(rows), []))
+        s.append(("What decides whether the box is held (mode mpc_neso_ac)",
+                  "One parameter varied at a time from the main run's values.",
+                  tables.parameter_table(rows, "mpc_neso_ac"), []))
+    s.append(("Computation time per control loop",
+              "Wall time of the MPC step plus the contact QP step (mode mpc_neso_ac) and of "
+              "the EMPC step (mode empc_neso_ac), measured in the runs above, beside the "
+              "paper's figures (MATLAB on another computer). Both run every 100 ms.",
+              tables.timing_table(rows), []))
+    s.append(("Estimation paper: centre of gravity from the F/T sensors", tables.NOISE_NOTE,
+              tables.estimation_table(est["cases"]),
+              [figs[k] for k in sorted(figs) if k.startswith("cog_")]))
+    s.append(("Estimation error against the sensor noise",
+              "The paper gives no noise level; the worst component of the worst estimate.",
+              tables.noise_table(est["noise"]), [figs["noise"]]))
+    s.append(("Model error",
+              "Single contact without noise, the controller's arm model differing from the "
+              "plant's; the CoG error (norm, worst estimate) against u.",
+              tables.model_error_table(est["model"]), [figs["model"]]))
+    if failed:
+        s.insert(0, ("Failed runs", "", (["run", "error"],
+                                         [[r["name"], r["error"]] for r in failed]), []))
+    return s
+
+
+def write_report(out: Path, rows, est, figs, quick, wall) -> None:
+    sections = _sections(rows, est, figs, quick)
+    title = "Duet: the papers' experiments reproduced" + (" (quick)" if quick else "")
+    stamp = (f"Generated by `duet reproduce{' --quick' if quick else ''}` in {wall / 60:.1f} "
+             f"min ({len(rows)} transport runs).")
+    md = [f"# {title}", "", stamp, ""]
+    htm = [f"<!doctype html><html><head><meta charset='utf-8'><title>{title}</title>"
+           "<style>body{font-family:sans-serif;max-width:1100px;margin:auto}"
+           "table{border-collapse:collapse;font-size:13px}td,th{border:1px solid #bbb;"
+           "padding:3px 6px}</style></head><body>", f"<h1>{html.escape(title)}</h1>",
+           f"<p>{html.escape(stamp)}</p>"]
+    for head, text, table, imgs in sections:
+        md += [f"## {head}", ""] + ([text, ""] if text else [])
+        htm += [f"<h2>{html.escape(head)}</h2>"] + ([f"<p>{html.escape(text)}</p>"]
+                                                      if text else [])
+        if table is not None:
+            md += [_md_table(*table), ""]
+            htm.append(_html_table(*table))
+        for p in imgs:
+            rel = p.relative_to(out).as_posix()
+            md += [f"![{p.stem}]({rel})", ""]
+            htm.append(f"<p><img src='{rel}' style='max-width:100%'></p>")
+    (out / "README.md").write_text("\n".join(md))
+    (out / "index.html").write_text("\n".join(htm) + "</body></html>")
+
+
+def update_readme(readme: Path, out: Path, rows, figs) -> None:
+    """Replace the project README's Results section with the headline table and figures."""
+    text = readme.read_text()
+    if RESULTS_START not in text or RESULTS_END not in text:
+        raise ValueError(f"{readme}: no results markers ({RESULTS_START!r} ... "
+                         f"{RESULTS_END!r}) to write between")
+    docs = readme.parent / "docs" / "results"
+    docs.mkdir(parents=True, exist_ok=True)
+    links = []
+    for key in ("fig6_A", "slip_B"):
+        if key in figs:
+            shutil.copy(figs[key], docs / figs[key].name)
+            links.append(f"![{key}](docs/results/{figs[key].name})")
+    block = "\n".join([RESULTS_START, "", _md_table(*tables.outcome_table(rows)), "",
+                       _md_table(*tables.timing_table(rows)), "", *links, "", RESULTS_END])
+    a, b = text.index(RESULTS_START), text.index(RESULTS_END) + len(RESULTS_END)
+    readme.write_text(text[:a] + block + text[b:])
+
+
+def reproduce(out: str | Path = "report", quick: bool = False, workers: int | None = None,
+              readme: str | Path | None = None, progress: bool = True) -> dict:
+    """Run everything and write the report; returns {"rows", "qualitative", "out"}."""
+    t0 = time.perf_counter()
+    out = Path(out)
+    for old in ("runs", FIG_DIR):
+        shutil.rmtree(out / old, ignore_errors=True)
+    (out / FIG_DIR).mkdir(parents=True, exist_ok=True)
+    workers = workers or os.cpu_count() or 1
+    rows = _run_transport(out, quick, workers, progress)
+    # The estimation paper's simulations are cheap and serial: after the pool, so that they
+    # do not take a core from the runs whose loop times the report shows.
+    t_est = time.perf_counter()
+    est = {"cases": estimation.main_cases(quick), "noise": estimation.noise_sweep(quick),
+           "model": estimation.model_error_sweep(quick)}
+    est["wall_s"] = time.perf_counter() - t_est
+    fig_dir = out / FIG_DIR
+    figs = {}
+    by_name = {r["name"]: r for r in rows if r.get("status") == "ok"}
+    for exp in ("A", "B"):
+        figs[f"slip_{exp}"] = figures.slip_figure(out, rows, exp, fig_dir / f"slip_{exp}.png")
+        name = f"{exp}-mpc_neso_ac"
+        if name in by_name:
+            key = "fig6_A" if exp == "A" else "fig8_B"
+            figs[key] = figures.paper_figure(
+                out / "runs" / name, by_name[name],
+                f"Experiment {exp}, MPC + NESO + AC ({tables.outcome(by_name[name])})",
+                fig_dir / f"{key}.png")
+    for i, case in enumerate(est["cases"].values()):
+        figs[f"cog_{i}"] = figures.cog_figure(case, fig_dir / f"cog_{i}.png")
+    figs["noise"] = figures.noise_figure(est["noise"], fig_dir / "estimation_noise.png")
+    figs["model"] = figures.model_error_figure(est["model"], fig_dir / "model_error.png")
+    qual = tables.qualitative(rows)
+    (out / "qualitative.json").write_text(json.dumps(qual, indent=1))
+    wall = time.perf_counter() - t0
+    write_report(out, rows, est, figs, quick, wall)
+    if readme is not None:
+        update_readme(Path(readme), out, rows, figs)
+    return {"rows": rows, "qualitative": qual, "out": out, "wall_s": wall,
+            "estimation_wall_s": est["wall_s"]}

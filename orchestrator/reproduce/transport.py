@@ -1,0 +1,162 @@
+"""The transport paper's experiments as a list of runs: experiments A and B in the four
+modes (``ac`` twice), experiment A's push from 1 to 4 N, and the parameters that decide
+whether the box is held (the contact QP's f_L and mu_qp margin, the NESO gains).
+
+Each job is one ``duet run`` of ``configs/experiment_a.toml`` or ``experiment_b.toml`` with
+a mode and overrides; :func:`run_job` runs it in the calling process and returns its row
+(the run's summary plus what the report derives from its signals).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..config import MODES_DIR, load, toml_value
+from ..plots import columns, read_signals
+from ..run import run
+
+CONFIGS = MODES_DIR.parent
+EXPERIMENTS = {"A": "experiment_a.toml", "B": "experiment_b.toml"}
+MODES = ("ac", "mpc_ac", "mpc_neso_ac", "empc_neso_ac")
+BOX_MASS, MU, G = 0.28, 0.18, 9.81
+AC_NORMALS = {"mu m g/2 (literal)": 0.0,  # 0: the component's default, mu m g / 2
+              "m g/(2 mu)": round(BOX_MASS * G / (2 * MU), 3)}
+PUSHES = (1.0, 2.0, 3.0, 4.0)  # N
+F_LOWER = (0.1, 0.25, 1.0, 2.0)  # N per contact point (default 0.25)
+MARGINS = (0.5, 0.7, 0.9)  # mu_qp = margin mu (default 0.9)
+NESO_SCALES = (0.5, 1.0, 2.0, 4.0)  # Table I's beta_1..3 times this
+DEFAULTS = {"f_lower": 0.25, "margin": 0.9, "neso": 1.0, "push": 2.0}  # = the main runs
+NESO_BETA = (10.0, 50.0, 100.0)
+PARAMETER_MODE = "mpc_neso_ac"
+
+
+@dataclass(frozen=True)
+class Job:
+    """One run: experiment, mode, and what is varied (group, label, value, overrides)."""
+
+    experiment: str
+    mode: str
+    group: str = "main"
+    label: str = ""
+    value: float | None = None
+    overrides: tuple = field(default_factory=tuple)
+
+    @property
+    def name(self) -> str:
+        tail = f"-{self.group}-{self.value:g}" if self.value is not None else ""
+        if self.group == "main" and self.label:
+            tail = "-" + ("literal" if "literal" in self.label else "mg2mu")
+        return f"{self.experiment}-{self.mode}{tail}"
+
+
+def _push(magnitude: float) -> list[str]:
+    """Experiment A's two pushes with another magnitude (same times, directions, ramps)."""
+    events = [
+        {"type": "force", "direction": [0.0, 0.0, -1.0], "magnitude": magnitude,
+         "start": 4.0, "duration": 2.0, "ramp": 0.5, "frame": "box"},
+        {"type": "force", "direction": [1.0, 0.0, 0.0], "magnitude": magnitude,
+         "start": 8.0, "duration": 2.0, "ramp": 0.5, "frame": "box"}]
+    return [f"scenario.events={toml_value(events)}"]
+
+
+def jobs(quick: bool) -> list[Job]:
+    """Every run of the reproduction (``quick``: the two experiments in every mode only)."""
+    out = []
+    for exp in EXPERIMENTS:
+        for mode in MODES:
+            if mode == "ac":
+                for label, normal in AC_NORMALS.items():
+                    over = (f"components.desired.parameters.normal={normal}",) if normal \
+                        else ()
+                    out.append(Job(exp, mode, "main", label, None, over))
+            else:
+                out.append(Job(exp, mode))
+    if quick:
+        return out
+    for mode in MODES:
+        for f in PUSHES:
+            if f != 2.0:  # 2 N is the main run
+                out.append(Job("A", mode, "push", f"push {f:g} N", f, tuple(_push(f))))
+    for exp in EXPERIMENTS:
+        for v in F_LOWER[:1] + F_LOWER[2:]:  # the default (0.25 N) is the main run
+            out.append(Job(exp, PARAMETER_MODE, "f_lower", f"f_L = {v:g} N", v,
+                           (f"components.contact_qp.parameters.f_lower={v}",)))
+        for v in MARGINS[:-1]:  # the default (0.9) is the main run
+            out.append(Job(exp, PARAMETER_MODE, "margin", f"mu_qp = {v:g} mu", v,
+                           (f"components.contact_qp.parameters.margin={v}",)))
+        for v in NESO_SCALES[:1] + NESO_SCALES[2:]:  # x 1 is the main run
+            beta = [b * v for b in NESO_BETA]
+            out.append(Job(exp, PARAMETER_MODE, "neso", f"beta x {v:g}", v,
+                           (f"components.observer.parameters.beta={beta}",)))
+    return out
+
+
+def true_disturbance(table: dict, gravity: float = G) -> np.ndarray:
+    """The disturbance the NESO should see (world, N): the applied force plus the weight of
+    the mass added to the box."""
+    true = columns(table, "plant.external_force", 3).copy()
+    true[:, 2] -= columns(table, "plant.added_mass", 1)[:, 0] * gravity
+    return true
+
+
+def disturbance_error(run_dir: Path, dropped_at: float | None, gravity: float = G) -> dict:
+    """RMS and max of |NESO estimate - true disturbance| while the box is held (N). The true
+    disturbance is the applied force plus the weight of the added mass (the controller's
+    model keeps the nominal mass)."""
+    table = read_signals(run_dir)
+    est = columns(table, "observer.f_e_world", 3)
+    if est is None:
+        return {"dist_rms_N": None, "dist_max_N": None}
+    t = table["time"]
+    true = true_disturbance(table, gravity)
+    held = t < dropped_at if dropped_at is not None else np.ones_like(t, bool)
+    err = np.linalg.norm(est[held] - true[held], axis=1)
+    return {"dist_rms_N": float(np.sqrt(np.mean(err ** 2))), "dist_max_N": float(err.max())}
+
+
+def loop_times_ms(run_dir: Path) -> dict:
+    """Per control loop (100 ms): MPC + contact QP, or EMPC, wall time (ms) of each loop."""
+    timing = json.loads((run_dir / "timing.json").read_text())["components"]
+    if "empc" in timing:
+        loops = np.asarray(timing["empc"]["step_us"]) / 1e3
+    elif "mpc" in timing and "contact_qp" in timing:
+        a, b = (np.asarray(timing[k]["step_us"]) for k in ("mpc", "contact_qp"))
+        n = min(len(a), len(b))
+        loops = (a[:n] + b[:n]) / 1e3
+    else:
+        return {}
+    return {"loop_ms": loops.tolist()}
+
+
+def run_job(job: Job, out: str) -> dict:
+    """Run one job into ``out/runs/NAME`` and return its row (never raises: a failed run is
+    a row with its error)."""
+    row = {"name": job.name, "experiment": job.experiment, "mode": job.mode,
+           "group": job.group, "label": job.label, "value": job.value}
+    run_dir = Path(out) / "runs" / job.name
+    t0 = time.perf_counter()
+    try:
+        cfg = load(CONFIGS / EXPERIMENTS[job.experiment], job.mode, list(job.overrides))
+        summary = run(cfg, run_dir, progress=False)
+        row.update({k: summary[k] for k in ("held", "dropped_at", "max_slip_mm",
+                                            "rms_tracking_error_mm", "rtf")})
+        row.update(disturbance_error(run_dir, summary["dropped_at"]))
+        row.update(loop_times_ms(run_dir))
+        row["events"] = cfg.data.get("scenario", {}).get("events", [])
+        row["stop_time"] = float(cfg.sim["stop_time"])
+        row["status"], row["error"] = "ok", ""
+    except Exception as exc:  # one failed run is reported, the others go on
+        row["status"] = "failed"
+        row["error"] = f"{type(exc).__name__}: {exc}"
+        row["traceback"] = traceback.format_exc(limit=4)
+    row["wall_s"] = time.perf_counter() - t0
+    if row.get("dropped_at") is not None and not math.isfinite(row["dropped_at"]):
+        row["dropped_at"] = None
+    return row
