@@ -117,8 +117,10 @@ def parameter_table(rows: list[dict], mode: str):
 
 
 def timing_table(rows: list[dict]):
-    """Per control loop: MPC + contact QP against EMPC, beside the paper's figures."""
-    header = ["experiment", "MPC + QP median / p99 / max [ms]", "EMPC median / p99 / max [ms]",
+    """Per control loop while the box is held: MPC + contact QP against EMPC, beside the
+    paper's figures."""
+    header = ["experiment", "loops", "MPC + QP median / p99 / max [ms]",
+              "EMPC median / p99 / max [ms]",
               "EMPC / (MPC + QP)", "paper: MPC + QP, EMPC [ms]", "paper's ratio",
               "budget [ms]"]
     body = []
@@ -135,7 +137,8 @@ def timing_table(rows: list[dict]):
             return "-" if x is None else \
                 f"{np.median(x):.2f} / {np.percentile(x, 99):.2f} / {x.max():.2f}"
         ratio = "-" if a is None or b is None else f"{np.median(b) / np.median(a):.0f}x"
-        body.append([exp, stats(a), stats(b), ratio, f"{pa:g}, {pb:g}", f"{pb / pa:.1f}x",
+        n = "-" if a is None or b is None else f"{len(a)}, {len(b)}"
+        body.append([exp, n, stats(a), stats(b), ratio, f"{pa:g}, {pb:g}", f"{pb / pa:.1f}x",
                      "100"])
     return header, body
 

@@ -121,18 +121,21 @@ def disturbance_error(run_dir: Path, dropped_at: float | None, gravity: float = 
     return {"dist_rms_N": float(np.sqrt(np.mean(err ** 2))), "dist_max_N": float(err.max())}
 
 
-def loop_times_ms(run_dir: Path) -> dict:
-    """Per control loop (100 ms): MPC + contact QP, or EMPC, wall time (ms) of each loop."""
+def loop_times_ms(run_dir: Path, dropped_at: float | None) -> dict:
+    """Per control loop: MPC + contact QP, or EMPC, wall time (ms) of each loop that started
+    while the box was held (after a drop the tumbling box makes the QPs hard, which says
+    nothing about the loop the paper times)."""
     timing = json.loads((run_dir / "timing.json").read_text())["components"]
     if "empc" in timing:
-        loops = np.asarray(timing["empc"]["step_us"]) / 1e3
+        loops, period = np.asarray(timing["empc"]["step_us"]) / 1e3, timing["empc"]["period_s"]
     elif "mpc" in timing and "contact_qp" in timing:
         a, b = (np.asarray(timing[k]["step_us"]) for k in ("mpc", "contact_qp"))
         n = min(len(a), len(b))
-        loops = (a[:n] + b[:n]) / 1e3
+        loops, period = (a[:n] + b[:n]) / 1e3, timing["mpc"]["period_s"]
     else:
         return {}
-    return {"loop_ms": loops.tolist()}
+    held = loops if dropped_at is None else loops[:int(math.ceil(dropped_at / period))]
+    return {"loop_ms": held.tolist(), "loops_after_drop": int(len(loops) - len(held))}
 
 
 def run_job(job: Job, out: str) -> dict:
@@ -148,7 +151,7 @@ def run_job(job: Job, out: str) -> dict:
         row.update({k: summary[k] for k in ("held", "dropped_at", "max_slip_mm",
                                             "rms_tracking_error_mm", "rtf")})
         row.update(disturbance_error(run_dir, summary["dropped_at"]))
-        row.update(loop_times_ms(run_dir))
+        row.update(loop_times_ms(run_dir, summary["dropped_at"]))
         row["events"] = cfg.data.get("scenario", {}).get("events", [])
         row["stop_time"] = float(cfg.sim["stop_time"])
         row["status"], row["error"] = "ok", ""

@@ -72,8 +72,8 @@ def test_the_report_shows_tables_and_existing_figures(quick):
     assert tables.qualitative(quick["rows"]) == quick["qualitative"]
     # the timing table has the paper's figures beside the measured ones
     header, body = tables.timing_table(quick["rows"])
-    assert [row[4] for row in body] == ["76.4, 857", "77.1, 901"]
-    assert all(row[1] != "-" and row[2] != "-" for row in body)
+    assert [row[5] for row in body] == ["76.4, 857", "77.1, 901"]
+    assert all(row[2] != "-" and row[3] != "-" for row in body)
 
 
 def test_the_estimation_errors_stay_small_with_the_exact_model(quick):
