@@ -81,7 +81,7 @@ def slip_figure(out: Path, rows: list[dict], experiment: str, path: Path) -> Pat
         ax.plot(t["time"], slip, lw=1.2, color=f"C{i}", label=label)
         events = row.get("events", events)
     shade_events(ax, events)
-    ax.axhline(20.0, color="r", lw=0.8)
+    ax.axhline(20.0, color="k", ls="--", lw=0.8)
     ax.set_yscale("symlog", linthresh=1.0)
     ax.set_ylim(0, 100)
     ax.set_xlabel("time [s]")
