@@ -30,13 +30,24 @@ PAPER_MAX_MM = {"single u=0.10": "0.2 (z)", "single u=0.25": "0.2 (z)",
 
 @dataclass
 class CaseResult:
-    """Time series of one case: times, truth (n, 3) and the estimates (key -> (n, 3))."""
+    """Time series of one case: times, truth (n, 3) and the CoG estimates (key -> (n, 3));
+    the estimated contact points and DART's (key -> (n, 3))."""
 
     name: str
     times: np.ndarray
     truth: np.ndarray
     cog: dict
     mass: np.ndarray
+    contacts: dict
+    true_contacts: dict
+
+    def contact_errors_mm(self) -> dict:
+        """Per contact: max and RMS of the distance to DART's contact point (mm)."""
+        out = {}
+        for k, est in self.contacts.items():
+            d = np.linalg.norm(est - self.true_contacts[k], axis=1) * 1e3
+            out[k] = {"max": float(d.max()), "rms": float(np.sqrt((d ** 2).mean()))}
+        return out
 
     def errors_mm(self) -> dict:
         """Per estimate: max |error| and RMS error per component (mm)."""
@@ -58,7 +69,9 @@ def run_case(name: str, params: dict, seconds: float, sample: float, seed: int,
         model = NursingArmModel(elbow_extension=pl.p.elbow_extension)
     posture = pl.p.posture
     pl.step(settle)
-    times, truth, mass, cog = [], [], [], {}
+    times, truth, mass, cog, contacts, true_contacts = [], [], [], {}, {}, {}
+    link_of = {"L": ("left", "H"), "R": ("right", "H"), "LA": ("left", "S"),
+               "LB": ("left", "H"), "RA": ("right", "S"), "RB": ("right", "H")}
     for k in range(int(round(seconds / sample))):
         out = pl.step(sample)
         est = estimate_held_cylinder(model, posture, out["ft_l"], out["ft_r"], out["q_left"],
@@ -69,10 +82,20 @@ def run_case(name: str, params: dict, seconds: float, sample: float, seed: int,
         times.append(pl.time)
         truth.append(out["object_com"])
         mass.append(est.mass)
+        dart = {arm: {link: pt for link, pt, _ in pl.contacts(arm)} for arm in ("left", "right")}
         for key, p in est.cog.items():
             cog.setdefault(key, []).append(p)
-    return CaseResult(name, np.array(times), np.array(truth),
-                      {k: np.array(v) for k, v in cog.items()}, np.array(mass))
+            contacts.setdefault(key, []).append(est.contacts[key])
+            arm, link = link_of[key]
+            if link not in dart[arm]:
+                raise RuntimeError(f"estimation case {name}: DART reports no contact of the "
+                                   f"{arm} arm's link {link} at sample {k}")
+            true_contacts.setdefault(key, []).append(dart[arm][link])
+
+    def stack(d):
+        return {k: np.array(v) for k, v in d.items()}
+    return CaseResult(name, np.array(times), np.array(truth), stack(cog), np.array(mass),
+                      stack(contacts), stack(true_contacts))
 
 
 def main_cases(quick: bool, seed: int = 7) -> dict:

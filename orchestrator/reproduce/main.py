@@ -115,6 +115,11 @@ def _sections(out, rows, est, figs, quick):
     s.append(("Estimation paper: centre of gravity from the F/T sensors", tables.NOISE_NOTE,
               tables.estimation_table(est["cases"]),
               [figs[k] for k in sorted(figs) if k.startswith("cog_")]))
+    s.append(("Estimation paper: contact points against DART's",
+              "Each estimated contact point against the contact DART reports on that link "
+              "(single contact: the forearm; two-point: A on the upper arm, B on the "
+              "forearm), and the mass from the two sensors' vertical forces.",
+              tables.contact_table(est["cases"]), []))
     s.append(("Estimation error against the sensor noise",
               "The paper gives no noise level; the worst component of the worst estimate.",
               tables.noise_table(est["noise"]), [figs["noise"]]))

@@ -156,6 +156,18 @@ def estimation_table(cases: dict):
     return header, body
 
 
+def contact_table(cases: dict):
+    """Estimated contact points against DART's: distance, max and RMS (mm), and the mass."""
+    header = ["case", "contact", "max distance [mm]", "RMS distance [mm]",
+              "estimated mass, mean +- std [kg] (true 3.8)"]
+    body = []
+    for name, case in cases.items():
+        mass = f"{case.mass.mean():.4f} +- {case.mass.std():.4f}"
+        for key, e in case.contact_errors_mm().items():
+            body.append([name, key, f"{e['max']:.3f}", f"{e['rms']:.3f}", mass])
+    return header, body
+
+
 def noise_table(table: dict):
     cases = list(dict.fromkeys(c for c, _ in table))
     levels = sorted({s for _, s in table})

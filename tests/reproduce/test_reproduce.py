@@ -62,8 +62,8 @@ def test_the_report_shows_tables_and_existing_figures(quick):
     out = Path(quick["out"])
     md = (out / "README.md").read_text()
     html = (out / "index.html").read_text()
-    for title in ("outcomes", "Computation time", "centre of gravity", "sensor noise",
-                  "Model error"):
+    for title in ("outcomes", "Computation time", "centre of gravity", "contact points",
+                  "sensor noise", "Model error", "disagrees with the paper"):
         assert title in md and title in html
     figs = re.findall(r"\]\(([^)]+\.png)\)", md)
     assert len(figs) >= 8
@@ -81,7 +81,8 @@ def test_the_estimation_errors_stay_small_with_the_exact_model(quick):
     contact); x and y carry the noise (mm)."""
     # the report's table is rebuilt from the same results, so check its numbers' range
     md = (Path(quick["out"]) / "README.md").read_text()
-    rows = [line for line in md.splitlines() if line.startswith("| single u=")]
+    rows = [line for line in md.splitlines()
+            if line.startswith("| single u=") and line.count(" / ") == 4]  # the CoG table
     assert len(rows) == 4
     for line in rows:
         z_max = float(line.split("|")[3].split("/")[2])
