@@ -41,13 +41,14 @@ it at A on the upper arm and at B on the forearm, both (R + r) tan 45 deg = 0.13
 flexion axis (the paper's eq. 30). Table 1 puts the sensor only 0.115 m before H, so A would
 lie behind the sensor, where eq. 28 (F_S = F_A + F_B) cannot hold; posture (2) therefore
 lengthens S->E by ``elbow_extension`` (0.06 m). The cylinder is placed where it touches both
-links of both arms; the crook holds it (no rolling), u plays no part. The contacts of
-posture (2) are frictionless by default (``mu`` = 0): a cylinder wedged in a crook with
-friction is statically indeterminate, and DART's LCP then locks in an arbitrary internal
-squeeze (at mu = 0.5 the forces on one arm leave at 46 and 79 deg from the vertical instead
-of 30 and 60 deg, and the two arms differ), while eq. 29 of the paper assumes the
-frictionless split ||F_A|| = ||F|| cos theta_1, ||F_B|| = ||F|| cos theta_2. Without
-friction the crook alone holds the cylinder (it moves less than a micrometre in 1 s).
+links of both arms; the crook holds it (no rolling), u plays no part.
+
+Collision detection is Bullet's (``collision``): FCL's cylinder-cylinder contacts, which the
+transport scene does not use, made the wedged cylinder of posture (2) lock in an arbitrary
+squeeze (at mu = 0.5 the forces on one arm left at 46 and 79 deg from the vertical instead
+of 30 and 60) and gave one-step wrench spikes of 6 N every ~0.15 s; with Bullet the forces
+match the frictionless hand statics within 0.1 % at mu = 0.5, without spikes, and the
+cylinder moves less than a micrometre in 1 s.
 """
 
 from __future__ import annotations
@@ -65,6 +66,8 @@ TABLE1_LEFT = ((0, 0, 0.2), (0, 0, 0.1), (0, 0, -0.1), (0, 0, 0.11), (0, 0, 0.04
 TABLE2 = {1: {"left": (90, -80, 0, 0, 0, 0), "right": (90, 80, 0, 0, 0, 0)},
           2: {"left": (60, -80, 0, 0, 0, 90), "right": (60, 80, 0, 0, 0, -90)}}
 LINKS = ("A", "B", "D", "S", "E", "H")
+DETECTORS = {"bullet": "BulletCollisionDetector", "fcl": "FCLCollisionDetector",
+             "ode": "OdeCollisionDetector"}
 ACTUATED = ("A", "B", "D", "E", "H")  # D-S is the sensor mount
 
 
@@ -83,7 +86,8 @@ class NursingParams:
     object_mass: float = 3.8
     object_length: float = 1.0
     object_radius: float = 0.0825
-    mu: float | None = None  # arm-cylinder friction; None: 0.5 (posture 1), 0 (posture 2)
+    mu: float = 0.5  # arm-cylinder friction
+    collision: str = "bullet"  # collision detector: "bullet", "fcl" or "ode"
     shoulder_offset_deg: float = 0.0  # added to the splay (Table 2 already has 10 deg)
     arm_offset_deg: float = 0.0  # added to the elevation below the horizontal
     left_bd_sign: float = 1.0  # +1: mirror the right arm's B->D; -1: Table 1 as printed
@@ -105,8 +109,9 @@ class NursingParams:
                              f"{p.posture!r}")
         if p.elbow_extension is None:
             p.elbow_extension = 0.0 if p.posture == 1 else 0.06
-        if p.mu is None:
-            p.mu = 0.5 if p.posture == 1 else 0.0
+        if p.collision not in DETECTORS:
+            raise ValueError(f"nursing plant parameter collision must be one of "
+                             f"{', '.join(DETECTORS)}, got {p.collision!r}")
         for n in ("time_step", "gravity", "arm_radius", "forearm_length", "link_mass",
                   "object_mass", "object_length", "object_radius"):
             v = getattr(p, n)
@@ -231,7 +236,7 @@ class NursingPlant:
         self.world.setGravity(np.array([0.0, 0.0, -p.gravity]))
         self.world.setTimeStep(p.time_step)
         self.world.getConstraintSolver().setCollisionDetector(
-            dart.collision.FCLCollisionDetector())
+            getattr(dart.collision, DETECTORS[p.collision])())
         deact = self.world.getDeactivationOptions()
         deact.mEnabled = False
         self.world.setDeactivationOptions(deact)

@@ -146,3 +146,13 @@ def test_bad_parameters_are_named():
         NursingPlant({"u": 0.5})
     with pytest.raises(ValueError, match="unknown"):
         NursingPlant({"radius": 0.05})
+
+
+@pytest.mark.parametrize("posture", [1, 2])
+def test_a_static_hold_reads_steadily(posture):
+    """No one-step wrench spikes in a static hold (FCL's cylinder contacts gave 6 N ones)."""
+    pl = NursingPlant({"posture": posture})
+    pl.step(0.2)
+    F = np.array([[np.linalg.norm(o["ft_l"][:3]), np.linalg.norm(o["ft_r"][:3])]
+                  for o in (pl.step() for _ in range(1000))])
+    assert np.abs(F - M * G / 2).max() < 0.05
