@@ -57,3 +57,14 @@ def test_job_names_are_unique():
     names = [j.name for j in jobs(quick=False)]
     assert len(names) == len(set(names))
     assert {j.name for j in jobs(quick=True)} <= set(names)
+
+
+def test_bad_reproduce_arguments_exit_2(tmp_path, capsys):
+    from orchestrator.cli import main
+
+    assert main(["reproduce", "--quick", "--workers", "0", "--out", str(tmp_path)]) == 2
+    assert "--workers" in capsys.readouterr().err
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    assert main(["reproduce", "--quick", "--out", str(blocker), "--no-progress"]) == 2
+    assert "reproduce" in capsys.readouterr().err
