@@ -47,8 +47,11 @@ def estimate_two_point_contact(force, moment, dir_a, dir_b, line_a, line_b,
     link surface, at the link radius on the side the force comes from). With
     ``equal_distance`` the points are origin + s axis with the same s on both lines (eq. 30,
     ||P_HCA|| = ||P_HCB|| with the origins at the crook's corner; the axes' lengths set the
-X Returns points and forces in the
-    frame of the inputs.
+    scale of s on each line): one unknown instead of two. That is needed when both links lie
+    in one plane with the forces: then the moment only tells the sum of the two lever arms.
+    ``distance`` fixes that s instead of fitting it (eq. 30 as the paper writes it,
+    s = (R + r) tan theta_5 from the geometry); the residual then checks the moment.
+    Returns points and forces in the frame of the inputs.
     """
     F = np.asarray(force, float)
     M = np.asarray(moment, float)

@@ -284,7 +284,7 @@ class NursingPlant:
         rows, rhs = [], []
         for o, d in self.link_lines("left").values():
             n = np.cross(y, d)
-            n = n / np.linalg.norm(n) * np.sign(np.cross(y, d)[2])
+            n = n / np.linalg.norm(n) * np.sign(n[2])
             rows.append(n[[0, 2]])
             rhs.append(n @ o + self.p.object_radius + self.p.arm_radius)
         x, z = np.linalg.solve(np.array(rows), np.array(rhs))

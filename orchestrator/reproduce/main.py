@@ -38,14 +38,19 @@ def _run_transport(out: Path, quick: bool, workers: int, progress: bool) -> list
         from tqdm import tqdm
 
         bar = tqdm(total=len(todo), unit="run", desc="duet reproduce", disable=None)
+
+    def record(row):
+        rows.append(row)
+        log.write(json.dumps(row) + "\n")
+        log.flush()
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(last=row["name"])
+
     try:
         if workers <= 1:
-            for row in (run_job(j, str(out)) for j in todo):
-                rows.append(row)
-                log.write(json.dumps(row) + "\n")
-                log.flush()
-                if bar is not None:
-                    bar.update(1)
+            for j in todo:
+                record(run_job(j, str(out)))
         else:
             # One thread per run: the runs share the cores, and their loop timings would
             # otherwise measure the native libraries' thread pools fighting over them.
@@ -54,13 +59,7 @@ def _run_transport(out: Path, quick: bool, workers: int, progress: bool) -> list
             with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
                 futures = [pool.submit(run_job, j, str(out)) for j in todo]
                 for fut in as_completed(futures):
-                    row = fut.result()
-                    rows.append(row)
-                    log.write(json.dumps(row) + "\n")
-                    log.flush()
-                    if bar is not None:
-                        bar.update(1)
-                        bar.set_postfix(last=row["name"])
+                    record(fut.result())
     finally:
         log.close()
         if bar is not None:

@@ -74,16 +74,11 @@ def outcome_table(rows: list[dict]):
 
 
 def _lookup(rows, exp, mode, group, value):
-    """The row of one parameter value; the default value's row is the main run."""
-    for r in rows:
-        if (r["experiment"], r["mode"]) == (exp, mode) and (
-                (r["group"] == group and r["value"] == value)
-                or (r["group"] == "main" and value == DEFAULTS[group] and not r["label"])):
-            return r
-    if mode == "ac" and group == "push" and value == DEFAULTS["push"]:
-        return next((r for r in rows if (r["experiment"], r["mode"], r["group"]) ==
-                     (exp, mode, "main")), None)
-    return None
+    """The row of one parameter value; at the default value, the mode's (first) main run."""
+    if value == DEFAULTS[group]:
+        group, value = "main", None
+    return next((r for r in rows if (r["experiment"], r["mode"], r["group"], r["value"]) ==
+                 (exp, mode, group, value)), None)
 
 
 def _short(row):

@@ -12,11 +12,16 @@ from __future__ import annotations
 import json
 import math
 import time
+import tomllib
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from controller.contact_qp import ContactQPParams
+from controller.mpc import MPCParams
+from controller.observer import ESOParams
 
 from ..config import MODES_DIR, load, toml_value
 from ..plots import columns, read_signals
@@ -25,16 +30,27 @@ from ..run import run
 CONFIGS = MODES_DIR.parent
 EXPERIMENTS = {"A": "experiment_a.toml", "B": "experiment_b.toml"}
 MODES = ("ac", "mpc_ac", "mpc_neso_ac", "empc_neso_ac")
-BOX_MASS, MU, G = 0.28, 0.18, 9.81
+G = 9.81
+BOX_MASS, MU = MPCParams().mass, ContactQPParams().mu  # the controller's nominal box
 AC_NORMALS = {"mu m g/2 (literal)": 0.0,  # 0: the component's default, mu m g / 2
               "m g/(2 mu)": round(BOX_MASS * G / (2 * MU), 3)}
 PUSHES = (1.0, 2.0, 3.0, 4.0)  # N
-F_LOWER = (0.1, 0.25, 1.0, 2.0)  # N per contact point (default 0.25)
-MARGINS = (0.5, 0.7, 0.9)  # mu_qp = margin mu (default 0.9)
+F_LOWER = (0.1, 0.25, 1.0, 2.0)  # N per contact point
+MARGINS = (0.5, 0.7, 0.9)  # mu_qp = margin mu
 NESO_SCALES = (0.5, 1.0, 2.0, 4.0)  # Table I's beta_1..3 times this
-DEFAULTS = {"f_lower": 0.25, "margin": 0.9, "neso": 1.0, "push": 2.0}  # = the main runs
-NESO_BETA = (10.0, 50.0, 100.0)
+NESO_BETA = ESOParams().beta
 PARAMETER_MODE = "mpc_neso_ac"
+
+
+def _experiment_a_pushes() -> list[dict]:
+    """Experiment A's force events as its configuration gives them."""
+    data = tomllib.loads((CONFIGS / EXPERIMENTS["A"]).read_text())
+    return [e for e in data["scenario"]["events"] if e["type"] == "force"]
+
+
+# The main runs' values: a varied parameter at this value is the main run itself.
+DEFAULTS = {"f_lower": ContactQPParams().f_lower, "margin": ContactQPParams().margin,
+            "neso": 1.0, "push": max(e["magnitude"] for e in _experiment_a_pushes())}
 
 
 @dataclass(frozen=True)
@@ -57,12 +73,8 @@ class Job:
 
 
 def _push(magnitude: float) -> list[str]:
-    """Experiment A's two pushes with another magnitude (same times, directions, ramps)."""
-    events = [
-        {"type": "force", "direction": [0.0, 0.0, -1.0], "magnitude": magnitude,
-         "start": 4.0, "duration": 2.0, "ramp": 0.5, "frame": "box"},
-        {"type": "force", "direction": [1.0, 0.0, 0.0], "magnitude": magnitude,
-         "start": 8.0, "duration": 2.0, "ramp": 0.5, "frame": "box"}]
+    """Experiment A's pushes with another magnitude (same times, directions, ramps)."""
+    events = [{**e, "magnitude": magnitude} for e in _experiment_a_pushes()]
     return [f"scenario.events={toml_value(events)}"]
 
 
@@ -80,18 +92,20 @@ def jobs(quick: bool) -> list[Job]:
                 out.append(Job(exp, mode))
     if quick:
         return out
+    def varied(group, values):
+        return [v for v in values if v != DEFAULTS[group]]  # the default is the main run
+
     for mode in MODES:
-        for f in PUSHES:
-            if f != 2.0:  # 2 N is the main run
-                out.append(Job("A", mode, "push", f"push {f:g} N", f, tuple(_push(f))))
+        for f in varied("push", PUSHES):
+            out.append(Job("A", mode, "push", f"push {f:g} N", f, tuple(_push(f))))
     for exp in EXPERIMENTS:
-        for v in F_LOWER[:1] + F_LOWER[2:]:  # the default (0.25 N) is the main run
+        for v in varied("f_lower", F_LOWER):
             out.append(Job(exp, PARAMETER_MODE, "f_lower", f"f_L = {v:g} N", v,
                            (f"components.contact_qp.parameters.f_lower={v}",)))
-        for v in MARGINS[:-1]:  # the default (0.9) is the main run
+        for v in varied("margin", MARGINS):
             out.append(Job(exp, PARAMETER_MODE, "margin", f"mu_qp = {v:g} mu", v,
                            (f"components.contact_qp.parameters.margin={v}",)))
-        for v in NESO_SCALES[:1] + NESO_SCALES[2:]:  # x 1 is the main run
+        for v in varied("neso", NESO_SCALES):
             beta = [b * v for b in NESO_BETA]
             out.append(Job(exp, PARAMETER_MODE, "neso", f"beta x {v:g}", v,
                            (f"components.observer.parameters.beta={beta}",)))
@@ -135,7 +149,7 @@ def loop_times_ms(run_dir: Path, dropped_at: float | None) -> dict:
     else:
         return {}
     held = loops if dropped_at is None else loops[:int(math.ceil(dropped_at / period))]
-    return {"loop_ms": held.tolist(), "loops_after_drop": int(len(loops) - len(held))}
+    return {"loop_ms": held.tolist()}
 
 
 def run_job(job: Job, out: str) -> dict:
@@ -160,6 +174,4 @@ def run_job(job: Job, out: str) -> dict:
         row["error"] = f"{type(exc).__name__}: {exc}"
         row["traceback"] = traceback.format_exc(limit=4)
     row["wall_s"] = time.perf_counter() - t0
-    if row.get("dropped_at") is not None and not math.isfinite(row["dropped_at"]):
-        row["dropped_at"] = None
     return row
