@@ -5,7 +5,8 @@ and goes through the FMI lifecycle, which the master drives in this order:
 
     setup(parameters)      parameters set before initialization (FMI: instantiate + set)
     initialize()           outputs hold their initial values afterwards (FMI: init mode)
-    set_inputs(values)     inputs for the coming step
+    set_inputs(values)     inputs for the coming step (a master that checked its
+                           connections once calls take_inputs: no checks, no copies)
     do_step(t, h)          advance from t to t + h (FMI: doStep)
     get_outputs()          outputs at t + h
     terminate()
@@ -325,7 +326,22 @@ class Component(ABC):
     def initialize(self) -> None:
         """Compute the initial outputs from the parameters."""
 
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        # whether the inputs are just kept (then take_inputs needs no call of set_inputs)
+        cls._plain_inputs = cls.set_inputs is Component.set_inputs
+
+    def take_inputs(self, values: dict) -> None:
+        """Inputs from a master that has checked its connections once (every name an input,
+        every value a float array of the input's size): no checks and no copies. The arrays
+        are the sources' outputs, so a component reads them and never changes them."""
+        if self._plain_inputs:
+            self._inputs.update(values)
+        else:
+            self.set_inputs(values)
+
     def set_inputs(self, values: dict) -> None:
+        """Inputs for the coming step, checked (names, sizes) and kept as float arrays."""
         for name, v in values.items():
             var = self.variable(name)
             if var.causality != "input":

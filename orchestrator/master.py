@@ -41,13 +41,14 @@ Options (per component):
 
 from __future__ import annotations
 
-import heapq
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from fmu.component import Component
+
+from .timing import StepTimes
 
 
 class ComponentError(RuntimeError):
@@ -81,7 +82,9 @@ class Slot:
     visible: str = "period"  # "period" or "next_tick"
     latency: int = 0  # ticks
     calls: int = 0
-    step_times: list = field(default_factory=list)
+    #: wall time of each full call (set inputs + step + get outputs), bounded in memory;
+    #: the master makes it with the period as the budget
+    step_times: StepTimes | None = None
     #: outputs of the latest step, whenever they become visible (for judging a run)
     last_outputs: dict = field(default_factory=dict)
     last_step_tick: int = -1
@@ -93,10 +96,18 @@ class Slot:
 
 
 class Master:
-    """Steps the slots tick by tick; see the module docstring for the semantics."""
+    """Steps the slots tick by tick; see the module docstring for the semantics.
+
+    Outputs are passed on as the components return them, never copied: a component's
+    ``get_outputs`` gives arrays it does not change afterwards (a new step makes new ones),
+    and a component does not change the arrays it is given as inputs. ``strict=True`` makes
+    every published array read-only, so a component that breaks either rule fails loudly
+    (the tests run the stacks so).
+    """
 
     def __init__(self, base_step: float, slots: list[Slot], connections: list[Connection],
-                 order: list[str] | None = None, time_steps: bool = True):
+                 order: list[str] | None = None, time_steps: bool = True,
+                 strict: bool = False):
         if not base_step > 0:
             raise ValueError(f"base step must be positive, got {base_step}")
         self.h0 = float(base_step)
@@ -107,17 +118,48 @@ class Master:
         self.connections = connections
         self.order = list(order) if order else None
         self.time_steps = time_steps
+        self.strict = strict
         for s in slots:
             if int(s.period) != s.period or s.period < 1:
                 raise ValueError(f"component {s.name}: period must be a whole number >= 1 of "
                                  f"base steps, got {s.period}")
             if s.visible not in ("period", "next_tick"):
                 raise ValueError(f"component {s.name}: visible must be 'period' or 'next_tick'")
+            s.step_times = StepTimes(s.period * self.h0)
+        for c in connections:
+            self._check(c)
         self._inputs_of = {n: [c for c in connections if c.target == n] for n in self.slots}
+        gs = set(self.order or ())
+        # Resolved once: the Jacobi slots in declaration order and the GS slots in theirs,
+        # each with its connections as (input, source, output, delay) tuples.
+        self._jacobi = [(s, self._reads(s.name)) for s in slots if s.name not in gs]
+        self._gauss_seidel = [(self.slots[n], self._reads(n)) for n in self.order or ()]
         max_delay = max([c.delay for c in connections] + [0])
         self._history_len = max_delay + 1
         self.tick = 0
         self.faults: dict[str, tuple[int, str]] = {}  # scenario-injected component faults
+
+    def _check(self, c: Connection) -> None:
+        """A connection joins an output and an input of one size (checked once, so that the
+        steps pass values on unchecked)."""
+        where = f"connection {c.source}.{c.output} -> {c.target}.{c.input}"
+        for name in (c.source, c.target):
+            if name not in self.slots:
+                raise ValueError(f"{where}: no component {name!r}")
+        try:
+            out = self.slots[c.source].component.variable(c.output)
+            inp = self.slots[c.target].component.variable(c.input)
+        except ValueError as exc:
+            raise ValueError(f"{where}: {exc}") from None
+        if out.causality != "output" or inp.causality != "input":
+            raise ValueError(f"{where}: must go from an output to an input")
+        if out.size != inp.size:
+            raise ValueError(f"{where}: sizes differ ({out.size} and {inp.size})")
+        if c.delay < 0:
+            raise ValueError(f"{where}: delay must be >= 0 ticks, got {c.delay}")
+
+    def _reads(self, name: str) -> list[tuple]:
+        return [(c.input, c.source, c.output, c.delay) for c in self._inputs_of[name]]
 
     def initialize(self) -> None:
         """Initialize every component and make its initial outputs visible from tick 0."""
@@ -128,87 +170,106 @@ class Master:
                 outs = s.component.get_outputs()
             except Exception as exc:
                 raise ComponentError(s.name, "initialize", 0.0, exc) from exc
-            self._visible[s.name] = {k: np.array(v, float) for k, v in outs.items()}
-        # History of visible values for delayed connections: tick -> {(comp, out): value}.
+            self._visible[s.name] = self._published(s, {k: np.array(v, float)
+                                                        for k, v in outs.items()})
+        # History of visible values for delayed connections: tick -> {comp: outputs}
+        # (the outputs themselves are never changed, so the mapping is enough).
         self._history: dict[int, dict] = {}
-        self._pending: list = []  # heap of (visible tick, seq, slot name, outputs)
-        self._seq = 0
+        self._initial = dict(self._visible)
+        self._schedule: dict[int, list] = {}  # visible tick -> [(slot name, outputs)]
         self.tick = 0
 
-    def _value(self, c: Connection, n: int):
-        m = n - c.delay
-        if c.delay == 0 or m >= n:
-            return self._visible[c.source][c.output]
+    def _published(self, s: Slot, outs: dict) -> dict:
+        """``outs`` as passed on; under ``strict`` each checked (a float array of the
+        declared size) and made read-only."""
+        if self.strict:
+            for k, v in outs.items():
+                size = s.component.variable(k).size
+                if not (isinstance(v, np.ndarray) and v.dtype == np.float64
+                        and v.shape == (size,)):
+                    raise ValueError(f"component {s.name}: output {k!r} must be a float array "
+                                     f"of shape ({size},), got {type(v).__name__} "
+                                     f"{getattr(v, 'shape', '')}")
+                v.flags.writeable = False
+        return outs
+
+    def _value(self, src: str, out: str, delay: int, n: int):
+        if delay == 0:
+            return self._visible[src][out]
+        m = n - delay
         if m < 0:
-            return self._initial[c.source][c.output]
-        return self._history[m][c.source][c.output]
+            return self._initial[src][out]
+        return self._history[m][src][out]
 
     def _publish_due(self, n: int) -> None:
-        while self._pending and self._pending[0][0] <= n:
-            _, _, name, outs = heapq.heappop(self._pending)
-            self._visible[name] = outs
+        due = self._schedule.pop(n, None)
+        if due:
+            for name, outs in due:  # in the order they were computed
+                self._visible[name] = outs
+
+    def _at(self, tick: int, name: str, outs: dict) -> None:
+        self._schedule.setdefault(tick, []).append((name, outs))
 
     def step_tick(self) -> None:
         """Advance one base tick: publish due outputs, step the due components."""
         n = self.tick
-        if n == 0:
-            self._initial = {k: dict(v) for k, v in self._visible.items()}
         self._publish_due(n)
         if self._history_len > 1:
-            self._history[n] = {k: dict(v) for k, v in self._visible.items()}
+            self._history[n] = dict(self._visible)
             self._history.pop(n - self._history_len, None)
-        due = [s for s in self.slots.values() if n % s.period == 0]
-        t, gs = self.time_of(n), set(self.order or ())
-        # Jacobi: every due component reads before any writes.
-        reads = {s.name: {c.input: self._value(c, n) for c in self._inputs_of[s.name]}
-                 for s in due if s.name not in gs}
-        for s in due:
-            if s.name in gs:
+        t = self.time_of(n)
+        vis = self._visible
+        # Jacobi: every due component reads the values visible at n; their new outputs
+        # become visible at n + delay >= n + 1, so reading in turn is reading before any
+        # writes.
+        for s, reads in self._jacobi:
+            if n % s.period:
                 continue
-            self._run(s, reads[s.name], t, n)
+            inputs = {i: (vis[src][o] if not d else self._value(src, o, d, n))
+                      for i, src, o, d in reads}
+            self._at(n + s.delay_of_outputs(), s.name, self._run(s, inputs, t, n))
         # Gauss-Seidel components, in the configured order, see each other at once; the
         # others see a GS component's outputs from the next tick, or after its latency.
         fresh: dict[str, dict] = {}
-        for name in self.order or ():
-            s = self.slots[name]
+        for s, reads in self._gauss_seidel:
             if n % s.period:
                 continue
-            inputs = {c.input: (fresh[c.source][c.output] if c.source in fresh and not c.delay
-                                else self._value(c, n)) for c in self._inputs_of[name]}
-            outs = self._run(s, inputs, t, n, publish=False)
-            fresh[name] = outs
+            inputs = {i: (fresh[src][o] if src in fresh and not d
+                          else self._value(src, o, d, n)) for i, src, o, d in reads}
+            outs = self._run(s, inputs, t, n)
+            fresh[s.name] = outs
             if s.latency > 0:
-                heapq.heappush(self._pending, (n + s.latency, self._seq, name, outs))
-                self._seq += 1
+                self._at(n + s.latency, s.name, outs)
             else:
-                self._visible[name] = outs
+                vis[s.name] = outs
         self.tick = n + 1
 
     def inject_fault(self, name: str, tick: int, why: str) -> None:
         """Make component ``name`` fail at its first step at or after ``tick``."""
         self.faults[name] = (tick, why)
 
-    def _run(self, s: Slot, inputs: dict, t: float, n: int, publish: bool = True):
+    def _run(self, s: Slot, inputs: dict, t: float, n: int) -> dict:
         comp = s.component
         h = self.time_of(n + s.period) - t
         if self.faults and s.name in self.faults and n >= self.faults[s.name][0]:
             raise ComponentError(s.name, "step", t, RuntimeError(self.faults[s.name][1]))
         try:
-            comp.set_inputs(inputs)
             if self.time_steps:
                 t0 = time.perf_counter()
+                comp.take_inputs(inputs)
                 comp.do_step(t, h)
-                s.step_times.append(time.perf_counter() - t0)
+                outs = comp.get_outputs()
+                s.step_times.add(time.perf_counter() - t0)
             else:
+                comp.take_inputs(inputs)
                 comp.do_step(t, h)
-            outs = {k: np.array(v, float) for k, v in comp.get_outputs().items()}
+                outs = comp.get_outputs()
+            if self.strict:
+                self._published(s, outs)
         except Exception as exc:
             raise ComponentError(s.name, "step", t, exc) from exc
         s.calls += 1
         s.last_outputs, s.last_step_tick = outs, n
-        if publish:
-            heapq.heappush(self._pending, (n + s.delay_of_outputs(), self._seq, s.name, outs))
-            self._seq += 1
         return outs
 
     def time_of(self, n: int) -> float:
@@ -217,7 +278,8 @@ class Master:
 
     def visible(self, name: str, output: str) -> np.ndarray:
         """The value of ``name.output`` visible at the current tick (after publishing)."""
-        self._publish_due(self.tick)
+        if self.tick in self._schedule:
+            self._publish_due(self.tick)
         return self._visible[name][output]
 
     def run(self, ticks: int, observer=None) -> None:

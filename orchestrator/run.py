@@ -32,8 +32,9 @@ from .recorder import Recorder, write_csv, write_mat
 from .run_folder import RunFolder
 
 
-def build_master(cfg: RunConfig) -> Master:
-    """Components (set up with their parameters) and connections in tick units."""
+def build_master(cfg: RunConfig, strict: bool = False) -> Master:
+    """Components (set up with their parameters) and connections in tick units
+    (``strict``: see Master)."""
     sim = cfg.sim
     base = float(sim["base_step"])
     slots = []
@@ -57,21 +58,12 @@ def build_master(cfg: RunConfig) -> Master:
     for c in cfg.data.get("connections", []):
         (s, o), (t, i) = c["from"].split("."), c["to"].split(".")
         conns.append(Connection(s, o, t, i, int(round(c.get("delay", 0.0) / base))))
-    master = Master(base, slots, conns, order=sim.get("order"))
+    master = Master(base, slots, conns, order=sim.get("order"), strict=strict)
     for ev in master_events(cfg):
         master.inject_fault(ev["component"], int(math.ceil(ev["start"] / base - 1e-9)),
                             f"injected fault (scenario event component_fault at "
                             f"{ev['start']:g} s)")
     return master
-
-
-def _stats(samples) -> dict:
-    a = np.asarray(samples) * 1e6
-    if a.size == 0:
-        return {"step_us_median": None, "step_us_mean": None, "step_us_p99": None,
-                "step_us_max": None}
-    return {"step_us_median": float(np.median(a)), "step_us_mean": float(a.mean()),
-            "step_us_p99": float(np.percentile(a, 99)), "step_us_max": float(a.max())}
 
 
 class Judge:
@@ -314,13 +306,12 @@ def _write_results(cfg, master, out: Path, wall: float, track: dict) -> dict:
     comps, timing = {}, {}
     for name, s in master.slots.items():
         period = s.period * master.h0
-        st = _stats(s.step_times)
-        misses = int(np.sum(np.asarray(s.step_times) > period))
+        st = s.step_times.stats_us()
+        misses = s.step_times.misses
         comps[name] = {"calls": s.calls, "period_s": period, **st, "deadline_misses": misses}
         timing[name] = {"period_s": period, "budget_us": period * 1e6, **st,
-                        "deadline_misses": misses,
-                        "step_us": [round(x * 1e6, 3) for x in s.step_times[::max(1, s.calls //
-                                                                                   5000)]]}
+                        "deadline_misses": misses, "step_us_every": s.step_times.every,
+                        "step_us": [round(x * 1e6, 3) for x in s.step_times.series]}
     events = []
     dropped_at = track.get("dropped_at")
     extra = {}
