@@ -1,59 +1,178 @@
-"""Closed-loop benchmark: experiment A's real-time factor per control mode, in-process and
-all-FMU, and each component's step time against its period budget.
+"""Closed-loop benchmark: experiment A's tick in-process against DART's own step and against
+the same stack as FMI 2 FMUs, the two masters alternated tick by tick in one process.
 
-``python bench/closed_loop.py [--seconds S] [--fmus DIR]`` (FMI 2 FMUs from
-``duet build-fmus``; default build/fmus/fmi2).
+Both masters run mode ``mpc_neso_ac`` of experiment A from the same configuration and seed;
+at each base tick the in-process master steps one tick, then the all-FMU master steps the
+same tick, each timed. So the two sides see the same machine load at the same moments, and
+their ratio holds on a shared, noisy machine (a figure taken at another moment is not a
+comparison). In the in-process plant every DART ``world.step`` is timed too (the plant's
+``dart_step_times``), the floor the tick is measured against.
+
+Figures (us):
+
+* ``tick_us``: wall time of ``Master.step_tick`` (every due component's full call plus the
+  master's own work), median and p99; ``world_step_us``: DART's step; their ratio;
+* ``components_us``: each component's full call (set inputs + step + get outputs), as the
+  master times it;
+* ``master_us_per_tick``: the ticks' total wall time minus the components' full calls, per
+  tick;
+* ``fmu_tick_us``, ``fmu_per_inprocess``: the all-FMU tick and its ratio to the in-process
+  one; ``fmu_call_overhead_us``: per component, its FMU full call minus its in-process full
+  call (medians, same ticks); ``trivial_pythonfmu_call_us`` and ``fmu_overhead_per_trivial``
+  from ``bench/fmu.py`` (a pythonfmu FMU with the same variables and an empty step, through
+  the same adapter, alternated call by call there);
+* ``rtf_in_process``, ``rtf_all_fmu``: simulated time over the ticks' wall time.
+
+``python bench/closed_loop.py [--seconds S] [--fmus DIR] [--json]``: FMI 2 FMUs from DIR
+(default build/fmus/fmi2, built there when missing or out of date). ``--json`` prints one
+JSON object on stdout and nothing else.
 """
 
 from __future__ import annotations
 
 import argparse
-import tempfile
+import contextlib
+import gc
+import io
+import json
+import sys
+import time
+from importlib import util
 from pathlib import Path
 
 import _path  # noqa: F401  (must come first: keeps this folder from shadowing packages)
+import numpy as np
 
+from fmu.export.build import build_fmus
 from fmu.importer import exit_now
 from orchestrator.config import load
-from orchestrator.run import run
+from orchestrator.run import build_master
 
 ROOT = Path(__file__).resolve().parent.parent
-MODES = ("ac", "mpc_ac", "mpc_neso_ac", "empc_neso_ac")
+MODE = "mpc_neso_ac"
+FAST = ("plant", "reference", "observer", "admittance")  # the 1 kHz components
 
 
-def one(mode: str, seconds: float, fmu_dir: Path | None) -> dict:
-    cfg = load(ROOT / "configs" / "experiment_a.toml", mode,
+def _master(seconds: float, fmu_dir: Path | None):
+    cfg = load(ROOT / "configs" / "experiment_a.toml", MODE,
                [f"simulation.stop_time={seconds}"], fmu_dir=fmu_dir)
-    with tempfile.TemporaryDirectory() as d:
-        return run(cfg, d, progress=False)
+    m = build_master(cfg)
+    m.initialize()
+    return m, cfg.ticks(seconds)
+
+
+def _quantiles(a) -> dict:
+    a = np.asarray(a) * 1e6
+    return {"median": float(np.median(a)), "p99": float(np.percentile(a, 99))}
+
+
+def alternated(seconds: float, fmu_dir: Path) -> dict:
+    """Step the in-process and the all-FMU master tick by tick, each timed (module doc)."""
+    inproc, n = _master(seconds, None)
+    fmu, _ = _master(seconds, fmu_dir)
+    gc.freeze()  # as orchestrator.run does for a run
+    plant = inproc.slots["plant"].component.plant
+    plant.dart_step_times = world = []
+    ticks = {"in": np.empty(n), "fmu": np.empty(n)}
+    clock = time.perf_counter
+    for k in range(n):
+        t0 = clock()
+        inproc.step_tick()
+        t1 = clock()
+        fmu.step_tick()
+        t2 = clock()
+        ticks["in"][k], ticks["fmu"][k] = t1 - t0, t2 - t1
+    comp_total = sum(s.step_times.total for s in inproc.slots.values())
+    res = {
+        "mode": MODE, "seconds": seconds, "ticks": n,
+        "held": bool(inproc.visible("plant", "dropped")[0] == 0),
+        "held_all_fmu": bool(fmu.visible("plant", "dropped")[0] == 0),
+        "tick_us": _quantiles(ticks["in"]),
+        "world_step_us": {"median": float(np.median(world) * 1e6)},
+        "components_us": {name: {"median": s.step_times.quantile(0.5) * 1e6,
+                                 "p99": s.step_times.quantile(0.99) * 1e6}
+                          for name, s in inproc.slots.items()},
+        "master_us_per_tick": (ticks["in"].sum() - comp_total) / n * 1e6,
+        "fmu_tick_us": _quantiles(ticks["fmu"]),
+        "fmu_components_us": {name: {"median": s.step_times.quantile(0.5) * 1e6}
+                              for name, s in fmu.slots.items()},
+        "rtf_in_process": seconds / ticks["in"].sum(),
+        "rtf_all_fmu": seconds / ticks["fmu"].sum(),
+    }
+    res["tick_per_world_step"] = res["tick_us"]["median"] / res["world_step_us"]["median"]
+    res["fmu_per_inprocess"] = res["fmu_tick_us"]["median"] / res["tick_us"]["median"]
+    res["fmu_call_overhead_us"] = {
+        name: res["fmu_components_us"][name]["median"] - c["median"]
+        for name, c in res["components_us"].items()}
+    inproc.terminate()
+    fmu.terminate()
+    return res
+
+
+def with_trivial(res: dict, fmu_dir: Path, calls: int) -> dict:
+    """The trivial-FMU floor of bench/fmu.py beside the closed loop's overheads."""
+    spec = util.spec_from_file_location("bench_fmu", Path(__file__).with_name("fmu.py"))
+    mod = util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    if not hasattr(mod, "trivial_floor"):
+        res["trivial_pythonfmu_call_us"] = None
+        res["fmu_overhead_per_trivial"] = None
+        return res
+    floor = mod.trivial_floor(fmu_dir, calls)  # {NAME: {"overhead": us, "trivial": us}}
+    res["trivial_pythonfmu_call_us"] = {k: v["trivial"] for k, v in floor.items()}
+    res["fmu_call_overhead_alternated_us"] = {k: v["overhead"] for k, v in floor.items()}
+    res["fmu_overhead_per_trivial"] = max(v["overhead"] / v["trivial"]
+                                          for k, v in floor.items() if k in FAST)
+    return res
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=3.0, help="simulated time of each run")
+    ap.add_argument("--seconds", type=float, default=3.0, help="simulated time")
     ap.add_argument("--fmus", type=Path, default=ROOT / "build" / "fmus" / "fmi2")
+    ap.add_argument("--calls", type=int, default=2000, help="calls per side (trivial FMU)")
+    ap.add_argument("--json", action="store_true", help="one JSON object on stdout")
     args = ap.parse_args()
-    print(f"experiment A, {args.seconds:g} s simulated per run")
-    print(f"{'mode':<14}{'RTF in-process':>16}{'RTF all-FMU':>13}{'ratio':>8}")
-    tables = {}
-    for mode in MODES:
-        inproc = one(mode, args.seconds, None)
-        fmu = one(mode, args.seconds, args.fmus)
-        tables[mode] = (inproc, fmu)
-        print(f"{mode:<14}{inproc['rtf']:>16.2f}{fmu['rtf']:>13.2f}"
-              f"{fmu['rtf'] / inproc['rtf']:>8.2f}")
-    print("\nstep time per component against its period (us; in-process | all-FMU)")
-    print(f"{'mode':<14}{'component':<12}{'budget':>8}{'median':>9}{'p99':>8}{'max':>9}"
-          f"{'misses':>8}   |{'median':>8}{'p99':>8}{'max':>9}{'misses':>8}")
-    for mode, (inproc, fmu) in tables.items():
-        for name, c in inproc["components"].items():
-            f = fmu["components"][name]
-            print(f"{mode:<14}{name:<12}{c['period_s'] * 1e6:>8.0f}{c['step_us_median']:>9.0f}"
-                  f"{c['step_us_p99']:>8.0f}{c['step_us_max']:>9.0f}{c['deadline_misses']:>8}"
-                  f"   |{f['step_us_median']:>8.0f}{f['step_us_p99']:>8.0f}"
-                  f"{f['step_us_max']:>9.0f}{f['deadline_misses']:>8}")
+    quiet = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(quiet if args.json else sys.stdout):
+            build_fmus(2, args.fmus)  # kept when up to date
+            res = with_trivial(alternated(args.seconds, args.fmus), args.fmus, args.calls)
+    except Exception as exc:  # the reason, then a non-zero exit
+        print(f"bench/closed_loop.py: {exc}", file=sys.stderr)
+        exit_now(1)
+    if args.json:
+        print(json.dumps(res))
+        return
+    print(f"experiment A, mode {MODE}, {args.seconds:g} s, both masters alternated tick "
+          f"by tick (held: in-process {res['held']}, all-FMU {res['held_all_fmu']})")
+    w = res["world_step_us"]["median"]
+    print(f"tick in-process {res['tick_us']['median']:.0f} us median "
+          f"(p99 {res['tick_us']['p99']:.0f}), DART world.step {w:.0f} us: "
+          f"{res['tick_per_world_step']:.2f}x (target <= 3.0x, goal 2.5x)")
+    print(f"master's own cost {res['master_us_per_tick']:.1f} us per tick (target <= 20)")
+    print(f"all-FMU tick {res['fmu_tick_us']['median']:.0f} us: "
+          f"{res['fmu_per_inprocess']:.2f}x in-process (target <= 1.5x); RTF in-process "
+          f"{res['rtf_in_process']:.2f}, all-FMU {res['rtf_all_fmu']:.2f}")
+    print(f"\n{'component':<12}{'median':>9}{'p99':>9}{'FMU':>9}{'overhead':>10}{'trivial':>9}")
+    triv = res.get("trivial_pythonfmu_call_us") or {}
+    for name, c in res["components_us"].items():
+        t = triv.get(name)
+        print(f"{name:<12}{c['median']:>9.1f}{c['p99']:>9.1f}"
+              f"{res['fmu_components_us'][name]['median']:>9.1f}"
+              f"{res['fmu_call_overhead_us'][name]:>10.1f}"
+              f"{'' if t is None else f'{t:.1f}':>9}")
+    fast = sum(res["components_us"][k]["median"] for k in ("reference", "observer",
+                                                           "admittance"))
+    slow = sum(res["components_us"][k]["median"] for k in ("mpc", "contact_qp"))
+    print(f"\nreference + observer + admittance {fast:.1f} us (target <= 30); "
+          f"MPC + contact QP {slow:.1f} us (target <= 100)")
+    if res.get("fmu_overhead_per_trivial") is not None:
+        print(f"FMU overhead over the trivial FMU's, largest of the 1 kHz components: "
+              f"{res['fmu_overhead_per_trivial']:.2f}x (target <= 1.5x)")
 
 
 if __name__ == "__main__":
     main()
+    sys.stdout.flush()
     exit_now(0)  # past pythonfmu's exit-time finalizer (fmu.importer)

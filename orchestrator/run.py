@@ -10,6 +10,7 @@ so far on disk.
 
 from __future__ import annotations
 
+import gc
 import json
 import math
 import signal
@@ -221,6 +222,10 @@ def _run_in(cfg: RunConfig, master: Master, out: Path, progress: bool, realtime:
     recorder = None
     try:
         master.initialize()
+        # Everything built so far (DART, casadi, the components) lives for the whole run:
+        # kept out of the cyclic collector's passes, which otherwise walk it again and again
+        # (about a quarter of the master's own time per tick, measured); undone at the end.
+        gc.freeze()
         recorder = Recorder(out, signals)
         t_wall = time.perf_counter()  # the run's wall time leaves out the setup
         recorder.add(0.0, master)
@@ -262,6 +267,7 @@ def _run_in(cfg: RunConfig, master: Master, out: Path, progress: bool, realtime:
         track.update(status="failed", error=str(exc))
     finally:
         wall = time.perf_counter() - t_wall
+        gc.unfreeze()
         for sig, h in handlers.items():
             signal.signal(sig, h)
         if bar is not None:

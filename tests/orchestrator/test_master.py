@@ -197,3 +197,24 @@ def test_periods_that_do_not_divide_each_other_are_exact():
     m.run(2100)
     assert a.n == 700 and b.n == 300
     np.testing.assert_array_equal(np.round(np.array(b.times) / 1e-3), np.arange(300) * 7)
+
+
+@pytest.mark.parametrize("mode", ["ac", "mpc_ac", "mpc_neso_ac", "empc_neso_ac",
+                                  "mpc_neso_ac_literal"])
+def test_stack_keeps_the_no_copy_contract(mode):
+    """The master passes outputs on uncopied: under strict, every published array is
+    read-only and checked for its declared size, so a component that changed an output after
+    returning it, or an input it was given, or returned a wrong shape, would fail here
+    (experiment A's stacks, through their first three MPC steps)."""
+    from pathlib import Path
+
+    from orchestrator.config import load
+    from orchestrator.run import build_master
+
+    root = Path(__file__).resolve().parents[2]
+    cfg = load(root / "configs" / "experiment_a.toml", mode)
+    m = build_master(cfg, strict=True)
+    m.initialize()
+    m.run(300)
+    assert all(s.calls >= 3 for s in m.slots.values())
+    m.terminate()
