@@ -50,6 +50,8 @@ from fmu.component import Component
 
 from .timing import StepTimes
 
+_clock = time.perf_counter
+
 
 class ComponentError(RuntimeError):
     """A component failed; the message names it, the phase and the simulation time."""
@@ -132,8 +134,8 @@ class Master:
         gs = set(self.order or ())
         # Resolved once: the Jacobi slots in declaration order and the GS slots in theirs,
         # each with its connections as (input, source, output, delay) tuples.
-        self._jacobi = [(s, self._reads(s.name)) for s in slots if s.name not in gs]
-        self._gauss_seidel = [(self.slots[n], self._reads(n)) for n in self.order or ()]
+        self._jacobi = [self._plan(s) for s in slots if s.name not in gs]
+        self._gauss_seidel = [self._plan(self.slots[n]) for n in self.order or ()]
         max_delay = max([c.delay for c in connections] + [0])
         self._history_len = max_delay + 1
         self.tick = 0
@@ -158,8 +160,13 @@ class Master:
         if c.delay < 0:
             raise ValueError(f"{where}: delay must be >= 0 ticks, got {c.delay}")
 
-    def _reads(self, name: str) -> list[tuple]:
-        return [(c.input, c.source, c.output, c.delay) for c in self._inputs_of[name]]
+    def _plan(self, s: Slot) -> tuple:
+        """A slot with its connections split into undelayed (input, source, output) and
+        delayed (input, source, output, delay) ones, and the delay of its outputs."""
+        conns = self._inputs_of[s.name]
+        return (s, [(c.input, c.source, c.output) for c in conns if not c.delay],
+                [(c.input, c.source, c.output, c.delay) for c in conns if c.delay],
+                s.delay_of_outputs())
 
     def initialize(self) -> None:
         """Initialize every component and make its initial outputs visible from tick 0."""
@@ -213,29 +220,40 @@ class Master:
     def step_tick(self) -> None:
         """Advance one base tick: publish due outputs, step the due components."""
         n = self.tick
-        self._publish_due(n)
+        due = self._schedule.pop(n, None)
+        if due:
+            for name, outs in due:  # in the order they were computed
+                self._visible[name] = outs
         if self._history_len > 1:
             self._history[n] = dict(self._visible)
             self._history.pop(n - self._history_len, None)
-        t = self.time_of(n)
+        t = (n * self._h0_ns) / 1e9
         vis = self._visible
+        schedule = self._schedule
         # Jacobi: every due component reads the values visible at n; their new outputs
         # become visible at n + delay >= n + 1, so reading in turn is reading before any
         # writes.
-        for s, reads in self._jacobi:
+        for s, plain, delayed, later in self._jacobi:
             if n % s.period:
                 continue
-            inputs = {i: (vis[src][o] if not d else self._value(src, o, d, n))
-                      for i, src, o, d in reads}
-            self._at(n + s.delay_of_outputs(), s.name, self._run(s, inputs, t, n))
+            inputs = {i: vis[src][o] for i, src, o in plain}
+            for i, src, o, d in delayed:
+                inputs[i] = self._value(src, o, d, n)
+            outs = self._run(s, inputs, t, n)
+            at = n + later
+            if at in schedule:
+                schedule[at].append((s.name, outs))
+            else:
+                schedule[at] = [(s.name, outs)]
         # Gauss-Seidel components, in the configured order, see each other at once; the
         # others see a GS component's outputs from the next tick, or after its latency.
         fresh: dict[str, dict] = {}
-        for s, reads in self._gauss_seidel:
+        for s, plain, delayed, _later in self._gauss_seidel:
             if n % s.period:
                 continue
-            inputs = {i: (fresh[src][o] if src in fresh and not d
-                          else self._value(src, o, d, n)) for i, src, o, d in reads}
+            inputs = {i: (fresh[src] if src in fresh else vis[src])[o] for i, src, o in plain}
+            for i, src, o, d in delayed:
+                inputs[i] = self._value(src, o, d, n)
             outs = self._run(s, inputs, t, n)
             fresh[s.name] = outs
             if s.latency > 0:
@@ -249,17 +267,18 @@ class Master:
         self.faults[name] = (tick, why)
 
     def _run(self, s: Slot, inputs: dict, t: float, n: int) -> dict:
+        """One full call of a component: inputs, step from t over its period, outputs."""
         comp = s.component
-        h = self.time_of(n + s.period) - t
+        h = ((n + s.period) * self._h0_ns) / 1e9 - t  # = time_of(n + p) - time_of(n)
         if self.faults and s.name in self.faults and n >= self.faults[s.name][0]:
             raise ComponentError(s.name, "step", t, RuntimeError(self.faults[s.name][1]))
         try:
             if self.time_steps:
-                t0 = time.perf_counter()
+                t0 = _clock()
                 comp.take_inputs(inputs)
                 comp.do_step(t, h)
                 outs = comp.get_outputs()
-                s.step_times.add(time.perf_counter() - t0)
+                s.step_times.add(_clock() - t0)
             else:
                 comp.take_inputs(inputs)
                 comp.do_step(t, h)
@@ -269,7 +288,8 @@ class Master:
         except Exception as exc:
             raise ComponentError(s.name, "step", t, exc) from exc
         s.calls += 1
-        s.last_outputs, s.last_step_tick = outs, n
+        s.last_outputs = outs
+        s.last_step_tick = n
         return outs
 
     def time_of(self, n: int) -> float:

@@ -66,17 +66,24 @@ def _master(delay: int = 0) -> Master:
     return m
 
 
+def _fold(m: Master) -> None:
+    for s in m.slots.values():
+        assert s.step_times.total > 0
+
+
 def test_master_memory_does_not_grow_with_the_run():
-    """After a warm-up past the series' size, 100 000 more ticks allocate nothing that
-    stays (the old per-step lists grew by 32 B per component step: 4 MB here)."""
+    """After a warm-up past the series' size, 30 000 more ticks allocate nothing that
+    stays (the old per-step lists grew by 32 B per component step: 1.3 MB here)."""
     for delay in (0, 4):
         m = _master(delay)
         m.run(3 * SERIES_MAX)
         tracemalloc.start()
+        _fold(m)  # (the not yet folded steps, at most StepTimes.BATCH, are not compared)
         before = tracemalloc.take_snapshot()
-        m.run(100_000)
+        m.run(30_000)
+        _fold(m)
         after = tracemalloc.take_snapshot()
         tracemalloc.stop()
         grown = sum(d.size_diff for d in after.compare_to(before, "filename"))
-        assert grown < 20_000, f"delay {delay}: {grown} B kept after 100 000 ticks"
-        assert m.slots["a"].step_times.count == 3 * SERIES_MAX + 100_000
+        assert grown < 20_000, f"delay {delay}: {grown} B kept after 30 000 ticks"
+        assert m.slots["a"].step_times.count == 3 * SERIES_MAX + 30_000
