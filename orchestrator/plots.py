@@ -15,11 +15,16 @@ import numpy as np  # noqa: E402
 
 from .recorder import read_recording  # noqa: E402
 
+#: what the run's figures draw (duet plot reads only these columns)
+PLOTTED = ("reference.p_ref", "plant.box_pos", "plant.external_force", "observer.f_e_world",
+           "plant.pad_force_l", "plant.pad_force_r", "plant.cone_margin_l",
+           "plant.cone_margin_r", "plant.ft_l", "plant.ft_r", "plant.slip_l", "plant.slip_r")
 
-def read_signals(run_dir: str | Path) -> dict:
+
+def read_signals(run_dir: str | Path, signals=None) -> dict:
     """A run's signals (signals.parquet, or the stream of a run that did not finish) as
-    {column: numpy array}."""
-    table = read_recording(run_dir)
+    {column: numpy array}; only ``time`` and ``signals`` when given."""
+    table = read_recording(run_dir, signals)
     return {n: c.to_numpy() for n, c in zip(table.column_names, table.columns, strict=True)}
 
 
@@ -43,7 +48,8 @@ def shade_events(ax, events):
 def plot_run(run_dir: str | Path) -> list[Path]:
     """Write the figures and index.html into ``run_dir``; returns the files written."""
     run = Path(run_dir)
-    t = read_signals(run)  # FileNotFoundError naming the folder when it holds no recording
+    # FileNotFoundError naming the folder when it holds no recording
+    t = read_signals(run, PLOTTED)
     time = t["time"]
     summary = json.loads((run / "summary.json").read_text()) if (run / "summary.json").exists() \
         else {}

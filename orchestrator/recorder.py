@@ -77,26 +77,44 @@ class Recorder:
         return self.out / TABLE
 
 
-def read_stream(path: Path) -> pa.Table:
-    """The whole record batches of an Arrow IPC stream (a torn last message is skipped)."""
+def _wanted(names, signals) -> list[str] | None:
+    """The columns of ``names`` that are ``time`` or one of ``signals`` (``comp.out``, as
+    recorded or as its scalars ``comp.out[i]``); None: all."""
+    if signals is None:
+        return None
+    want = set(signals)
+    return [n for n in names if n == "time" or n in want or n.split("[")[0] in want]
+
+
+def read_stream(path: Path, signals=None) -> pa.Table:
+    """The whole record batches of an Arrow IPC stream (a torn last message is skipped),
+    only the columns of ``signals`` when given (see :func:`read_recording`)."""
     batches = []
     with pa.ipc.open_stream(path) as reader:
         schema = reader.schema
+        cols = _wanted(schema.names, signals)
+        if cols is not None:
+            schema = pa.schema([schema.field(c) for c in cols], metadata=schema.metadata)
         try:
             for b in reader:
-                batches.append(b)
+                batches.append(b if cols is None else b.select(cols))
         except (pa.ArrowInvalid, OSError):
             pass  # a message cut short (full disk): keep what came before it
     return pa.Table.from_batches(batches, schema=schema)
 
 
-def read_recording(run_dir: str | Path) -> pa.Table:
-    """A run's signals: signals.parquet, or the stream of a run that did not finish."""
+def read_recording(run_dir: str | Path, signals=None) -> pa.Table:
+    """A run's signals: signals.parquet, or the stream of a run that did not finish.
+
+    ``signals`` (names ``comp.out``): read only ``time`` and those (their scalars' columns),
+    so a plot of a few signals of a long run does not load the whole table.
+    """
     run = Path(run_dir)
     if (run / TABLE).exists():
-        return pq.read_table(run / TABLE)
+        return pq.read_table(run / TABLE, columns=_wanted(pq.read_schema(run / TABLE).names,
+                                                          signals))
     if (run / STREAM).exists():
-        return read_stream(run / STREAM)
+        return read_stream(run / STREAM, signals)
     raise FileNotFoundError(f"{run}: no {TABLE} or {STREAM} (is this a duet run folder?)")
 
 

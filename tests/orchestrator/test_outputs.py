@@ -8,7 +8,8 @@ import pyarrow.parquet as pq
 
 from orchestrator.cli import main
 from orchestrator.config import load
-from orchestrator.plots import plot_run
+from orchestrator.plots import PLOTTED, plot_run
+from orchestrator.recorder import read_recording
 from orchestrator.run import run
 
 from .test_config import EXP_A
@@ -28,6 +29,13 @@ def test_plots_index_and_csv(tmp_path):
     b = pacsv.read_csv(tmp_path / "signals.csv")
     assert a.num_rows == b.num_rows
     assert [c.rsplit(" [", 1)[0] for c in b.column_names] == a.column_names  # "name [unit]"
+    # duet plot reads only what it draws: the same values as in the whole table
+    part = read_recording(tmp_path, ["plant.box_pos", "plant.slip_l"])
+    assert part.column_names == ["time", "plant.box_pos[1]", "plant.box_pos[2]",
+                                 "plant.box_pos[3]", "plant.slip_l"]
+    for c in part.column_names:
+        assert part[c].equals(a[c])
+    assert set(PLOTTED) <= {n.split("[")[0] for n in a.column_names}
 
 
 def test_realtime_paces_to_the_wall_clock(tmp_path):

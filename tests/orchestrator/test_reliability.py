@@ -69,6 +69,11 @@ def test_a_killed_or_interrupted_run_keeps_a_readable_prefix(complete, tmp_path,
     if sig == signal.SIGKILL:
         # the stream as it is, read by pyarrow alone
         assert pa.ipc.open_stream(out / "signals.arrows").read_all().num_rows == part.num_rows
+        # and some of its columns (what duet plot reads of a run that did not finish)
+        few = read_recording(out, ["plant.slip_l", "plant.box_pos"])
+        assert few.column_names == ["time", "plant.box_pos[1]", "plant.box_pos[2]",
+                                    "plant.box_pos[3]", "plant.slip_l"]
+        assert few.equals(part.select(few.column_names))
         return
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "interrupted"
