@@ -1,0 +1,110 @@
+"""Generate, compile and pack a native FMU: ``build_native_fmu(law, version, out_dir)``.
+
+The law's casadi Function becomes ``law.c``/``law.h`` (casadi's code generator), the tables
+``model.h`` (:mod:`.c_tables`); with the project's ``c/core.c`` and ``c/fmi2.c`` or
+``c/fmi3.c`` and the standard FMI headers that fmpy ships they compile into one shared
+library that needs only libc and libm. The GUID (FMI 2) or instantiation token (FMI 3) is a
+hash of all those sources, the compiler flags and the model description, so equal content
+gives an equal token, and the archive is written reproducibly (sorted entries, fixed
+timestamps and modes): the same law and toolchain give the same bytes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import zipfile
+from pathlib import Path
+
+import casadi as ca
+import fmpy
+
+from controller.codegen import CFLAGS
+
+from .c_tables import TOKEN_PLACEHOLDER, model_header
+from .model_description import model_description
+from .spec import NativeLaw
+
+C_DIR = Path(__file__).parent / "c"
+HEADERS = Path(fmpy.__file__).parent / "c-code"
+#: on top of controller.codegen's flags (IEEE arithmetic as casadi's virtual machine does it)
+EXTRA_CFLAGS = ("-fvisibility=hidden", "-Wl,-z,defs")
+PLATFORM = {2: "linux64", 3: "x86_64-linux"}
+_DATE = (1980, 1, 1, 0, 0, 0)
+
+
+def compiler() -> str:
+    """The C compiler: ``$CC``, else gcc (RuntimeError when there is none)."""
+    cc = shutil.which(os.environ.get("CC") or "gcc")
+    if cc is None:
+        raise RuntimeError("building a native FMU needs a C compiler ($CC or gcc)")
+    return cc
+
+
+def token_of(parts: list[bytes]) -> str:
+    """A GUID-shaped SHA-256 digest of ``parts`` (each length-prefixed)."""
+    h = hashlib.sha256()
+    for p in parts:
+        h.update(len(p).to_bytes(8, "little"))
+        h.update(p)
+    d = h.hexdigest()
+    return f"{{{d[:8]}-{d[8:12]}-{d[12:16]}-{d[16:20]}-{d[20:32]}}}"
+
+
+def _sources(law: NativeLaw, version: int, work: Path) -> tuple[list[str], str]:
+    """Write the C sources into ``work``; (their file names, the model description)."""
+    cg = ca.CodeGenerator("law.c", {"with_header": True, "with_export": False,
+                                    "verbose": False})
+    cg.add(law.step)
+    cg.generate(str(work) + os.sep)
+    for name in ("core.c", "core.h", f"fmi{version}.c"):
+        shutil.copyfile(C_DIR / name, work / name)
+    header = model_header(law, version)
+    xml = model_description(law, version)
+    files = ["law.c", "law.h", "core.c", "core.h", f"fmi{version}.c"]
+    parts = [(work / f).read_bytes() for f in files]
+    parts += [header.encode(), xml.encode(), " ".join(CFLAGS + EXTRA_CFLAGS).encode()]
+    token = token_of(parts)
+    (work / "model.h").write_text(header.replace(TOKEN_PLACEHOLDER, token))
+    return [f for f in files if f.endswith(".c")], xml.replace(TOKEN_PLACEHOLDER, token)
+
+
+def _compile(law: NativeLaw, sources: list[str], version: int, work: Path) -> Path:
+    so = work / f"{law.name}.so"
+    cmd = [compiler(), *CFLAGS, *EXTRA_CFLAGS,
+           "-I.", f"-I{HEADERS}", "-o", so.name, *sources, "-lm"]
+    run = subprocess.run(cmd, cwd=work, capture_output=True, text=True)
+    if run.returncode != 0:
+        raise RuntimeError(f"compiling the native FMU {law.name} failed:\n{run.stderr}")
+    return so
+
+
+def _pack(entries: dict[str, bytes], target: Path) -> None:
+    tmp = target.with_name(target.name + ".tmp")
+    with zipfile.ZipFile(tmp, "w") as z:
+        for name in sorted(entries):
+            info = zipfile.ZipInfo(name, date_time=_DATE)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.create_system = 3
+            info.external_attr = (0o755 if name.endswith(".so") else 0o644) << 16
+            z.writestr(info, entries[name], compresslevel=9)
+    os.replace(tmp, target)
+
+
+def build_native_fmu(law: NativeLaw, version: int, out_dir) -> Path:
+    """Build ``out_dir/<law.name>.fmu``, a native FMI ``version`` (2 or 3) co-simulation FMU."""
+    if version not in (2, 3):
+        raise ValueError(f"FMI version must be 2 or 3, got {version!r}")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="duet_native_") as tmp:
+        work = Path(tmp)
+        sources, xml = _sources(law, version, work)
+        so = _compile(law, sources, version, work)
+        target = out / f"{law.name}.fmu"
+        _pack({"modelDescription.xml": xml.encode(),
+               f"binaries/{PLATFORM[version]}/{law.name}.so": so.read_bytes()}, target)
+    return target

@@ -1,0 +1,85 @@
+"""The laws the native-FMU tests build: a toy integrator and one arm's admittance step."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from controller.admittance import AdmittanceParams, arm_step_function
+from fmu.component import Variable
+from fmu.native import NativeLaw
+
+MODES = ("add", "subtract")
+
+
+def toy_step() -> ca.Function:
+    """z' = z + P g s e c u (s = +1 for 'add', -1 for 'subtract'; e enabled; c an integer
+    scale), n' = n + 1; outputs y = z', count = n'."""
+    z, n, u = ca.SX.sym("z", 3), ca.SX.sym("n"), ca.SX.sym("u", 3)
+    g, P, mode = ca.SX.sym("gain"), ca.SX.sym("period"), ca.SX.sym("mode")
+    scale, enabled = ca.SX.sym("scale"), ca.SX.sym("enabled")
+    z1 = z + P * g * (1 - 2 * mode) * enabled * scale * u
+    return ca.Function("toy_step", [z, n, u, g, P, mode, scale, enabled], [z1, n + 1, z1, n + 1],
+                       ["z", "n", "u", "gain", "period", "mode", "scale", "enabled"],
+                       ["z_next", "n_next", "y", "count"])
+
+
+def toy_law() -> NativeLaw:
+    """A discrete integrator with a tunable gain, period 1 ms and a string parameter."""
+    return NativeLaw(
+        name="toy_integrator", step=toy_step(),
+        roles={"z": ("state", "z"), "n": ("state", "n"), "u": ("input", "u"),
+               "gain": ("parameter", "gain"), "period": ("parameter", "period"),
+               "mode": ("parameter", "mode"), "scale": ("parameter", "scale"),
+               "enabled": ("parameter", "enabled")},
+        outputs={"z_next": ("state", "z"), "n_next": ("state", "n"), "y": ("output", "y"),
+                 "count": ("output", "count")},
+        period="period", initial_state={"z": (0.0, 0.0, 0.0), "n": (0.0,)},
+        variables=(
+            Variable("u", "input", 3, "m/s", "rate being integrated", start=(1.0, 2.0, -1.0)),
+            Variable("y", "output", 3, "m", "integral of gain times rate"),
+            Variable("count", "output", 1, "1", "law steps taken"),
+            Variable("gain", "parameter", 1, "1", "integrator gain", start=2.0, tunable=True),
+            Variable("period", "parameter", 1, "s", "law period", start=1e-3),
+            Variable("mode", "parameter", 1, "1", "add or subtract the rate", start="add",
+                     type="string"),
+            Variable("scale", "parameter", 1, "1", "integer scale of the rate", start=1,
+                     type="integer"),
+            Variable("enabled", "parameter", 1, "1", "integrate at all", start=True,
+                     type="boolean"),
+        ),
+        choices={"mode": MODES})
+
+
+def arm_law() -> NativeLaw:
+    """One arm's admittance and velocity loop (controller.admittance.arm_step_function)."""
+    from fmu.components.geometry import ArmModels
+
+    chain = ArmModels().chain
+    p = AdmittanceParams(joint_velocity_limits=tuple(chain.velocity_limits))
+    f = arm_step_function(chain, p)
+    return NativeLaw(
+        name="arm_admittance", step=f,
+        roles={"q": ("input", "q"), "twist": ("state", "twist"), "x_err": ("state", "x_err"),
+               "wrench_meas": ("input", "wrench_meas"), "wrench_des": ("input", "wrench_des"),
+               "twist_des": ("input", "twist_des")},
+        outputs={"qdot": ("output", "qdot"), "twist_next": ("state", "twist"),
+                 "x_err_next": ("state", "x_err"), "w": ("output", "manipulability")},
+        period=p.period, initial_state={"twist": (0.0,) * 6, "x_err": (0.0,) * 6},
+        variables=(
+            Variable("q", "input", 7, "rad", "joint positions",
+                     start=(0.0, 0.3, 0.0, 1.2, 0.0, 0.8, 0.0)),
+            Variable("wrench_meas", "input", 6, "N|N.m", "measured wrench, sensor frame",
+                     start=(1.0, 0.0, -2.0, 0.0, 0.1, 0.0)),
+            Variable("wrench_des", "input", 6, "N|N.m", "desired wrench, sensor frame"),
+            Variable("twist_des", "input", 6, "m/s|rad/s", "reference twist, sensor frame"),
+            Variable("qdot", "output", 7, "rad/s", "joint velocity command"),
+            Variable("manipulability", "output", 1, "1", "sqrt(det J J')"),
+        ),
+        description="one arm's admittance with inner velocity loop (eq. 21-25)")
+
+
+def random_inputs(law: NativeLaw, rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """Random values for every input variable of ``law``."""
+    return {v.name: v.start_value() + 0.5 * rng.standard_normal(v.size)
+            for v in law.variables if v.causality == "input"}
