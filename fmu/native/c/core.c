@@ -279,10 +279,19 @@ static int settable(duet_instance *c, const duet_var *v) {
     return DUET_OK;
 }
 
+static int is_time(unsigned vr) {
+#if DUET_TIME_VR >= 0
+    return vr == (unsigned)DUET_TIME_VR;
+#else
+    (void)vr;
+    return 0;
+#endif
+}
+
 int duet_get_real(duet_instance *c, unsigned vr, double *value) {
     const duet_var *v;
     if (readable(c) != DUET_OK) return DUET_ERROR;
-    if ((long long)vr == (long long)DUET_TIME_VR) {
+    if (is_time(vr)) {
         *value = c->v.time;
         return DUET_OK;
     }
@@ -293,7 +302,7 @@ int duet_get_real(duet_instance *c, unsigned vr, double *value) {
 
 int duet_set_real(duet_instance *c, unsigned vr, double value) {
     const duet_var *v;
-    if ((long long)vr == (long long)DUET_TIME_VR)
+    if (is_time(vr))
         return duet_fail(c, "time (value reference %u) cannot be set", vr);
     if (!(v = lookup(c, vr, DUET_REAL, "set")) || settable(c, v) != DUET_OK) return DUET_ERROR;
     if (!isfinite(value)) return duet_fail(c, "%s = %g is not a finite value", v->name, value);

@@ -1,0 +1,38 @@
+"""Native FMUs of the toy and the one-arm law, FMI 2 and 3, built once per session, and the
+C host (host.c) compiled once per FMI version."""
+
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from fmu.native import build_native_fmu
+from fmu.native.build import HEADERS, compiler
+
+from .laws import arm_law, toy_law
+
+
+@pytest.fixture(scope="session")
+def laws():
+    return {"toy": toy_law(), "arm": arm_law()}
+
+
+@pytest.fixture(scope="session")
+def native(tmp_path_factory, laws):
+    """{(law key, FMI version): path of the built FMU}."""
+    root = tmp_path_factory.mktemp("native")
+    return {(k, v): build_native_fmu(law, v, root / f"fmi{v}")
+            for k, law in laws.items() for v in (2, 3)}
+
+
+@pytest.fixture(scope="session")
+def c_host(tmp_path_factory):
+    """{FMI version: path of the compiled C host}."""
+    root = tmp_path_factory.mktemp("host")
+    out = {}
+    for v in (2, 3):
+        out[v] = root / f"host{v}"
+        subprocess.run([compiler(), "-O2", "-Wall", "-Werror", f"-DFMI_VERSION={v}",
+                        f"-I{HEADERS}", "-o", str(out[v]),
+                        str(Path(__file__).with_name("host.c")), "-ldl"], check=True)
+    return out

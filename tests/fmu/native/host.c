@@ -1,0 +1,211 @@
+/* A bare C host of a native FMU (FMI 2 or 3, -DFMI_VERSION=2|3): no Python anywhere.
+ *
+ *   host BINARY TOKEN IN_VRS OUT_VRS NSTEPS H BAD_H [BENCH_CALLS]  < inputs
+ *
+ * IN_VRS and OUT_VRS are comma-separated value references of reals; stdin holds NSTEPS lines
+ * of the inputs' values. It instantiates, initializes, then per line sets the inputs, does
+ * one step of H and prints "y K v..." (the outputs, %.17g). Then: the FMU state saved,
+ * 5 steps, restored, 5 steps ("state same|differs"); the same through serialize and
+ * deserialize ("serialized same|differs"); a step of BAD_H ("badstep STATUS ERRORS MSG"),
+ * a restore that revives the instance ("revived STATUS"); a get of an unknown value
+ * reference ("badvr STATUS ERRORS MSG"); a NaN input ("nan STATUS ERRORS MSG"); free. With
+ * BENCH_CALLS, a fresh instance times that many (set inputs + step + get outputs):
+ * "bench_ns NS" per call. */
+#include <dlfcn.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#if FMI_VERSION == 2
+#include "fmi2FunctionTypes.h"
+#else
+#include "fmi3FunctionTypes.h"
+#endif
+
+#define MAXV 256
+
+static char last_msg[2048];
+static int n_errors;
+static void *lib;
+
+static void *sym(const char *name) {
+    void *p = dlsym(lib, name);
+    if (!p) {
+        fprintf(stderr, "missing symbol %s\n", name);
+        exit(2);
+    }
+    return p;
+}
+
+#if FMI_VERSION == 2
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                   fmi2String category, fmi2String message, ...) {
+    va_list ap;
+    (void)env, (void)name, (void)category;
+    va_start(ap, message);
+    vsnprintf(last_msg, sizeof last_msg, message, ap);
+    va_end(ap);
+    if (status == fmi2Error) n_errors++;
+}
+
+static void *new_instance(const char *token) {
+    static fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+    fmi2InstantiateTYPE *f = (fmi2InstantiateTYPE *)sym("fmi2Instantiate");
+    void *c = f("host", fmi2CoSimulation, token, "file:///tmp", &cb, fmi2False, fmi2True);
+    if (!c) return NULL;
+    ((fmi2SetupExperimentTYPE *)sym("fmi2SetupExperiment"))(c, fmi2False, 0, 0.0, fmi2False, 0);
+    if (((fmi2EnterInitializationModeTYPE *)sym("fmi2EnterInitializationMode"))(c)) return NULL;
+    if (((fmi2ExitInitializationModeTYPE *)sym("fmi2ExitInitializationMode"))(c)) return NULL;
+    return c;
+}
+#define SET(c, vr, n, v) ((fmi2SetRealTYPE *)sym("fmi2SetReal"))(c, vr, n, v)
+#define GET(c, vr, n, v) ((fmi2GetRealTYPE *)sym("fmi2GetReal"))(c, vr, n, v)
+#define STEP(c, t, h) ((fmi2DoStepTYPE *)sym("fmi2DoStep"))(c, t, h, fmi2True)
+#define GETSTATE(c, s) ((fmi2GetFMUstateTYPE *)sym("fmi2GetFMUstate"))(c, s)
+#define SETSTATE(c, s) ((fmi2SetFMUstateTYPE *)sym("fmi2SetFMUstate"))(c, s)
+#define FREESTATE(c, s) ((fmi2FreeFMUstateTYPE *)sym("fmi2FreeFMUstate"))(c, s)
+#define SERSIZE(c, s, n) ((fmi2SerializedFMUstateSizeTYPE *)sym("fmi2SerializedFMUstateSize"))(c, s, n)
+#define SERIALIZE(c, s, b, n) ((fmi2SerializeFMUstateTYPE *)sym("fmi2SerializeFMUstate"))(c, s, b, n)
+#define DESERIALIZE(c, b, n, s) ((fmi2DeSerializeFMUstateTYPE *)sym("fmi2DeSerializeFMUstate"))(c, b, n, s)
+#define FREE(c) ((fmi2FreeInstanceTYPE *)sym("fmi2FreeInstance"))(c)
+typedef fmi2FMUstate state_t;
+typedef fmi2ValueReference vr_t;
+typedef fmi2Byte byte_t;
+#else
+static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category,
+                   fmi3String message) {
+    (void)env, (void)category;
+    snprintf(last_msg, sizeof last_msg, "%s", message);
+    if (status == fmi3Error) n_errors++;
+}
+
+static void *new_instance(const char *token) {
+    fmi3InstantiateCoSimulationTYPE *f =
+        (fmi3InstantiateCoSimulationTYPE *)sym("fmi3InstantiateCoSimulation");
+    void *c = f("host", token, "/tmp", fmi3False, fmi3True, fmi3False, fmi3False, NULL, 0, NULL,
+                logger, NULL);
+    if (!c) return NULL;
+    if (((fmi3EnterInitializationModeTYPE *)sym("fmi3EnterInitializationMode"))(
+            c, fmi3False, 0, 0.0, fmi3False, 0))
+        return NULL;
+    if (((fmi3ExitInitializationModeTYPE *)sym("fmi3ExitInitializationMode"))(c)) return NULL;
+    return c;
+}
+
+static int step3(void *c, double t, double h) {
+    fmi3Boolean event, terminate, early;
+    fmi3Float64 last;
+    return ((fmi3DoStepTYPE *)sym("fmi3DoStep"))(c, t, h, fmi3True, &event, &terminate, &early,
+                                                 &last);
+}
+#define SET(c, vr, n, v) ((fmi3SetFloat64TYPE *)sym("fmi3SetFloat64"))(c, vr, n, v, n)
+#define GET(c, vr, n, v) ((fmi3GetFloat64TYPE *)sym("fmi3GetFloat64"))(c, vr, n, v, n)
+#define STEP(c, t, h) step3(c, t, h)
+#define GETSTATE(c, s) ((fmi3GetFMUStateTYPE *)sym("fmi3GetFMUState"))(c, s)
+#define SETSTATE(c, s) ((fmi3SetFMUStateTYPE *)sym("fmi3SetFMUState"))(c, s)
+#define FREESTATE(c, s) ((fmi3FreeFMUStateTYPE *)sym("fmi3FreeFMUState"))(c, s)
+#define SERSIZE(c, s, n) ((fmi3SerializedFMUStateSizeTYPE *)sym("fmi3SerializedFMUStateSize"))(c, s, n)
+#define SERIALIZE(c, s, b, n) ((fmi3SerializeFMUStateTYPE *)sym("fmi3SerializeFMUState"))(c, s, b, n)
+#define DESERIALIZE(c, b, n, s) ((fmi3DeserializeFMUStateTYPE *)sym("fmi3DeserializeFMUState"))(c, b, n, s)
+#define FREE(c) ((fmi3FreeInstanceTYPE *)sym("fmi3FreeInstance"))(c)
+typedef fmi3FMUState state_t;
+typedef fmi3ValueReference vr_t;
+typedef fmi3Byte byte_t;
+#endif
+
+static size_t parse_vrs(char *text, vr_t *vr) {
+    size_t n = 0;
+    char *tok;
+    for (tok = strtok(text, ","); tok && n < MAXV; tok = strtok(NULL, ",")) vr[n++] = (vr_t)atoi(tok);
+    return n;
+}
+
+/* k steps from t with inputs u; the outputs of the last step in y */
+static int run(void *c, double *t, double h, int k, const vr_t *ivr, size_t nin,
+               const double *u, const vr_t *ovr, size_t nout, double *y) {
+    int i;
+    for (i = 0; i < k; i++) {
+        if (SET(c, ivr, nin, u) || STEP(c, *t, h) || GET(c, ovr, nout, y)) return 1;
+        *t += h;
+    }
+    return 0;
+}
+
+static double now(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+int main(int argc, char **argv) {
+    vr_t ivr[MAXV], ovr[MAXV], bad = 999999;
+    double u[MAXV], y[MAXV], a[MAXV], b[MAXV], t = 0.0, h, nan_value = NAN;
+    size_t nin, nout, i, size;
+    int nsteps, k, status, errors;
+    void *c;
+    state_t s = NULL, s2 = NULL;
+    byte_t *bytes;
+    if (argc < 8) return 2;
+    if (!(lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL))) {
+        fprintf(stderr, "dlopen: %s\n", dlerror());
+        return 2;
+    }
+    nin = parse_vrs(argv[3], ivr);
+    nout = parse_vrs(argv[4], ovr);
+    nsteps = atoi(argv[5]);
+    h = atof(argv[6]);
+    if (!(c = new_instance(argv[2]))) {
+        fprintf(stderr, "instantiate: %s\n", last_msg);
+        return 3;
+    }
+    for (k = 0; k < nsteps; k++) {
+        for (i = 0; i < nin; i++)
+            if (scanf("%lf", &u[i]) != 1) return 4;
+        if (run(c, &t, h, 1, ivr, nin, u, ovr, nout, y)) {
+            fprintf(stderr, "step %d: %s\n", k, last_msg);
+            return 5;
+        }
+        printf("y %d", k);
+        for (i = 0; i < nout; i++) printf(" %.17g", y[i]);
+        printf("\n");
+    }
+    if (GETSTATE(c, &s) || run(c, &t, h, 5, ivr, nin, u, ovr, nout, a)) return 6;
+    t -= 5 * h;
+    if (SETSTATE(c, s) || run(c, &t, h, 5, ivr, nin, u, ovr, nout, b)) return 7;
+    printf("state %s\n", memcmp(a, b, nout * sizeof *a) ? "differs" : "same");
+    t -= 5 * h;
+    if (SERSIZE(c, s, &size) || !(bytes = malloc(size)) || SERIALIZE(c, s, bytes, size)) return 8;
+    if (DESERIALIZE(c, bytes, size, &s2) || SETSTATE(c, s2)) return 9;
+    if (run(c, &t, h, 5, ivr, nin, u, ovr, nout, b)) return 10;
+    printf("serialized %s %zu\n", memcmp(a, b, nout * sizeof *a) ? "differs" : "same", size);
+    errors = n_errors;
+    status = STEP(c, t, atof(argv[7]));
+    printf("badstep %d %d %s\n", status, n_errors - errors, last_msg);
+    printf("revived %d\n", SETSTATE(c, s) || STEP(c, t, h));
+    errors = n_errors;
+    status = GET(c, &bad, 1, y);
+    printf("badvr %d %d %s\n", status, n_errors - errors, last_msg);
+    SETSTATE(c, s);
+    errors = n_errors;
+    status = SET(c, ivr, 1, &nan_value);
+    printf("nan %d %d %s\n", status, n_errors - errors, last_msg);
+    FREESTATE(c, &s);
+    FREESTATE(c, &s2);
+    free(bytes);
+    FREE(c);
+    if (argc > 8) {
+        int calls = atoi(argv[8]);
+        double t0;
+        c = new_instance(argv[2]);
+        t = 0.0;
+        t0 = now();
+        if (!c || run(c, &t, h, calls, ivr, nin, u, ovr, nout, y)) return 11;
+        printf("bench_ns %.1f\n", (now() - t0) / calls * 1e9);
+        FREE(c);
+    }
+    dlclose(lib);
+    return 0;
+}
