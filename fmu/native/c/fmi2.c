@@ -19,11 +19,20 @@ typedef struct {
     if ((n) > 0 && (!(vr) || !(values)))                                                \
         return (fmi2Status)duet_fail(CORE(c), "a get or set without its arrays")
 
+/* The message goes as the format itself, its '%' doubled: a host that formats it and one
+ * that takes it as text (fmpy's ctypes logger) both show it. */
 static void forward_log(void *env, const char *instance, int status, const char *msg) {
     fmu2 *w = env;
+    char text[2048];
+    size_t i, k = 0;
+    for (i = 0; msg[i] && k + 2 < sizeof text; i++) {
+        if (msg[i] == '%') text[k++] = '%';
+        text[k++] = msg[i];
+    }
+    text[k] = 0;
     if (w->cb.logger)
         w->cb.logger(w->cb.componentEnvironment, instance, (fmi2Status)status,
-                     "logStatusError", "%s", msg);
+                     "logStatusError", text);
 }
 
 static fmi2Status unsupported(fmi2Component c, const char *what) {
@@ -52,7 +61,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     if (fmuType != fmi2CoSimulation) {
         if (functions->logger)
             functions->logger(functions->componentEnvironment, instanceName, fmi2Error,
-                              "logStatusError", "%s", "this FMU is for co-simulation only");
+                              "logStatusError", "this FMU is for co-simulation only");
         return NULL;
     }
     if (!(w = calloc(1, sizeof *w))) return NULL;

@@ -21,16 +21,20 @@ def parameter_values(law: NativeLaw, given: dict | None = None) -> dict[str, np.
     return out
 
 
-def run(law: NativeLaw, inputs: list[dict], substeps: int = 1,
-        params: dict | None = None) -> list[np.ndarray]:
+def run(law: NativeLaw, inputs: list[dict], substeps: int = 1, params: dict | None = None,
+        tuned: dict | None = None) -> list[np.ndarray]:
     """Outputs (the FMU's output scalars, in order) after each of the communication steps,
-    each ``substeps`` calls of ``step`` with that step's inputs."""
+    each ``substeps`` calls of ``step`` with that step's inputs; ``tuned`` maps a step's
+    index to the parameters that change from that step on."""
     f = law.step
     state = {s: np.asarray(x, float).reshape(-1) for s, x in law.initial_state.items()}
     prm = parameter_values(law, params)
     outputs = [v.name for v in law.variables if v.causality == "output"]
     rows = []
-    for u in inputs:
+    for k, u in enumerate(inputs):
+        if tuned and k in tuned:
+            params = {**(params or {}), **tuned[k]}
+            prm = parameter_values(law, params)
         for _ in range(substeps):
             args = []
             for n in f.name_in():

@@ -1,0 +1,109 @@
+"""A native FMU through fmpy: parameters of every type (the string as its code), a tunable
+one changed between steps, and every refused call an Error with the message logged (the
+host never crashes); the state through fmpy's own calls."""
+
+import numpy as np
+import pytest
+from fmpy.fmi1 import FMICallException
+
+from ..fmi_host import Host
+from . import reference
+from .laws import random_inputs
+
+ERROR = 3
+Y = ["y[1]", "y[2]", "y[3]", "count"]
+
+
+def _refused(host, call, *args, says: str):
+    host.log.clear()
+    with pytest.raises(FMICallException) as e:
+        call(*args)
+    assert e.value.status == ERROR
+    assert [s for s, _m in host.log] == [ERROR] and says in host.messages(), host.log
+
+
+def _initialized(native, version, **params):
+    host = Host(native["toy", version])
+    host.enter_initialization()
+    host.set(params)
+    host.fmu.setBoolean([host.vr["enabled"]], [True])
+    host.fmu.exitInitializationMode()
+    return host
+
+
+def _steps(host, inputs, t, h):
+    out = []
+    for u in inputs:
+        host.set({f"u[{i + 1}]": x for i, x in enumerate(u["u"])})
+        host.step(t, h)
+        t += h
+        out.append(host.get(Y))
+    return out
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_parameters_and_tuning_reach_the_law(native, laws, version):
+    law = laws["toy"]
+    params = {"mode": "subtract", "scale": 3, "gain": 0.5}
+    host = _initialized(native, version, **params)
+    rng = np.random.default_rng(1)
+    inputs = [random_inputs(law, rng) for _ in range(10)]
+    got = _steps(host, inputs[:5], 0.0, 2e-3)
+    host.set({"gain": 4.0})  # tunable: from the next step on
+    got += _steps(host, inputs[5:], 0.01, 2e-3)
+    want = reference.run(law, inputs, 2, params, tuned={5: {"gain": 4.0}})
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    assert want[0][0] * inputs[0]["u"][0] < 0  # 'subtract' did flip the sign
+    if version == 3:
+        assert host.get(["time"]) == [pytest.approx(0.02)]
+    host.free()
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_state_through_fmpy(native, version):
+    host = _initialized(native, version)
+    _steps(host, [{"u": np.ones(3)}] * 3, 0.0, 1e-3)
+    saved = host.get_state()
+    after = _steps(host, [{"u": np.arange(3.0)}] * 4, 3e-3, 1e-3)
+    host.set_state(host.deserialize(host.serialize(saved)))
+    assert _steps(host, [{"u": np.arange(3.0)}] * 4, 3e-3, 1e-3) == after
+    host.set_state(saved)
+    host.set({"gain": 9.0})
+    host.set_state(saved)  # the tunable parameter is part of the state
+    assert _steps(host, [{"u": np.arange(3.0)}] * 4, 3e-3, 1e-3) == after
+    _refused(host, host.deserialize, b"\0" * 10, says="a state of this FMU has")
+    host.free()
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_refused_calls_are_errors_with_a_message(native, version):
+    host = Host(native["toy", version])
+    _refused(host, host.get, ["y[1]"], says="get before enterInitializationMode")
+    host.fmu.reset()
+    _refused(host, host.set, {"mode": "multiply"},
+             says="mode = 'multiply' is not one of 'add', 'subtract'")
+    host.fmu.reset()
+    host.enter_initialization()
+    _refused(host, host.step, 0.0, 1e-3, says="doStep in initialization mode")
+    host.fmu.reset()
+    host.initialize()
+    _refused(host, host.set, {"period": 2e-3}, says="period is a fixed parameter")
+    host.fmu.reset()
+    host.initialize()
+    _refused(host, host.set, {"y[1]": 1.0}, says="y[1] is an output")
+    host.fmu.reset()
+    host.initialize()
+    get_real = host.fmu.getReal if version == 2 else host.fmu.getFloat64
+    _refused(host, get_real, [host.vr["mode"]], says="mode, a string variable, not a real")
+    host.fmu.reset()
+    host.initialize()
+    _refused(host, host.step, 0.0, -1e-3, says="must be positive")
+    _refused(host, host.step, 0.0, 1e-3, says="doStep after a failure")
+    host.fmu.reset()
+    host.enter_initialization()
+    host.set({"period": 0.0})
+    _refused(host, host.fmu.exitInitializationMode, says="the period must be positive")
+    host.fmu.reset()
+    host.initialize()
+    host.step(0.0, 1e-3)  # a reset instance is as new
+    host.free()
