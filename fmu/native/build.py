@@ -31,8 +31,11 @@ from .spec import NativeLaw
 C_DIR = Path(__file__).parent / "c"
 HEADERS = Path(fmpy.__file__).parent / "c-code"
 #: on top of controller.codegen's flags (IEEE arithmetic as casadi's virtual machine does it)
-EXTRA_CFLAGS = ("-fvisibility=hidden", "-Wl,-z,defs")
+EXTRA_CFLAGS = ("-fvisibility=hidden", "-Wl,-z,defs", "-Wl,--exclude-libs,ALL")
 PLATFORM = {2: "linux64", 3: "x86_64-linux"}
+#: casadi's own headers and static solver libraries (a law with a daqp QP links daqp in)
+CASADI_DIR = Path(ca.__file__).parent
+STATIC_LIBS = {"#include <daqp/api.h>": "libdaqpstat.a"}
 _DATE = (1980, 1, 1, 0, 0, 0)
 
 
@@ -72,10 +75,16 @@ def _sources(law: NativeLaw, version: int, work: Path) -> tuple[list[str], str]:
     return [f for f in files if f.endswith(".c")], xml.replace(TOKEN_PLACEHOLDER, token)
 
 
+def _libraries(work: Path) -> list[str]:
+    """casadi's static solver libraries the generated law needs (by the headers it includes)."""
+    text = (work / "law.c").read_text()
+    return [str(CASADI_DIR / lib) for inc, lib in STATIC_LIBS.items() if inc in text]
+
+
 def _compile(law: NativeLaw, sources: list[str], version: int, work: Path) -> Path:
     so = work / f"{law.name}.so"
-    cmd = [compiler(), *CFLAGS, *EXTRA_CFLAGS,
-           "-I.", f"-I{HEADERS}", "-o", so.name, *sources, "-lm"]
+    cmd = [compiler(), *CFLAGS, *EXTRA_CFLAGS, "-I.", f"-I{HEADERS}",
+           f"-I{CASADI_DIR / 'include'}", "-o", so.name, *sources, *_libraries(work), "-lm"]
     run = subprocess.run(cmd, cwd=work, capture_output=True, text=True)
     if run.returncode != 0:
         raise RuntimeError(f"compiling the native FMU {law.name} failed:\n{run.stderr}")

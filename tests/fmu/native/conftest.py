@@ -1,5 +1,5 @@
-"""Native FMUs of the toy and the one-arm law, FMI 2 and 3, built once per session, and the
-C host (host.c) compiled once per FMI version."""
+"""Native FMUs of the toy, the one-arm law and two QP laws (qrqp, daqp), FMI 2 and 3,
+built once per session, and the C host (host.c) compiled once per FMI version."""
 
 import subprocess
 from pathlib import Path
@@ -9,12 +9,13 @@ import pytest
 from fmu.native import build_native_fmu
 from fmu.native.build import HEADERS, compiler
 
-from .laws import arm_law, toy_law
+from .laws import arm_law, qp_law, toy_law
 
 
 @pytest.fixture(scope="session")
 def laws():
-    return {"toy": toy_law(), "arm": arm_law()}
+    return {"toy": toy_law(), "arm": arm_law(), "qrqp": qp_law("qrqp"),
+            "daqp": qp_law("daqp")}
 
 
 @pytest.fixture(scope="session")

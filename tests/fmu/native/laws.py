@@ -83,3 +83,26 @@ def random_inputs(law: NativeLaw, rng: np.random.Generator) -> dict[str, np.ndar
     """Random values for every input variable of ``law``."""
     return {v.name: v.start_value() + 0.5 * rng.standard_normal(v.size)
             for v in law.variables if v.causality == "input"}
+
+
+def qp_law(plugin: str) -> NativeLaw:
+    """x' = the point nearest x + P u with |sum x'| <= limit and |x'_i| <= 2 limit: a casadi
+    conic (``plugin``: qrqp or daqp) inside the step, whose generated code has memory."""
+    H, A = ca.DM.eye(3), ca.DM([[1.0, 1.0, 1.0]])
+    opts = {"qrqp": {"print_iter": False, "print_header": False, "print_info": False},
+            "daqp": {}}[plugin]
+    qp = ca.conic(f"clip_{plugin}", plugin, {"h": H.sparsity(), "a": A.sparsity()},
+                  {**opts, "error_on_fail": False})
+    x, u, lim = ca.MX.sym("x", 3), ca.MX.sym("u", 3), ca.MX.sym("limit")
+    sol = qp(h=H, g=-(x + 1e-3 * u), a=A, lba=-lim, uba=lim, lbx=-2 * lim, ubx=2 * lim)
+    f = ca.Function(f"qp_step_{plugin}", [x, u, lim], [sol["x"], sol["x"]],
+                    ["x", "u", "limit"], ["x_next", "y"])
+    return NativeLaw(
+        name=f"clip_{plugin}", step=f,
+        roles={"x": ("state", "x"), "u": ("input", "u"), "limit": ("parameter", "limit")},
+        outputs={"x_next": ("state", "x"), "y": ("output", "y")},
+        period=1e-3, initial_state={"x": (0.0, 0.0, 0.0)},
+        variables=(Variable("u", "input", 3, "1", "push", start=(300.0, 100.0, 0.0)),
+                   Variable("y", "output", 3, "1", "the bounded point"),
+                   Variable("limit", "parameter", 1, "1", "bound of the sum", start=0.2,
+                            tunable=True)))

@@ -29,7 +29,7 @@ def test_archive_holds_the_description_and_one_binary(native, laws, key, version
 
 
 @pytest.mark.parametrize("version", [2, 3])
-@pytest.mark.parametrize("key", ["toy", "arm"])
+@pytest.mark.parametrize("key", ["toy", "arm", "qrqp", "daqp"])
 def test_binary_needs_no_python(native, key, version, tmp_path):
     with zipfile.ZipFile(native[key, version]) as z:
         z.extractall(tmp_path)

@@ -48,7 +48,7 @@ def _names(v):
 
 
 @pytest.mark.parametrize("version", [2, 3])
-@pytest.mark.parametrize("key,substeps", [("toy", 3), ("arm", 1)])
+@pytest.mark.parametrize("key,substeps", [("toy", 3), ("arm", 1), ("qrqp", 2), ("daqp", 2)])
 def test_c_host_steps_as_casadi_does(native, laws, c_host, tmp_path, key, substeps, version):
     law = laws[key]
     rng = np.random.default_rng(7)
@@ -64,7 +64,7 @@ def test_c_host_steps_as_casadi_does(native, laws, c_host, tmp_path, key, subste
 
 
 @pytest.mark.parametrize("version", [2, 3])
-@pytest.mark.parametrize("key", ["toy", "arm"])
+@pytest.mark.parametrize("key", ["toy", "arm", "qrqp", "daqp"])
 def test_c_host_state_and_errors(native, laws, c_host, tmp_path, key, version):
     law = laws[key]
     rng = np.random.default_rng(3)
