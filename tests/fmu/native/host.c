@@ -40,6 +40,9 @@ static void *sym(const char *name) {
     return p;
 }
 
+/* the function NAME of type T, looked up once (a GNU statement expression) */
+#define FN(T, name) ({ static T *p_; if (!p_) p_ = (T *)sym(name); p_; })
+
 #if FMI_VERSION == 2
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
                    fmi2String category, fmi2String message, ...) {
@@ -56,21 +59,21 @@ static void *new_instance(const char *token) {
     fmi2InstantiateTYPE *f = (fmi2InstantiateTYPE *)sym("fmi2Instantiate");
     void *c = f("host", fmi2CoSimulation, token, "file:///tmp", &cb, fmi2False, fmi2True);
     if (!c) return NULL;
-    ((fmi2SetupExperimentTYPE *)sym("fmi2SetupExperiment"))(c, fmi2False, 0, 0.0, fmi2False, 0);
-    if (((fmi2EnterInitializationModeTYPE *)sym("fmi2EnterInitializationMode"))(c)) return NULL;
-    if (((fmi2ExitInitializationModeTYPE *)sym("fmi2ExitInitializationMode"))(c)) return NULL;
+    FN(fmi2SetupExperimentTYPE, "fmi2SetupExperiment")(c, fmi2False, 0, 0.0, fmi2False, 0);
+    if (FN(fmi2EnterInitializationModeTYPE, "fmi2EnterInitializationMode")(c)) return NULL;
+    if (FN(fmi2ExitInitializationModeTYPE, "fmi2ExitInitializationMode")(c)) return NULL;
     return c;
 }
-#define SET(c, vr, n, v) ((fmi2SetRealTYPE *)sym("fmi2SetReal"))(c, vr, n, v)
-#define GET(c, vr, n, v) ((fmi2GetRealTYPE *)sym("fmi2GetReal"))(c, vr, n, v)
-#define STEP(c, t, h) ((fmi2DoStepTYPE *)sym("fmi2DoStep"))(c, t, h, fmi2True)
-#define GETSTATE(c, s) ((fmi2GetFMUstateTYPE *)sym("fmi2GetFMUstate"))(c, s)
-#define SETSTATE(c, s) ((fmi2SetFMUstateTYPE *)sym("fmi2SetFMUstate"))(c, s)
-#define FREESTATE(c, s) ((fmi2FreeFMUstateTYPE *)sym("fmi2FreeFMUstate"))(c, s)
-#define SERSIZE(c, s, n) ((fmi2SerializedFMUstateSizeTYPE *)sym("fmi2SerializedFMUstateSize"))(c, s, n)
-#define SERIALIZE(c, s, b, n) ((fmi2SerializeFMUstateTYPE *)sym("fmi2SerializeFMUstate"))(c, s, b, n)
-#define DESERIALIZE(c, b, n, s) ((fmi2DeSerializeFMUstateTYPE *)sym("fmi2DeSerializeFMUstate"))(c, b, n, s)
-#define FREE(c) ((fmi2FreeInstanceTYPE *)sym("fmi2FreeInstance"))(c)
+#define SET(c, vr, n, v) FN(fmi2SetRealTYPE, "fmi2SetReal")(c, vr, n, v)
+#define GET(c, vr, n, v) FN(fmi2GetRealTYPE, "fmi2GetReal")(c, vr, n, v)
+#define STEP(c, t, h) FN(fmi2DoStepTYPE, "fmi2DoStep")(c, t, h, fmi2True)
+#define GETSTATE(c, s) FN(fmi2GetFMUstateTYPE, "fmi2GetFMUstate")(c, s)
+#define SETSTATE(c, s) FN(fmi2SetFMUstateTYPE, "fmi2SetFMUstate")(c, s)
+#define FREESTATE(c, s) FN(fmi2FreeFMUstateTYPE, "fmi2FreeFMUstate")(c, s)
+#define SERSIZE(c, s, n) FN(fmi2SerializedFMUstateSizeTYPE, "fmi2SerializedFMUstateSize")(c, s, n)
+#define SERIALIZE(c, s, b, n) FN(fmi2SerializeFMUstateTYPE, "fmi2SerializeFMUstate")(c, s, b, n)
+#define DESERIALIZE(c, b, n, s) FN(fmi2DeSerializeFMUstateTYPE, "fmi2DeSerializeFMUstate")(c, b, n, s)
+#define FREE(c) FN(fmi2FreeInstanceTYPE, "fmi2FreeInstance")(c)
 typedef fmi2FMUstate state_t;
 typedef fmi2ValueReference vr_t;
 typedef fmi2Byte byte_t;
@@ -88,29 +91,29 @@ static void *new_instance(const char *token) {
     void *c = f("host", token, "/tmp", fmi3False, fmi3True, fmi3False, fmi3False, NULL, 0, NULL,
                 logger, NULL);
     if (!c) return NULL;
-    if (((fmi3EnterInitializationModeTYPE *)sym("fmi3EnterInitializationMode"))(
+    if (FN(fmi3EnterInitializationModeTYPE, "fmi3EnterInitializationMode")(
             c, fmi3False, 0, 0.0, fmi3False, 0))
         return NULL;
-    if (((fmi3ExitInitializationModeTYPE *)sym("fmi3ExitInitializationMode"))(c)) return NULL;
+    if (FN(fmi3ExitInitializationModeTYPE, "fmi3ExitInitializationMode")(c)) return NULL;
     return c;
 }
 
 static int step3(void *c, double t, double h) {
     fmi3Boolean event, terminate, early;
     fmi3Float64 last;
-    return ((fmi3DoStepTYPE *)sym("fmi3DoStep"))(c, t, h, fmi3True, &event, &terminate, &early,
+    return FN(fmi3DoStepTYPE, "fmi3DoStep")(c, t, h, fmi3True, &event, &terminate, &early,
                                                  &last);
 }
-#define SET(c, vr, n, v) ((fmi3SetFloat64TYPE *)sym("fmi3SetFloat64"))(c, vr, n, v, n)
-#define GET(c, vr, n, v) ((fmi3GetFloat64TYPE *)sym("fmi3GetFloat64"))(c, vr, n, v, n)
+#define SET(c, vr, n, v) FN(fmi3SetFloat64TYPE, "fmi3SetFloat64")(c, vr, n, v, n)
+#define GET(c, vr, n, v) FN(fmi3GetFloat64TYPE, "fmi3GetFloat64")(c, vr, n, v, n)
 #define STEP(c, t, h) step3(c, t, h)
-#define GETSTATE(c, s) ((fmi3GetFMUStateTYPE *)sym("fmi3GetFMUState"))(c, s)
-#define SETSTATE(c, s) ((fmi3SetFMUStateTYPE *)sym("fmi3SetFMUState"))(c, s)
-#define FREESTATE(c, s) ((fmi3FreeFMUStateTYPE *)sym("fmi3FreeFMUState"))(c, s)
-#define SERSIZE(c, s, n) ((fmi3SerializedFMUStateSizeTYPE *)sym("fmi3SerializedFMUStateSize"))(c, s, n)
-#define SERIALIZE(c, s, b, n) ((fmi3SerializeFMUStateTYPE *)sym("fmi3SerializeFMUState"))(c, s, b, n)
-#define DESERIALIZE(c, b, n, s) ((fmi3DeserializeFMUStateTYPE *)sym("fmi3DeserializeFMUState"))(c, b, n, s)
-#define FREE(c) ((fmi3FreeInstanceTYPE *)sym("fmi3FreeInstance"))(c)
+#define GETSTATE(c, s) FN(fmi3GetFMUStateTYPE, "fmi3GetFMUState")(c, s)
+#define SETSTATE(c, s) FN(fmi3SetFMUStateTYPE, "fmi3SetFMUState")(c, s)
+#define FREESTATE(c, s) FN(fmi3FreeFMUStateTYPE, "fmi3FreeFMUState")(c, s)
+#define SERSIZE(c, s, n) FN(fmi3SerializedFMUStateSizeTYPE, "fmi3SerializedFMUStateSize")(c, s, n)
+#define SERIALIZE(c, s, b, n) FN(fmi3SerializeFMUStateTYPE, "fmi3SerializeFMUState")(c, s, b, n)
+#define DESERIALIZE(c, b, n, s) FN(fmi3DeserializeFMUStateTYPE, "fmi3DeserializeFMUState")(c, b, n, s)
+#define FREE(c) FN(fmi3FreeInstanceTYPE, "fmi3FreeInstance")(c)
 typedef fmi3FMUState state_t;
 typedef fmi3ValueReference vr_t;
 typedef fmi3Byte byte_t;
