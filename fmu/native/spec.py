@@ -89,7 +89,7 @@ def _size_of(law: NativeLaw, kind: str, name: str, causality: str | None) -> int
         return sizes[name]
     var = law.variable(name)
     if var.causality != causality:
-        _fail(law, f"{name!r} is a {var.causality}, used as a {causality}")
+        _fail(law, f"{name!r} has causality {var.causality!r}, used as {causality!r}")
     return var.size
 
 
