@@ -107,3 +107,26 @@ def test_refused_calls_are_errors_with_a_message(native, version):
     host.initialize()
     host.step(0.0, 1e-3)  # a reset instance is as new
     host.free()
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_two_instances_of_a_qp_law_keep_their_own_memory(native, laws, version):
+    """Each instance checks out its own memory of the generated QP solver: two instances
+    stepped in turn with different inputs each give what the law gives alone."""
+    key = "daqp" if version == 2 else "qrqp"
+    law = laws[key]
+    hosts = [Host(native[key, version], name=f"i{k}") for k in range(2)]
+    for h in hosts:
+        h.initialize()
+    rng = np.random.default_rng(5)
+    inputs = [[{"u": 300 * rng.standard_normal(3)} for _ in range(8)] for _ in hosts]
+    got = [[], []]
+    for k in range(8):
+        for i, h in enumerate(hosts):
+            h.set({f"u[{j + 1}]": x for j, x in enumerate(inputs[i][k]["u"])})
+            h.step(k * 1e-3, 1e-3)
+            got[i].append(h.get(["y[1]", "y[2]", "y[3]"]))
+    for i, h in enumerate(hosts):
+        np.testing.assert_allclose(got[i], reference.run(law, inputs[i]), rtol=0, atol=1e-12)
+        h.free()
+    assert not np.allclose(got[0], got[1])
