@@ -350,19 +350,35 @@ int duet_set_string(duet_instance *c, unsigned vr, const char *value) {
 }
 
 /* -- state ----------------------------------------------------------------------------- */
+/* An FMU state in memory: the values, and this FMU's token (its address tells a state of
+ * this FMU from another one's). */
+typedef struct {
+    const char *token;
+    duet_values v;
+} duet_state;
+
+static const char THIS_TOKEN[] = DUET_TOKEN;
+
 void *duet_state_get(duet_instance *c, void *reuse) {
-    duet_values *s = reuse ? reuse : malloc(sizeof *s);
+    duet_state *s = reuse ? reuse : malloc(sizeof *s);
     if (!s) {
         duet_fail(c, "out of memory for an FMU state");
         return NULL;
     }
-    *s = c->v;
+    if (reuse && s->token != THIS_TOKEN) {
+        duet_fail(c, "getFMUstate was given a state of another FMU to overwrite");
+        return NULL;
+    }
+    s->token = THIS_TOKEN;
+    s->v = c->v;
     return s;
 }
 
 int duet_state_set(duet_instance *c, const void *state) {
-    if (!state) return duet_fail(c, "setFMUstate without a state");
-    c->v = *(const duet_values *)state;
+    const duet_state *s = state;
+    if (!s || s->token != THIS_TOKEN)
+        return duet_fail(c, "setFMUstate was given no state, or one of another FMU");
+    c->v = s->v;
     c->failed = 0;
     return DUET_OK;
 }
@@ -373,15 +389,16 @@ size_t duet_state_size(void) { return sizeof(duet_header) + sizeof(duet_values);
 
 int duet_state_serialize(duet_instance *c, const void *state, unsigned char *out, size_t n) {
     duet_header h;
-    if (!state || !out || n < duet_state_size())
-        return duet_fail(c, "serializeFMUstate: no state, or a buffer smaller than %zu bytes",
-                         duet_state_size());
+    if (!state || ((const duet_state *)state)->token != THIS_TOKEN || !out
+        || n < duet_state_size())
+        return duet_fail(c, "serializeFMUstate: no state of this FMU, or a buffer smaller "
+                            "than %zu bytes", duet_state_size());
     memset(&h, 0, sizeof h);
     memcpy(h.magic, MAGIC, sizeof MAGIC);
     snprintf(h.token, sizeof h.token, "%s", DUET_TOKEN);
     h.size = sizeof(duet_values);
     memcpy(out, &h, sizeof h);
-    memcpy(out + sizeof h, state, sizeof(duet_values));
+    memcpy(out + sizeof h, &((const duet_state *)state)->v, sizeof(duet_values));
     return DUET_OK;
 }
 
@@ -401,7 +418,7 @@ static int valid(const unsigned char *bytes) {
 void *duet_state_deserialize(duet_instance *c, const unsigned char *in, size_t n,
                              void *reuse) {
     duet_header h;
-    duet_values *s;
+    duet_state *s;
     if (!in || n != duet_state_size()) {
         duet_fail(c, "deserializeFMUstate: %zu bytes, a state of this FMU has %zu", n,
                   duet_state_size());
@@ -422,6 +439,11 @@ void *duet_state_deserialize(duet_instance *c, const unsigned char *in, size_t n
         duet_fail(c, "out of memory for an FMU state");
         return NULL;
     }
-    memcpy(s, in + sizeof h, sizeof *s);
+    if (reuse && s->token != THIS_TOKEN) {
+        duet_fail(c, "deserializeFMUstate was given a state of another FMU to overwrite");
+        return NULL;
+    }
+    s->token = THIS_TOKEN;
+    memcpy(&s->v, in + sizeof h, sizeof s->v);
     return s;
 }

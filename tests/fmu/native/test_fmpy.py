@@ -1,6 +1,6 @@
 """A native FMU through fmpy: parameters of every type (the string as its code), a tunable
 one changed between steps, and every refused call an Error with the message logged (the
-host never crashes); the state through fmpy's own calls."""
+host never crashes); the state through fmpy's own calls, refused by another FMU."""
 
 import numpy as np
 import pytest
@@ -72,6 +72,11 @@ def test_state_through_fmpy(native, version):
     host.set_state(saved)  # the tunable parameter is part of the state
     assert _steps(host, [{"u": np.arange(3.0)}] * 4, 3e-3, 1e-3) == after
     _refused(host, host.deserialize, b"\0" * 10, says="a state of this FMU has")
+    other = Host(native["arm", version])
+    other.initialize()
+    _refused(other, other.set_state, saved, says="one of another FMU")
+    _refused(other, other.deserialize, host.serialize(saved), says="a state of this FMU has")
+    other.free()
     host.free()
 
 
