@@ -62,6 +62,8 @@ def _sources(law: NativeLaw, version: int, work: Path) -> tuple[list[str], str]:
     cg = ca.CodeGenerator("law.c", {"with_header": True, "with_export": False,
                                     "verbose": False})
     cg.add(law.step)
+    if law.check is not None:
+        cg.add(law.check)
     cg.generate(str(work) + os.sep)
     for name in ("core.c", "core.h", f"fmi{version}.c"):
         shutil.copyfile(C_DIR / name, work / name)

@@ -64,12 +64,12 @@ def _wiring(law: NativeLaw) -> tuple[list[str], list[str], list[str], list[str],
         kind, target = law.roles[n]
         if kind == "state":
             bind.append(f"    arg[{i}] = x + {offsets[target]};  /* {n}: state {target} */")
-        elif law.variable(target).type == "real":
-            bind.append(f"    arg[{i}] = r + {first_store(law, target)};  /* {n}: {target} */")
         else:
-            bind.append(f"    arg[{i}] = cvt + {k};  /* {n}: {target}, as a real */")
-            convert.append(f"    cvt[{k}] = (double)n[{first_store(law, target)}];")
-            k += 1
+            b, cv = _param_arg(law, i, target, k, "cvt")
+            bind.append(b)
+            if cv:
+                convert.append(cv)
+                k += 1
     o = 0
     for j, n in enumerate(f.name_out()):
         if n not in law.outputs:
@@ -84,6 +84,44 @@ def _wiring(law: NativeLaw) -> tuple[list[str], list[str], list[str], list[str],
         names += [f"{kind} {target}" + (f"[{e + 1}]" if size > 1 else "") for e in range(size)]
         o += size
     return bind, convert, scatter, names, k, o
+
+
+def _param_arg(law: NativeLaw, i: int, target: str, k: int, cvt: str) -> tuple[str, str | None]:
+    """(binding of arg[i] to the variable ``target``, a conversion line or None)."""
+    if law.variable(target).type == "real":
+        return f"    arg[{i}] = r + {first_store(law, target)};  /* {target} */", None
+    return (f"    arg[{i}] = {cvt} + {k};  /* {target}, as a real */",
+            f"    {cvt}[{k}] = (double)n[{first_store(law, target)}];")
+
+
+def _check_lines(law: NativeLaw) -> list[str]:
+    """The parameter check's part of model.h (DUET_HAS_CHECK 0 when the law has none)."""
+    g = law.check
+    if g is None:
+        return ["#define DUET_HAS_CHECK 0", "#define DUET_CHECK_NCVT 1",
+                "#define DUET_CHECK_NOUT 1"]
+    bind, convert, k = [], [], 0
+    for i, n in enumerate(g.name_in()):
+        b, cv = _param_arg(law, i, n, k, "cvt")
+        bind.append(b)
+        if cv:
+            convert.append(cv)
+            k += 1
+    bind += [f"    res[{j}] = out + {j};" for j in range(g.n_out())]
+    return [
+        "#define DUET_HAS_CHECK 1", f"#define DUET_CHECK {g.name()}",
+        f"#define DUET_CHECK_N_IN {g.n_in()}", f"#define DUET_CHECK_N_OUT {g.n_out()}",
+        f"#define DUET_CHECK_NCVT {max(k, 1)}", f"#define DUET_CHECK_NOUT {g.n_out()}",
+        _array("long long", "DUET_CHECK_NNZ_IN",
+               [str(g.sparsity_in(i).numel()) for i in range(g.n_in())]),
+        _array("long long", "DUET_CHECK_NNZ_OUT", ["1"] * g.n_out()),
+        _array("char *const", "DUET_CHECK_MESSAGES", [c_string(m) for m in law.check_messages]),
+        "static void duet_check_bind(const double **arg, double **res, double *r, double *cvt,",
+        "                            double *out) {",
+        "    (void)r, (void)cvt;", *bind, "}",
+        "static void duet_check_convert(double *cvt, const int32_t *n) {",
+        "    (void)cvt, (void)n;", *convert, "}",
+    ]
 
 
 def model_header(law: NativeLaw, version: int) -> str:
@@ -114,6 +152,7 @@ def model_header(law: NativeLaw, version: int) -> str:
         f"#define DUET_N_OUT {f.n_out()}",
         f"#define DUET_TIME_VR {len(sc) if version == 3 else -1}",
         period,
+        *_check_lines(law),
         _array("long long", "DUET_NNZ_IN", nnz_in),
         _array("long long", "DUET_NNZ_OUT", nnz_out),
         _array("double", "DUET_R_START", [_num(s.start) for s in reals]),

@@ -21,6 +21,12 @@ of a real, fixed (non-tunable) parameter holding it. ``initial_state`` gives eac
 values at the start (its size defines the state's size). ``variables`` are the
 :class:`fmu.component.Variable` declarations of the matching Python component: the FMI
 names, units, descriptions, start values and tunability come from them.
+
+``check`` (optional) is a casadi Function of parameters (its inputs are named after
+parameter variables, reaching it as they reach ``step``) with one scalar output per rule:
+nonzero when the rule holds. It runs at ``exitInitializationMode`` and before the first step
+after a parameter changed; the first rule that fails refuses that call with its message
+from ``check_messages`` (one per output), e.g. "B dt / M >= 2 makes the loop unstable".
 """
 
 from __future__ import annotations
@@ -51,6 +57,8 @@ class NativeLaw:
     variables: tuple[Variable, ...]
     choices: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
     description: str = ""
+    check: ca.Function | None = None
+    check_messages: tuple[str, ...] = ()
 
     def __post_init__(self):
         check(self)
@@ -169,6 +177,27 @@ def _check_period(law: NativeLaw) -> None:
         _fail(law, f"period must be positive, got {p}")
 
 
+def _check_check(law: NativeLaw) -> None:
+    g = law.check
+    if g is None:
+        if law.check_messages:
+            _fail(law, "check_messages given without a check")
+        return
+    if not isinstance(g, ca.Function) or g.has_free():
+        _fail(law, "check must be a casadi.Function without free symbols")
+    if g.name() == law.step.name():
+        _fail(law, "check and step must have different Function names")
+    for i, n in enumerate(g.name_in()):
+        size = _size_of(law, "parameter", n, "parameter")
+        if not g.sparsity_in(i).is_dense() or _numel(g.sparsity_in(i)) != size:
+            _fail(law, f"check input {n!r} must be dense with {size} entries")
+    for i in range(g.n_out()):
+        if g.sparsity_out(i).nnz() != 1 or _numel(g.sparsity_out(i)) != 1:
+            _fail(law, f"check output {g.name_out(i)!r} must be one dense scalar")
+    if len(law.check_messages) != g.n_out():
+        _fail(law, f"check has {g.n_out()} outputs, check_messages {len(law.check_messages)}")
+
+
 def check(law: NativeLaw) -> None:
     """ValueError naming the first inconsistency of ``law`` (module docstring's rules)."""
     if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", law.name):
@@ -182,3 +211,4 @@ def check(law: NativeLaw) -> None:
     _check_io(law, f)
     _check_once(law)
     _check_period(law)
+    _check_check(law)

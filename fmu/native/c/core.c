@@ -24,7 +24,47 @@ enum { DUET_PARAMETER, DUET_INPUT, DUET_OUTPUT };
 
 #define DUET_CAT_(a, b) a##b
 #define DUET_CAT(a, b) DUET_CAT_(a, b)
-#define LAW(suffix) DUET_CAT(DUET_LAW, suffix)
+
+/* casadi's generated C API of one Function, through pointers (the law's and the check's) */
+typedef struct {
+    const char *what;
+    casadi_int n_in, n_out;
+    const long long *nnz_in, *nnz_out;
+    casadi_int (*get_n_in)(void);
+    casadi_int (*get_n_out)(void);
+    const casadi_int *(*sparsity_in)(casadi_int);
+    const casadi_int *(*sparsity_out)(casadi_int);
+    int (*work)(casadi_int *, casadi_int *, casadi_int *, casadi_int *);
+    int (*checkout)(void);
+    void (*release)(int);
+    void (*incref)(void);
+    void (*decref)(void);
+    int (*eval)(const casadi_real **, casadi_real **, casadi_int *, casadi_real *, int);
+} duet_api;
+
+#define DUET_API(F, what, nin, nout, nnz_in, nnz_out)                                      \
+    {what, nin, nout, nnz_in, nnz_out, DUET_CAT(F, _n_in), DUET_CAT(F, _n_out),              \
+     DUET_CAT(F, _sparsity_in), DUET_CAT(F, _sparsity_out), DUET_CAT(F, _work),              \
+     DUET_CAT(F, _checkout), DUET_CAT(F, _release), DUET_CAT(F, _incref),                   \
+     DUET_CAT(F, _decref), F}
+
+static const duet_api LAW_API =
+    DUET_API(DUET_LAW, "law", DUET_N_IN, DUET_N_OUT, DUET_NNZ_IN, DUET_NNZ_OUT);
+#if DUET_HAS_CHECK
+static const duet_api CHECK_API = DUET_API(DUET_CHECK, "parameter check", DUET_CHECK_N_IN,
+                                           DUET_CHECK_N_OUT, DUET_CHECK_NNZ_IN,
+                                           DUET_CHECK_NNZ_OUT);
+#endif
+
+/* one instance's use of a Function: its work vectors and checked-out memory */
+typedef struct {
+    const duet_api *api;
+    const casadi_real **arg;
+    casadi_real **res;
+    casadi_int *iw;
+    casadi_real *w;
+    int mem;
+} duet_fn;
 
 static const char *const TYPE_NAMES[] = {"real", "integer", "boolean", "string"};
 static const char *const MODE_NAMES[] = {"instantiated", "initialization mode", "step mode",
@@ -44,13 +84,12 @@ struct duet_instance {
     duet_log_fn log;
     void *env;
     duet_values v;
-    int failed, mem;
-    const casadi_real **arg;
-    casadi_real **res;
-    casadi_int *iw;
-    casadi_real *w;
+    int failed, tuned;
+    duet_fn law, check;
     double cvt[DUET_NCVT];
     double out[DUET_NOUT];
+    double check_cvt[DUET_CHECK_NCVT];
+    double check_out[DUET_CHECK_NOUT];
 };
 
 typedef struct {
@@ -91,31 +130,74 @@ static casadi_int nnz_of(const casadi_int *sp) {
     return sp[2] == 1 ? sp[0] * sp[1] : sp[2 + sp[1]];
 }
 
-static int check_law(duet_instance *c) {
+static int fn_open(duet_instance *c, duet_fn *f, const duet_api *api) {
     casadi_int sz_arg, sz_res, sz_iw, sz_w, i;
-    if (LAW(_n_in)() != DUET_N_IN || LAW(_n_out)() != DUET_N_OUT)
-        return duet_fail(c, "the generated law has other inputs or outputs than its table");
-    for (i = 0; i < DUET_N_IN; i++) {
-        const casadi_int *sp = LAW(_sparsity_in)(i);
-        if (nnz_of(sp) != sp[0] * sp[1] || nnz_of(sp) != DUET_NNZ_IN[i])
-            return duet_fail(c, "input %d of the generated law is not dense as declared", (int)i);
+    f->api = api;
+    api->incref();
+    if (api->get_n_in() != api->n_in || api->get_n_out() != api->n_out)
+        return duet_fail(c, "the generated %s has other inputs or outputs than its table",
+                         api->what);
+    for (i = 0; i < api->n_in; i++) {
+        const casadi_int *sp = api->sparsity_in(i);
+        if (nnz_of(sp) != sp[0] * sp[1] || nnz_of(sp) != api->nnz_in[i])
+            return duet_fail(c, "input %d of the generated %s is not dense as declared", (int)i,
+                             api->what);
     }
-    for (i = 0; i < DUET_N_OUT; i++) {
-        const casadi_int *sp = LAW(_sparsity_out)(i);
-        if (nnz_of(sp) != sp[0] * sp[1] || nnz_of(sp) != DUET_NNZ_OUT[i])
-            return duet_fail(c, "output %d of the generated law is not dense as declared",
-                             (int)i);
+    for (i = 0; i < api->n_out; i++) {
+        const casadi_int *sp = api->sparsity_out(i);
+        if (nnz_of(sp) != sp[0] * sp[1] || nnz_of(sp) != api->nnz_out[i])
+            return duet_fail(c, "output %d of the generated %s is not dense as declared",
+                             (int)i, api->what);
     }
-    if (LAW(_work)(&sz_arg, &sz_res, &sz_iw, &sz_w))
-        return duet_fail(c, "the generated law gives no work sizes");
-    c->arg = calloc((size_t)(sz_arg > DUET_N_IN ? sz_arg : DUET_N_IN), sizeof *c->arg);
-    c->res = calloc((size_t)(sz_res > DUET_N_OUT ? sz_res : DUET_N_OUT), sizeof *c->res);
-    c->iw = calloc((size_t)(sz_iw > 0 ? sz_iw : 1), sizeof *c->iw);
-    c->w = calloc((size_t)(sz_w > 0 ? sz_w : 1), sizeof *c->w);
-    if (!c->arg || !c->res || !c->iw || !c->w) return duet_fail(c, "out of memory");
-    c->mem = LAW(_checkout)();
-    if (c->mem < 0) return duet_fail(c, "no memory for the generated law");
-    duet_bind(c->arg, c->res, c->v.r, c->v.x, c->cvt, c->out);
+    if (api->work(&sz_arg, &sz_res, &sz_iw, &sz_w))
+        return duet_fail(c, "the generated %s gives no work sizes", api->what);
+    f->arg = calloc((size_t)(sz_arg > api->n_in ? sz_arg : api->n_in), sizeof *f->arg);
+    f->res = calloc((size_t)(sz_res > api->n_out ? sz_res : api->n_out), sizeof *f->res);
+    f->iw = calloc((size_t)(sz_iw > 0 ? sz_iw : 1), sizeof *f->iw);
+    f->w = calloc((size_t)(sz_w > 0 ? sz_w : 1), sizeof *f->w);
+    if (!f->arg || !f->res || !f->iw || !f->w) return duet_fail(c, "out of memory");
+    f->mem = api->checkout();
+    if (f->mem < 0) return duet_fail(c, "no memory for the generated %s", api->what);
+    return DUET_OK;
+}
+
+static void fn_close(duet_fn *f) {
+    if (!f->api) return;
+    if (f->mem >= 0) f->api->release(f->mem);
+    f->api->decref();
+    free(f->arg);
+    free(f->res);
+    free(f->iw);
+    free(f->w);
+}
+
+static int fn_eval(duet_instance *c, duet_fn *f) {
+    if (f->api->eval(f->arg, f->res, f->iw, f->w, f->mem) != 0)
+        return duet_fail(c, "the generated %s returned an error", f->api->what);
+    return DUET_OK;
+}
+
+static int open_all(duet_instance *c) {
+    if (fn_open(c, &c->law, &LAW_API) != DUET_OK) return DUET_ERROR;
+    duet_bind(c->law.arg, c->law.res, c->v.r, c->v.x, c->cvt, c->out);
+#if DUET_HAS_CHECK
+    if (fn_open(c, &c->check, &CHECK_API) != DUET_OK) return DUET_ERROR;
+    duet_check_bind(c->check.arg, c->check.res, c->v.r, c->check_cvt, c->check_out);
+#endif
+    return DUET_OK;
+}
+
+/* The law's parameter check (NativeLaw.check): the message of the first rule that fails. */
+static int check_parameters(duet_instance *c) {
+#if DUET_HAS_CHECK
+    int i;
+    duet_check_convert(c->check_cvt, c->v.n);
+    if (fn_eval(c, &c->check) != DUET_OK) return DUET_ERROR;
+    for (i = 0; i < DUET_CHECK_N_OUT; i++)
+        if (!(c->check_out[i] != 0) || isnan(c->check_out[i]))
+            return duet_fail(c, "%s", DUET_CHECK_MESSAGES[i]);
+#endif
+    c->tuned = 0;
     return DUET_OK;
 }
 
@@ -136,10 +218,9 @@ duet_instance *duet_new(const char *name, const char *token, duet_log_fn log, vo
     snprintf(c->name, sizeof c->name, "%s", name ? name : "");
     c->log = log;
     c->env = env;
-    c->mem = -1;
-    LAW(_incref)();
+    c->law.mem = c->check.mem = -1;
     start_values(c);
-    if (check_law(c) != DUET_OK) {
+    if (open_all(c) != DUET_OK) {
         duet_free(c);
         return NULL;
     }
@@ -148,12 +229,8 @@ duet_instance *duet_new(const char *name, const char *token, duet_log_fn log, vo
 
 void duet_free(duet_instance *c) {
     if (!c) return;
-    if (c->mem >= 0) LAW(_release)(c->mem);
-    LAW(_decref)();
-    free(c->arg);
-    free(c->res);
-    free(c->iw);
-    free(c->w);
+    fn_close(&c->law);
+    fn_close(&c->check);
     free(c);
 }
 
@@ -195,6 +272,7 @@ int duet_exit_init(duet_instance *c) {
         return duet_fail(c, "exitInitializationMode in %s (only in initialization mode)",
                          MODE_NAMES[c->v.mode]);
     if (!(isfinite(p) && p > 0)) return duet_fail(c, "the period must be positive, got %g s", p);
+    if (check_parameters(c) != DUET_OK) return DUET_ERROR;
     c->v.mode = DUET_STEP;
     return DUET_OK;
 }
@@ -209,8 +287,7 @@ int duet_terminate(duet_instance *c) {
 static int law_step(duet_instance *c) {
     int bad;
     duet_convert(c->cvt, c->v.n);
-    if (DUET_LAW(c->arg, c->res, c->iw, c->w, c->mem) != 0)
-        return duet_fail(c, "the law's step function returned an error");
+    if (fn_eval(c, &c->law) != DUET_OK) return DUET_ERROR;
     bad = duet_scatter(c->out, c->v.r, c->v.x);
     if (bad >= 0) return duet_fail(c, "the step gave a non-finite %s", DUET_OUT_NAMES[bad]);
     return DUET_OK;
@@ -232,6 +309,7 @@ int duet_do_step(duet_instance *c, double t, double h, double *t_end) {
     if (k < 1 || fabs(h - k * p) > 1e-9)
         return duet_fail(c, "communication step h = %.17g s is not a whole multiple of the "
                             "period %.17g s (within 1 ns)", h, p);
+    if (c->tuned && check_parameters(c) != DUET_OK) return DUET_ERROR;
     saved = c->v;
     for (i = 0; i < (long long)k; i++) {
         if (law_step(c) != DUET_OK) {
@@ -307,6 +385,7 @@ int duet_set_real(duet_instance *c, unsigned vr, double value) {
     if (!(v = lookup(c, vr, DUET_REAL, "set")) || settable(c, v) != DUET_OK) return DUET_ERROR;
     if (!isfinite(value)) return duet_fail(c, "%s = %g is not a finite value", v->name, value);
     c->v.r[v->store] = value;
+    c->tuned |= v->causality == DUET_PARAMETER;
     return DUET_OK;
 }
 
@@ -321,6 +400,7 @@ int duet_set_int(duet_instance *c, unsigned vr, int type, int value) {
     const duet_var *v;
     if (!(v = lookup(c, vr, type, "set")) || settable(c, v) != DUET_OK) return DUET_ERROR;
     c->v.n[v->store] = type == DUET_BOOLEAN ? value != 0 : value;
+    c->tuned |= v->causality == DUET_PARAMETER;
     return DUET_OK;
 }
 
@@ -339,6 +419,7 @@ int duet_set_string(duet_instance *c, unsigned vr, const char *value) {
     for (i = 0; value && i < v->nchoices; i++) {
         if (strcmp(value, v->choices[i]) == 0) {
             c->v.n[v->store] = i;
+            c->tuned = 1;
             return DUET_OK;
         }
     }
@@ -380,6 +461,7 @@ int duet_state_set(duet_instance *c, const void *state) {
         return duet_fail(c, "setFMUstate was given no state, or one of another FMU");
     c->v = s->v;
     c->failed = 0;
+    c->tuned = 1;  /* its parameters are checked again before the next step */
     return DUET_OK;
 }
 

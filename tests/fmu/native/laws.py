@@ -24,6 +24,13 @@ def toy_step() -> ca.Function:
                        ["z_next", "n_next", "y", "count"])
 
 
+def toy_check() -> ca.Function:
+    """The toy's parameter rules: gain at most 100, scale positive."""
+    g, scale = ca.SX.sym("gain"), ca.SX.sym("scale")
+    return ca.Function("toy_check", [g, scale], [g <= 100, scale > 0], ["gain", "scale"],
+                       ["gain_ok", "scale_ok"])
+
+
 def toy_law() -> NativeLaw:
     """A discrete integrator with a tunable gain, period 1 ms and a string parameter."""
     return NativeLaw(
@@ -48,7 +55,8 @@ def toy_law() -> NativeLaw:
             Variable("enabled", "parameter", 1, "1", "integrate at all", start=True,
                      type="boolean"),
         ),
-        choices={"mode": MODES})
+        choices={"mode": MODES}, check=toy_check(),
+        check_messages=("gain must be at most 100", "scale must be positive"))
 
 
 def arm_law() -> NativeLaw:

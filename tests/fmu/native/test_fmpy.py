@@ -135,3 +135,20 @@ def test_two_instances_of_a_qp_law_keep_their_own_memory(native, laws, version):
         np.testing.assert_allclose(got[i], reference.run(law, inputs[i]), rtol=0, atol=1e-12)
         h.free()
     assert not np.allclose(got[0], got[1])
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_the_parameter_check_refuses_with_the_law_s_message(native, version):
+    host = Host(native["toy", version])
+    host.enter_initialization()
+    host.set({"scale": 0})
+    _refused(host, host.fmu.exitInitializationMode, says="scale must be positive")
+    host.fmu.reset()
+    host.initialize()
+    host.step(0.0, 1e-3)
+    saved = host.get_state()
+    host.set({"gain": 1000.0})  # tunable, so accepted here; checked before the next step
+    _refused(host, host.step, 1e-3, 1e-3, says="gain must be at most 100")
+    host.set_state(saved)
+    host.step(1e-3, 1e-3)
+    host.free()

@@ -40,6 +40,8 @@ CASES = {
     "a bad name": (lambda law: {"name": "toy-law"}, "name must be a C identifier"),
     "a missing description": (lambda law: {"variables": _vars(law, "u", description="")},
                               "variable 'u' needs a description"),
+    "check messages miscounted": (lambda law: {"check_messages": ("one",)},
+                                  "check has 2 outputs, check_messages 1"),
     "a negative period": (lambda law: {"variables": _vars(law, "period", start=-1e-3)},
                           "period must be positive"),
 }
