@@ -46,6 +46,7 @@ bench: fmus
 	$(BIN)/python bench/plant.py
 	$(BIN)/python bench/controller.py
 	$(BIN)/python bench/fmu.py
+	$(BIN)/python bench/native_fmu.py
 	$(BIN)/python bench/sweep.py
 	$(BIN)/python bench/closed_loop.py
 

@@ -8,7 +8,8 @@
  * 5 steps, restored, 5 steps ("state same|differs"); the same through serialize and
  * deserialize ("serialized same|differs"); a step of BAD_H ("badstep STATUS ERRORS MSG"),
  * a restore that revives the instance ("revived STATUS"); a get of an unknown value
- * reference ("badvr STATUS ERRORS MSG"); a NaN input ("nan STATUS ERRORS MSG"); free. With
+ * reference ("badvr STATUS ERRORS MSG"); a NaN input ("nan STATUS ERRORS MSG"); a step and
+ * a get on no instance ("null STEP_STATUS GET_STATUS"); free. With
  * BENCH_CALLS, a fresh instance times that many (set inputs + step + get outputs):
  * "bench_ns NS" per call. */
 #include <dlfcn.h>
@@ -195,6 +196,7 @@ int main(int argc, char **argv) {
     errors = n_errors;
     status = SET(c, ivr, 1, &nan_value);
     printf("nan %d %d %s\n", status, n_errors - errors, last_msg);
+    printf("null %d %d\n", STEP(NULL, t, h), GET(NULL, ovr, nout, y));
     FREESTATE(c, &s);
     FREESTATE(c, &s2);
     free(bytes);

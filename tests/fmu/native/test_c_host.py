@@ -81,3 +81,4 @@ def test_c_host_state_and_errors(native, laws, c_host, tmp_path, key, version):
     assert (int(status), int(logged)) == (ERROR, 1) and "no variable" in msg
     status, logged, msg = rep["nan"].split(" ", 2)
     assert (int(status), int(logged)) == (ERROR, 1) and "is not a finite value" in msg
+    assert rep["null"] == f"{ERROR} {ERROR}"  # no instance: Error, no crash
