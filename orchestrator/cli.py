@@ -71,6 +71,9 @@ def _parser() -> argparse.ArgumentParser:
                    "with one --fmi only)")
     q.add_argument("--force", action="store_true", help="rebuild FMUs that are up to date")
     q.add_argument("--kind", action="append", help="only this component kind")
+    q.add_argument("--native", action="store_true",
+                   help="native FMUs of the controller's laws (generated C, no Python inside; "
+                   "default folders build/fmus/native-fmi2 and native-fmi3)")
     q = sub.add_parser("sweep", help="many runs of one configuration (on Ray)")
     q.add_argument("sweep_file", help="the sweep file (TOML: [sweep] and [grid] or [random])")
     q.add_argument("--workers", type=int, help="Ray workers (default: the cores); 1: in "
@@ -147,6 +150,7 @@ def _sweep(args) -> int:
 
 def _build_fmus(args) -> int:
     from fmu.export.build import CHAINS, KINDS, build_fmus
+    from fmu.native.catalog import build_native_fmus
 
     versions = args.fmi or [2, 3]
     if args.out and len(versions) > 1:
@@ -154,10 +158,15 @@ def _build_fmus(args) -> int:
         return 2
     try:
         for v in versions:
-            paths = build_fmus(v, args.out, kinds=tuple(args.kind or KINDS + CHAINS),
-                               force=args.force)
-            print(f"FMI {v}.0: {len(paths)} FMUs up to date in {paths[0].parent}/")
-    except ValueError as exc:
+            if args.native:
+                paths = build_native_fmus(v, args.out, kinds=args.kind, force=args.force)
+            else:
+                paths = build_fmus(v, args.out, kinds=tuple(args.kind or KINDS + CHAINS),
+                                   force=args.force)
+            if paths:
+                print(f"FMI {v}.0: {len(paths)} {'native ' if args.native else ''}FMUs up "
+                      f"to date in {paths[0].parent}/")
+    except (ValueError, RuntimeError) as exc:  # RuntimeError: no C compiler, or it failed
         print(f"duet: build-fmus: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:

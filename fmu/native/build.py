@@ -105,8 +105,19 @@ def _pack(entries: dict[str, bytes], target: Path) -> None:
     os.replace(tmp, target)
 
 
-def build_native_fmu(law: NativeLaw, version: int, out_dir) -> Path:
-    """Build ``out_dir/<law.name>.fmu``, a native FMI ``version`` (2 or 3) co-simulation FMU."""
+def _same_model(target: Path, xml: str) -> bool:
+    """Whether ``target`` is an FMU whose model description is ``xml`` (same token: same
+    sources, flags and description)."""
+    try:
+        with zipfile.ZipFile(target) as z:
+            return z.read("modelDescription.xml").decode() == xml
+    except (OSError, KeyError, zipfile.BadZipFile):
+        return False
+
+
+def build_native_fmu(law: NativeLaw, version: int, out_dir, force: bool = True) -> Path:
+    """Build ``out_dir/<law.name>.fmu``, a native FMI ``version`` (2 or 3) co-simulation FMU
+    (``force=False``: an FMU already there with the same token is kept, not recompiled)."""
     if version not in (2, 3):
         raise ValueError(f"FMI version must be 2 or 3, got {version!r}")
     out = Path(out_dir)
@@ -114,8 +125,10 @@ def build_native_fmu(law: NativeLaw, version: int, out_dir) -> Path:
     with tempfile.TemporaryDirectory(prefix="duet_native_") as tmp:
         work = Path(tmp)
         sources, xml = _sources(law, version, work)
-        so = _compile(law, sources, version, work)
         target = out / f"{law.name}.fmu"
+        if not force and _same_model(target, xml):
+            return target
+        so = _compile(law, sources, version, work)
         _pack({"modelDescription.xml": xml.encode(),
                f"binaries/{PLATFORM[version]}/{law.name}.so": so.read_bytes()}, target)
     return target
