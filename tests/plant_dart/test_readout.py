@@ -1,0 +1,92 @@
+"""The lean read-out against the reference one (tests/plant_dart/reference_plant.py), step by
+step with the same commands: what reaches DART and what the controller reads are bit for bit
+the reference's, the ground truth that only judges a run agrees to 1e-12."""
+
+import numpy as np
+import pytest
+
+from plant_dart.plant import INPUTS, OUTPUTS, Plant
+
+from .reference_plant import ReferencePlant
+
+#: outputs a law reads, and the state of the DART world: bit-identical (a last-bit change in
+#: either would feed back into the physics)
+EXACT = ("q_l", "q_r", "qd_meas_l", "qd_meas_r", "ft_l", "ft_r", "box_pose_cam", "box_pos",
+         "box_quat", "box_twist", "pad_slide_l", "pad_slide_r", "pad_tilt_l", "pad_tilt_r",
+         "dropped", "external_force", "added_mass")
+PUSHES = [
+    {"type": "force", "direction": [0.0, 0.0, -1.0], "magnitude": 2.0, "start": 0.05,
+     "duration": 0.1, "ramp": 0.02, "frame": "box"},
+    {"type": "force", "direction": [1.0, 0.0, 0.0], "magnitude": 1.5, "start": 0.12,
+     "duration": 0.1, "ramp": 0.02, "frame": "world"},
+    {"type": "mass", "mass": 0.05, "start": 0.1, "offset": [0.01, 0.0, 0.0]},
+    {"type": "ft_dropout", "side": "left", "start": 0.2, "duration": 0.02},
+    {"type": "camera_loss", "start": 0.15, "duration": 0.03},
+]
+NOISE = {"ft_force_noise": 0.02, "ft_torque_noise": 0.001, "camera_noise": 2e-4,
+         "encoder_noise": 1e-5, "ft_bias": (0.1, 0.0, -0.05, 0.0, 0.001, 0.0)}
+CASES = {
+    "held, pushed": ({"pad_preload": 10.0, "table": False, "events": PUSHES, **NOISE}, 1e-3),
+    "fbf, two substeps": ({"pad_preload": 10.0, "table": False, "lcp_solver": "fbf",
+                           "substeps": 2, "events": PUSHES[:2], **NOISE}, 2e-3),
+    "slips and drops": ({"pad_preload": 3.0, "table": False, "drop_slip": 0.002}, 1e-3),
+    "on the table": ({"pad_preload": 6.0, "ft_rate": 500.0, **NOISE}, 1e-3),
+}
+
+
+def commands(k: int) -> dict:
+    """Joint velocity commands that move the arms (and now and then exceed the limits)."""
+    w = np.array([0.3, -0.2, 0.25, 0.1, -0.15, 0.2, -0.1])
+    a = 0.05 * np.sin(2 * np.pi * k / 80.0 + np.arange(7))
+    big = 3.0 if k % 97 == 0 else 0.0
+    return {"qd_l": a * w + big, "qd_r": -a * w[::-1]}
+
+
+def same_run(params: dict, dt: float, steps: int):
+    """Step both plants with the same commands; yield their outputs after each step."""
+    new, ref = Plant(params), ReferencePlant(params)
+    new.reset(7)
+    ref.reset(7)
+    yield new.read(), ref.read(), new, ref
+    for k in range(steps):
+        cmd = commands(k)
+        yield new.step(cmd, dt), ref.step(cmd, dt), new, ref
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_lean_outputs_equal_the_reference_ones(case):
+    params, dt = CASES[case]
+    dropped = False
+    for a, b, new, ref in same_run(params, dt, 250):
+        assert set(a) == set(OUTPUTS) == set(b)
+        for name in OUTPUTS:
+            assert a[name].shape == b[name].shape == (OUTPUTS[name][0],), name
+            if name in EXACT:
+                np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+            else:
+                np.testing.assert_allclose(a[name], b[name], rtol=0, atol=1e-12, err_msg=name)
+        dropped = dropped or a["dropped"][0] == 1
+    assert (new.clipped, new.limit_hits, new.dropped_at) == (ref.clipped, ref.limit_hits,
+                                                             ref.dropped_at)
+    assert new.clipped > 0
+    assert dropped == (case == "slips and drops")
+
+
+def test_reruns_are_bit_identical():
+    params, dt = CASES["held, pushed"]
+    runs = [[a for a, *_ in same_run(params, dt, 120)] for _ in range(2)]
+    for x, y in zip(*runs, strict=True):
+        for name in OUTPUTS:
+            np.testing.assert_array_equal(x[name], y[name], err_msg=name)
+
+
+def test_outputs_are_new_arrays_each_step():
+    """Outputs are never touched by the plant once returned (the master keeps them as is)."""
+    pl = Plant(CASES["held, pushed"][0])
+    hold = {k: np.zeros(7) for k in INPUTS}
+    first = pl.step(hold)
+    kept = {k: v.copy() for k, v in first.items()}
+    second = pl.step(hold)
+    for name in OUTPUTS:
+        np.testing.assert_array_equal(first[name], kept[name], err_msg=name)
+        assert not np.shares_memory(first[name], second[name]), name
