@@ -14,6 +14,21 @@ with these numbers, which breaks the slip threshold.) q_rest is set so that the 
 F/T sensors (sensor frame = the flange face, force then moment about its origin): the wrench
 the environment exerts on the tool (sensor, pad base, pad), from the sensor link's body force
 (the wrench the arm passes to it) minus the tool's own gravity, as a tared sensor reads it.
+
+Read-out (issue #14: the plant's own cost beside DART's ``world.step``). Every output is
+computed at every plant step, from one read of each thing DART holds: each arm's joint
+positions and velocities, the poses of the box, the pads and the sensors (as rows of floats),
+the sensors' body forces, the contact list; the maths on them is scalar Python (numpy's call
+cost is larger than the work for 3-vectors). The ground truth that only judges a run (pad
+forces, slip, cone margin, friction reserve) is computed every step too, and not at the
+recording rate or on access: the run's judge reads the slips, cone margins and friction
+reserves at every tick (the summary's extremes and their times are exact per tick), so they
+are needed every step anyway, and a lazily filled mapping would cost more per read than the
+few arrays it saves. Arithmetic is kept in the order of the readable version where a result
+reaches DART or a law (spring forces, pushes, F/T, encoders, camera): those are bit for bit
+what it gives; the judged truth agrees with it to round-off (tests/plant_dart/test_readout.py
+steps both side by side). Outputs are new arrays at every step (a held F/T sample or camera
+frame stays the same array while held) that the plant never touches afterwards.
 """
 
 from __future__ import annotations
@@ -30,6 +45,7 @@ from .params import PlantParams
 from .scene import ARM_JOINTS, TOOL_LINKS, build_world
 
 SIDES = ("l", "r")
+_NAMES = (("l", "left"), ("r", "right"))  # side, arm
 _WORLD = dart.dynamics.Frame.World()
 INPUTS = {f"qd_{s}": (7, "rad/s", f"joint velocity command, {n} arm")
           for s, n in (("l", "left"), ("r", "right"))}
@@ -57,29 +73,31 @@ OUTPUTS = {
 }
 
 
-def _cross(a, b) -> np.ndarray:
-    """Cross product of two 3-vectors (numpy's cross costs ~30 us a call here)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
-
-
-def _quat_wxyz(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method)."""
-    t = np.trace(R)
+def _quat_wxyz(R) -> list:
+    """Unit quaternion (w, x, y, z) of a rotation matrix given as rows (Shepperd's method)."""
+    r00, r11, r22 = R[0][0], R[1][1], R[2][2]
+    t = r00 + r11 + r22
     if t > 0:
         s = math.sqrt(t + 1.0) * 2
-        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
-    else:
-        i = int(np.argmax(np.diag(R)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = math.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k]) * 2
-        q = [0.0] * 4
-        q[0] = (R[k, j] - R[j, k]) / s
-        q[i + 1] = 0.25 * s
-        q[j + 1] = (R[j, i] + R[i, j]) / s
-        q[k + 1] = (R[k, i] + R[i, k]) / s
-    q = np.array(q)
-    return q if q[0] >= 0 else -q
+        return [0.25 * s, (R[2][1] - R[1][2]) / s, (R[0][2] - R[2][0]) / s,
+                (R[1][0] - R[0][1]) / s]
+    i = 0 if r00 >= r11 and r00 >= r22 else (1 if r11 >= r22 else 2)  # first largest
+    j, k = (i + 1) % 3, (i + 2) % 3
+    s = math.sqrt(1.0 + R[i][i] - R[j][j] - R[k][k]) * 2
+    q = [0.0] * 4
+    q[0] = (R[k][j] - R[j][k]) / s
+    q[i + 1] = 0.25 * s
+    q[j + 1] = (R[j][i] + R[i][j]) / s
+    q[k + 1] = (R[k][i] + R[i][k]) / s
+    return q if q[0] >= 0 else [-x for x in q]
+
+
+def _in_frame(T, x) -> tuple:
+    """A world point in a frame given by its pose rows T: R^T (x - o)."""
+    v0, v1, v2 = x[0] - T[0][3], x[1] - T[1][3], x[2] - T[2][3]
+    return (T[0][0] * v0 + T[1][0] * v1 + T[2][0] * v2,
+            T[0][1] * v0 + T[1][1] * v1 + T[2][1] * v2,
+            T[0][2] * v0 + T[1][2] * v1 + T[2][2] * v2)
 
 
 class Plant:
@@ -105,50 +123,14 @@ class Plant:
         self.rng = np.random.default_rng(seed)
         self.time = 0.0
         self.steps = 0
-        k = self.p.pad_stiffness
-        self._pad_rest = self.p.pad_preload / k
-        self._tool = {s: [self.arms[n].getBodyNode(b) for b in TOOL_LINKS]
-                      for s, n in zip(SIDES, ("left", "right"), strict=True)}
-        self._sensor = {s: self.arms[n].getBodyNode("ft_sensor_link")
-                        for s, n in zip(SIDES, ("left", "right"), strict=True)}
-        self._pad = {s: self.arms[n].getBodyNode("pad_link")
-                     for s, n in zip(SIDES, ("left", "right"), strict=True)}
-        if self.p.joint_velocity_scale != 1.0:  # a what-if arm: faster or slower joints
-            for sk in self.arms.values():
-                for j in ARM_JOINTS:
-                    jt = sk.getJoint(j)
-                    jt.setVelocityUpperLimit(0, jt.getVelocityUpperLimit(0)
-                                             * self.p.joint_velocity_scale)
-                    jt.setVelocityLowerLimit(0, jt.getVelocityLowerLimit(0)
-                                             * self.p.joint_velocity_scale)
-        self._vlim = np.array([self.arms["left"].getJoint(j).getVelocityUpperLimit(0)
-                               for j in ARM_JOINTS])
-        self._qlo = np.array([self.arms["left"].getJoint(j).getPositionLowerLimit(0)
-                              for j in ARM_JOINTS])
-        self._qhi = np.array([self.arms["left"].getJoint(j).getPositionUpperLimit(0)
-                              for j in ARM_JOINTS])
-        self._tool_mass, self._tool_mc0 = {}, {}
-        for sd, name in zip(SIDES, ("left", "right"), strict=True):
-            # Tool mass and first moment in the sensor frame with the pad slides at 0; the
-            # slides move the shear links and the pad by (qx, 0, 0), (qx, qy, 0), (qx, qy, qz).
-            T = np.asarray(self._sensor[sd].getWorldTransform().matrix())
-            qs = self.arms[name].getPositions()[[7, 8, 11]]
-            masses = {bn.getName(): bn.getMass() for bn in self._tool[sd]}
-            mass, mc = 0.0, np.zeros(3)
-            for bn in self._tool[sd]:
-                c = T[:3, :3].T @ (np.asarray(bn.getCOM()) - T[:3, 3])
-                mass += bn.getMass()
-                mc += bn.getMass() * c
-            moving = ("pad_tilt_x_link", "pad_tilt_y_link", "pad_link")
-            self._slide_mass = np.array([
-                masses["pad_shear_x_link"] + masses["pad_shear_y_link"]
-                + sum(masses[n] for n in moving),
-                masses["pad_shear_y_link"] + sum(masses[n] for n in moving),
-                masses["pad_link"]])
-            self._tool_mass[sd] = mass
-            self._tool_mc0[sd] = mc - self._slide_mass * qs
+        self._bodies()
+        self._scale_joint_speeds()
+        self._joint_limits()
+        self._tool_model()
+        self._constants()
         self._cache_frames()
         self._box_in_pad0 = {s: self._box_in_pad(s) for s in SIDES}
+        self._slip = {s: (0.0, 0.0, 0.0) for s in SIDES}  # box in pad - at the start
         self._mass_added = 0.0
         self._next_mass = 0
         self.clipped = 0
@@ -164,9 +146,78 @@ class Plant:
         self._pad_force = {s: np.zeros(3) for s in SIDES}
         self._ext = np.zeros(3)
         self._commands = {n: np.zeros(12) for n in ("left", "right")}
-        self._contact_pairs()
         self._measure()
         return self.read()
+
+    def _bodies(self) -> None:
+        """The body nodes the read-out uses, looked up once."""
+        self._tool = {s: [self.arms[n].getBodyNode(b) for b in TOOL_LINKS] for s, n in _NAMES}
+        self._sensor = {s: self.arms[n].getBodyNode("ft_sensor_link") for s, n in _NAMES}
+        self._pad = {s: self.arms[n].getBodyNode("pad_link") for s, n in _NAMES}
+
+    def _scale_joint_speeds(self) -> None:
+        """A what-if arm: the joint speed limits times joint_velocity_scale."""
+        if self.p.joint_velocity_scale == 1.0:
+            return
+        for sk in self.arms.values():
+            for j in ARM_JOINTS:
+                jt = sk.getJoint(j)
+                jt.setVelocityUpperLimit(0, jt.getVelocityUpperLimit(0)
+                                         * self.p.joint_velocity_scale)
+                jt.setVelocityLowerLimit(0, jt.getVelocityLowerLimit(0)
+                                         * self.p.joint_velocity_scale)
+
+    def _joint_limits(self) -> None:
+        """Speed limits (commands are clipped to them) and the position limits, less 1e-6
+        rad, that count as a joint-limit contact."""
+        joints = [self.arms["left"].getJoint(j) for j in ARM_JOINTS]
+        self._vlim = np.array([jt.getVelocityUpperLimit(0) for jt in joints])
+        self._vlim_list = self._vlim.tolist()
+        self._vlim_min = min(self._vlim_list)
+        self._qlo = [jt.getPositionLowerLimit(0) + 1e-6 for jt in joints]
+        self._qhi = [jt.getPositionUpperLimit(0) - 1e-6 for jt in joints]
+
+    def _tool_model(self) -> None:
+        """Tool mass and first moment in the sensor frame with the pad slides at 0; the
+        slides move the shear links and the pad by (qx, 0, 0), (qx, qy, 0), (qx, qy, qz)."""
+        self._tool_mass, self._tool_mc0 = {}, {}
+        for sd, name in _NAMES:
+            T = np.asarray(self._sensor[sd].getWorldTransform().matrix())
+            qs = self.arms[name].getPositions()[[7, 8, 11]]
+            masses = {bn.getName(): bn.getMass() for bn in self._tool[sd]}
+            mass, mc = 0.0, np.zeros(3)
+            for bn in self._tool[sd]:
+                c = T[:3, :3].T @ (np.asarray(bn.getCOM()) - T[:3, 3])
+                mass += bn.getMass()
+                mc += bn.getMass() * c
+            moving = ("pad_tilt_x_link", "pad_tilt_y_link", "pad_link")
+            slide_mass = np.array([
+                masses["pad_shear_x_link"] + masses["pad_shear_y_link"]
+                + sum(masses[n] for n in moving),
+                masses["pad_shear_y_link"] + sum(masses[n] for n in moving),
+                masses["pad_link"]])
+            self._slide_mass = slide_mass.tolist()
+            self._tool_mass[sd] = mass
+            self._tool_mc0[sd] = (mc - slide_mass * qs).tolist()
+
+    def _constants(self) -> None:
+        """What every step uses and the parameters fix: the pad springs' gains and rest
+        positions, the F/T bias and noise scales, -g, the box's half width."""
+        p = self.p
+        self._pad_rest = p.pad_preload / p.pad_stiffness
+        k = [p.pad_shear_stiffness, p.pad_shear_stiffness, p.pad_tilt_stiffness,
+             p.pad_tilt_stiffness, p.pad_stiffness]
+        d = [p.pad_shear_damping, p.pad_shear_damping, p.pad_tilt_damping, p.pad_tilt_damping,
+             p.pad_damping]
+        rest = [0.0, 0.0, 0.0, 0.0, self._pad_rest]
+        # (joint index, k, d, rest) of the pad's shear x, shear y, tilt x, tilt y, normal
+        self._springs = [(7 + i, float(k[i]), float(d[i]), rest[i]) for i in range(5)]
+        self._ft_bias = np.asarray(p.ft_bias, float).tolist()
+        self._ft_noisy = p.ft_force_noise > 0 or p.ft_torque_noise > 0
+        self._ft_scale = np.repeat([p.ft_force_noise, p.ft_torque_noise], 3).tolist()
+        self._neg_g = -p.gravity
+        self._box_half_y = p.box_size[1] / 2.0
+        self._pos = {}
 
     # -- state save and restore ------------------------------------------------------------
     def get_state(self) -> dict:
@@ -241,78 +292,68 @@ class Plant:
         self._out = state["out"]
         self._cache_frames()
 
-    def _contact_pairs(self):
-        self._box_half_y = self.p.box_size[1] / 2.0
-
-    def _pad_contact_forces(self) -> dict:
-        """Force of each pad on the box (world), summed over the contacts on the box's y faces.
-
-        A contact on the box face at +y (within 2 mm of the face plane) is the left pad's, at
-        -y the right pad's; its force is taken as pushing into the box (contacts only push),
-        whichever body DART lists first. (Telling the bodies apart by shape name costs ~12 us
-        per dartpy call.) An arm link touching a y face would be counted with the pad.
-        """
-        contacts = self.world.getLastCollisionResult().getContacts()
-        forces = {s: np.zeros(3) for s in SIDES}
-        if not contacts:
-            return forces
-        P = np.array([c.point for c in contacts])
-        F = np.array([c.force for c in contacts])
-        R, o = self._T_box[:3, :3], self._T_box[:3, 3]
-        yb = (P - o) @ R[:, 1]
-        fy = F @ R[:, 1]
-        near = np.abs(np.abs(yb) - self._box_half_y) < 2e-3
-        for s, sign in (("l", 1.0), ("r", -1.0)):
-            on = near & (sign * yb > 0)
-            if np.any(on):
-                f = F[on]
-                # The left pad pushes the box towards -y (and the right one towards +y).
-                flip = np.where(-sign * fy[on] >= 0.0, 1.0, -1.0)
-                forces[s] = flip @ f
-        return forces
-
     # -- stepping --------------------------------------------------------------------------
-    def _check_commands(self, commands) -> dict:
-        out = {}
+    def _check_commands(self, commands) -> list:
+        """Both commands as (float array, within the speed limits), or an error naming the
+        bad signal (scalar checks: every value finite, -v_max <= v <= v_max)."""
+        if commands.keys() != INPUTS.keys():
+            for name in INPUTS:
+                if name not in commands:
+                    raise ValueError(f"plant: input signal {name!r} missing")
+            extra = sorted(set(commands) - set(INPUTS))
+            raise ValueError(f"plant: unknown input signal(s) {', '.join(extra)}")
+        out = []
         for name, (size, _u, _d) in INPUTS.items():
-            if name not in commands:
-                raise ValueError(f"plant: input signal {name!r} missing")
-            v = np.asarray(commands[name], dtype=float)
+            v = commands[name]
+            if type(v) is not np.ndarray or v.dtype != float:
+                v = np.asarray(v, dtype=float)
             if v.shape != (size,):
                 raise ValueError(f"plant: input signal {name!r} must have {size} values, "
                                  f"got shape {v.shape}")
-            if not math.isfinite(v @ v):  # NaN or inf anywhere makes the dot non-finite
+            vl = v.tolist()
+            if not math.isfinite(sum(vl)):  # NaN or inf anywhere makes the sum non-finite
                 raise ValueError(f"plant: input signal {name!r} contains NaN or inf")
-            out[name] = v
-        if len(commands) != len(INPUTS):
-            extra = sorted(set(commands) - set(INPUTS))
-            raise ValueError(f"plant: unknown input signal(s) {', '.join(extra)}")
+            out.append((v, max(map(abs, vl)) <= self._vlim_min or all(
+                [-b <= x <= b for x, b in zip(vl, self._vlim_list, strict=True)])))
         return out
+
+    def _dart_steps(self, dt: float | None) -> int:
+        """DART steps in a plant step of ``dt`` (a whole multiple of time_step) seconds."""
+        h = self.p.time_step
+        if dt is None:
+            return int(self.p.substeps)
+        n = dt / h
+        if not math.isfinite(dt) or dt <= 0 or abs(n - round(n)) > 1e-9:
+            raise ValueError(f"plant: dt must be a positive multiple of time_step {h}, got {dt}")
+        return int(round(n)) * int(self.p.substeps)
+
+    def _set_velocities(self, cmd: list) -> None:
+        """The joint velocity commands of both arms, clipped to the speed limits (counted)."""
+        for (v, within), name in zip(cmd, ("left", "right"), strict=True):
+            if not within:
+                over = np.abs(v) > self._vlim
+                self.clipped += int(np.count_nonzero(over))
+                v = np.clip(v, -self._vlim, self._vlim)
+            self._commands[name][:7] = v
 
     def step(self, commands: dict, dt: float | None = None) -> dict:
         """Apply the commands for ``dt`` seconds (default one step) and return the outputs."""
         cmd = self._check_commands(commands)
-        h = self.p.time_step
-        n = 1 if dt is None else dt / h
-        if dt is not None and (not math.isfinite(dt) or dt <= 0 or abs(n - round(n)) > 1e-9):
-            raise ValueError(f"plant: dt must be a positive multiple of time_step {h}, got {dt}")
-        n = int(round(n)) * int(self.p.substeps)
-        for s, name in zip(SIDES, ("left", "right"), strict=True):
-            v = cmd[f"qd_{s}"]
-            over = np.abs(v) > self._vlim
-            if np.any(over):
-                self.clipped += int(np.count_nonzero(over))
-                v = np.clip(v, -self._vlim, self._vlim)
-            self._commands[name][:7] = v
+        n = self._dart_steps(dt)
+        self._set_velocities(cmd)
         for _ in range(n):
             self._substep()
-        for name in ("left", "right"):  # joint-limit contacts, counted once per plant step
-            q = self.arms[name].getPositions()[:7]
-            self.limit_hits += int(np.count_nonzero((q <= self._qlo + 1e-6)
-                                                    | (q >= self._qhi - 1e-6)))
         self._measure()
+        self._count_limit_hits()
         self._check_state()
         return self.read()
+
+    def _count_limit_hits(self) -> None:
+        """Joints at their position limits (within 1e-6 rad), counted once per plant step."""
+        lo, hi = self._qlo, self._qhi
+        for s in SIDES:
+            q = self._pos[s][:7]
+            self.limit_hits += sum([x <= a or x >= b for a, b, x in zip(lo, hi, q, strict=True)])
 
     #: bounds on the norm of an output beyond which the simulated state is broken, not a
     #: result (m, m/s and rad/s, rad, N)
@@ -325,17 +366,41 @@ class Plant:
         out = self._out
         for name, bound in self.STATE_BOUNDS.items():
             v = out[name]
-            if not v @ v <= bound * bound:  # the norm; NaN compares false
+            if not v.dot(v) <= bound * bound:  # the norm; NaN compares false
                 raise ValueError(f"plant: the simulated state broke at t = {self.time:.6g} s: "
                                  f"{name} = {np.array2string(v, precision=4)} (bound "
                                  f"{bound:g}); the physics cannot be trusted from here")
 
     def _substep(self) -> None:
+        """One DART step: due mass events, the disturbance force, the pad springs, the step."""
+        if self._next_mass < len(self.mass_events):
+            self._due_masses()
+        if self.force_events:
+            self._push()
+        self._pad_springs()
+        if self.dart_step_times is None:
+            self.world.step()
+        else:
+            t0 = time.perf_counter()
+            self.world.step()
+            self.dart_step_times.append(time.perf_counter() - t0)
+        if self.force_events:
+            self.box_bn.clearExternalForces()
+        self.steps += 1
+        self.time = self.steps * self.p.time_step / self.p.substeps
+        self._after_step()
+
+    def _due_masses(self) -> None:
+        """Add the mass events due at the current time."""
         t = self.time
         while (self._next_mass < len(self.mass_events)
                and self.mass_events[self._next_mass].start <= t + 1e-12):
             self._add_mass(self.mass_events[self._next_mass])
             self._next_mass += 1
+
+    def _push(self) -> None:
+        """The force events' sum on the box, world frame (box-frame ones rotated by R)."""
+        t = self.time
         f = np.zeros(3)
         R = self._T_box[:3, :3]
         for ev in self.force_events:
@@ -343,29 +408,18 @@ class Plant:
             f += R @ fe if ev.frame == "box" else fe
         self._ext = f
         self.box_bn.setExtForce(f, np.zeros(3), False, True)
-        p = self.p
-        k = np.array([p.pad_shear_stiffness, p.pad_shear_stiffness, p.pad_tilt_stiffness,
-                      p.pad_tilt_stiffness, p.pad_stiffness])
-        d = np.array([p.pad_shear_damping, p.pad_shear_damping, p.pad_tilt_damping,
-                      p.pad_tilt_damping, p.pad_damping])
-        rest = np.array([0.0, 0.0, 0.0, 0.0, self._pad_rest])
+
+    def _pad_springs(self) -> None:
+        """Pad spring and damper forces k (q_rest - q) - d qdot as joint commands."""
+        gains = self._springs
         for name in ("left", "right"):
             # Commands: 7 joint velocities, then the forces of the pad's springs and dampers
             # (shear x, shear y, tilt x, tilt y, normal). DART clears them after each step.
             sk = self.arms[name]
             cmd = self._commands[name]
-            cmd[7:] = k * (rest - sk.getPositions()[7:]) - d * sk.getVelocities()[7:]
+            q, v = sk.getPositions().tolist(), sk.getVelocities().tolist()
+            cmd[7:] = [k * (r - q[i]) - d * v[i] for i, k, d, r in gains]
             sk.setCommands(cmd)
-        if self.dart_step_times is None:
-            self.world.step()
-        else:
-            t0 = time.perf_counter()
-            self.world.step()
-            self.dart_step_times.append(time.perf_counter() - t0)
-        self.box_bn.clearExternalForces()
-        self.steps += 1
-        self.time = self.steps * self.p.time_step / self.p.substeps
-        self._after_step()
 
     def _add_mass(self, ev) -> None:
         """Add a point-like mass to the box (its inertia grows as a point mass's)."""
@@ -383,46 +437,91 @@ class Plant:
         self._mass_added += ev.mass
 
     def _cache_frames(self) -> None:
-        """World poses read once per step: box, pads and sensors (4x4 arrays)."""
-        self._T_box = np.asarray(self.box_bn.getWorldTransform().matrix())
-        self._T_pad = {s: np.asarray(self._pad[s].getWorldTransform().matrix()) for s in SIDES}
-        self._T_sensor = {s: np.asarray(self._sensor[s].getWorldTransform().matrix())
-                          for s in SIDES}
+        """World poses of the box and the pads, read once per DART step: the box's as a 4x4
+        array (it rotates box-frame pushes), and all as rows of floats."""
+        self._T_box = np.asarray(self.box_bn.getTransform(_WORLD).matrix())
+        self._Tb = self._T_box.tolist()
+        self._Tp = {s: self._pad[s].getTransform(_WORLD).matrix().tolist() for s in SIDES}
 
-    def _box_in_pad(self, s: str) -> np.ndarray:
-        Tp = self._T_pad[s]
-        return Tp[:3, :3].T @ (self._T_box[:3, 3] - Tp[:3, 3])
+    def _box_in_pad(self, s: str) -> tuple:
+        """The box's origin in pad s's frame."""
+        T = self._Tb
+        return _in_frame(self._Tp[s], (T[0][3], T[1][3], T[2][3]))
 
     def _after_step(self) -> None:
+        """The slips d = box in pad - at the start, and the drop: |d_xy| or d_z > drop_slip."""
         self._cache_frames()
-        self._pad_force = self._pad_contact_forces()
-        if self.dropped_at is None:
-            for s in SIDES:
-                d = self._box_in_pad(s) - self._box_in_pad0[s]
-                if math.hypot(d[0], d[1]) > self.p.drop_slip or d[2] > self.p.drop_slip:
-                    self.dropped_at = self.time
+        lim = self.p.drop_slip
+        for s in SIDES:
+            b, b0 = self._box_in_pad(s), self._box_in_pad0[s]
+            d = (b[0] - b0[0], b[1] - b0[1], b[2] - b0[2])
+            self._slip[s] = d
+            if self.dropped_at is None and (math.hypot(d[0], d[1]) > lim or d[2] > lim):
+                self.dropped_at = self.time
 
     # -- outputs ---------------------------------------------------------------------------
-    def ft_reading(self, s: str) -> np.ndarray:
+    def _pad_contact_forces(self) -> dict:
+        """Force of each pad on the box (world), summed over the contacts on the box's y faces.
+
+        A contact on the box face at +y (within 2 mm of the face plane) is the left pad's, at
+        -y the right pad's; its force is taken as pushing into the box (contacts only push),
+        whichever body DART lists first. (Telling the bodies apart by shape name costs ~12 us
+        per dartpy call.) An arm link touching a y face would be counted with the pad.
+        """
+        T = self._Tb
+        ax, ay, az = T[0][1], T[1][1], T[2][1]  # the box's y axis, world
+        ox, oy, oz = T[0][3], T[1][3], T[2][3]
+        half = self._box_half_y
+        lx = ly = lz = rx = ry = rz = 0.0
+        for c in self.world.getLastCollisionResult().getContacts():
+            px, py, pz = c.point.tolist()
+            yb = (px - ox) * ax + (py - oy) * ay + (pz - oz) * az
+            if not abs(abs(yb) - half) < 2e-3:
+                continue
+            fx, fy, fz = c.force.tolist()
+            # Into the box: the left pad (at +y) pushes it towards -y, the right one to +y.
+            push = fx * ax + fy * ay + fz * az
+            if yb > 0.0:
+                if push <= 0.0:
+                    lx, ly, lz = lx + fx, ly + fy, lz + fz
+                else:
+                    lx, ly, lz = lx - fx, ly - fy, lz - fz
+            elif yb < 0.0:
+                if push >= 0.0:
+                    rx, ry, rz = rx + fx, ry + fy, rz + fz
+                else:
+                    rx, ry, rz = rx - fx, ry - fy, rz - fz
+        return {"l": (lx, ly, lz), "r": (rx, ry, rz)}
+
+    def _ft_values(self, s: str, q: list) -> list:
         """Tared wrench of the environment on the tool, sensor frame: [force; moment].
 
-        -(wrench of the arm on the sensor link) - (tool gravity), with the tool's centre of
-        mass following the pad slide.
+        f = -f_arm - m R^T (0, 0, -g), tau = -tau_arm - c x (m R^T (0, 0, -g)): the wrench
+        of the arm on the sensor link removed, and the tool's gravity, with the tool's centre
+        of mass c following the pad slide (the pad's small tilt is neglected in it).
         """
-        R = self._T_sensor[s][:3, :3]
-        bf = np.asarray(self._sensor[s].getBodyForce())  # DART order: moment, force
-        fg = self._tool_mass[s] * (R[2] * -self.p.gravity)  # R^T (0, 0, -g) m
+        r = self._sensor[s].getTransform(_WORLD).matrix()[2].tolist()  # R's third row
+        b = self._sensor[s].getBodyForce().tolist()  # DART order: moment, force
+        m, ng = self._tool_mass[s], self._neg_g
+        g0, g1, g2 = m * (r[0] * ng), m * (r[1] * ng), m * (r[2] * ng)
+        mc, sm = self._tool_mc0[s], self._slide_mass
+        c0 = (mc[0] + sm[0] * q[7]) / m
+        c1 = (mc[1] + sm[1] * q[8]) / m
+        c2 = (mc[2] + sm[2] * q[11]) / m
+        return [-b[3] - g0, -b[4] - g1, -b[5] - g2, -b[0] - (c1 * g2 - c2 * g1),
+                -b[1] - (c2 * g0 - c0 * g2), -b[2] - (c0 * g1 - c1 * g0)]
+
+    def ft_reading(self, s: str) -> np.ndarray:
+        """Tared wrench of the environment on the tool, sensor frame, now (no noise, bias)."""
         name = "left" if s == "l" else "right"
-        # (the pad's small tilt is neglected in the tool's centre of mass)
-        mc = self._tool_mc0[s] + self._slide_mass * self.arms[name].getPositions()[[7, 8, 11]]
-        tg = _cross(mc / self._tool_mass[s], fg)
-        return np.concatenate([-bf[3:] - fg, -bf[:3] - tg])
+        return np.array(self._ft_values(s, self.arms[name].getPositions().tolist()))
 
     def read(self) -> dict:
         """All outputs at the current time (reading twice gives the same values).
 
-        The arrays are made anew at every step and not touched afterwards by the plant;
-        callers that modify them should copy them first.
+        The arrays are made anew at every step (a held reading is the same array until the
+        next sample) and never touched afterwards by the plant; callers that modify them
+        should copy them first.
         """
         return dict(self._out)
 
@@ -442,41 +541,65 @@ class Plant:
             return
         if s not in self._ft_held:  # the reading the controller had before the dropout
             self._ft_held[s] = self._out.get(f"ft_{s}", out[f"ft_{s}"]).copy()
-        out[f"ft_{s}"] = self._ft_held[s].copy()
+        out[f"ft_{s}"] = self._ft_held[s]
 
     def _measure(self) -> None:
-        """Sample every sensor and the ground truth once per plant step (seeded noise)."""
+        """Sample every sensor and the ground truth once per plant step (seeded noise: the
+        encoders and F/T of the left arm, then the right's, then the camera)."""
         out = {}
+        sample_ft = self._ft_due()
+        for s, name in _NAMES:
+            self._read_arm(s, self.arms[name], sample_ft, out)
+        self._read_box(out)
+        self._read_truth(out)
+        self._out = out
+
+    def _ft_due(self) -> bool:
+        """Whether an F/T sample is due now (the count moves past every due sample)."""
+        if not self._due(self._ft_samples, self.p.ft_rate):
+            return False
+        while self._due(self._ft_samples, self.p.ft_rate):
+            self._ft_samples += 1
+        return True
+
+    def _read_arm(self, s: str, sk, sample_ft: bool, out: dict) -> None:
+        """Encoders (seeded noise), the wrist F/T (at its rate) and the pad joints of arm s."""
         p = self.p
-        sample_ft = self._due(self._ft_samples, p.ft_rate)
+        pos = sk.getPositions()
+        q = self._pos[s] = pos.tolist()
+        out[f"q_{s}"] = (pos[:7] + self.rng.normal(0.0, p.encoder_noise, 7)
+                         if p.encoder_noise > 0 else pos[:7])
+        out[f"pad_slide_{s}"] = np.array([q[7], q[8], q[11]])  # ground truth
+        out[f"pad_tilt_{s}"] = pos[9:11]
+        out[f"qd_meas_{s}"] = sk.getVelocities()[:7]
         if sample_ft:
-            while self._due(self._ft_samples, p.ft_rate):
-                self._ft_samples += 1
-        for s, name in zip(SIDES, ("left", "right"), strict=True):
-            sk = self.arms[name]
-            pos = np.asarray(sk.getPositions())
-            q = pos[:7].copy()
-            if p.encoder_noise > 0:
-                q = q + self.rng.normal(0.0, p.encoder_noise, 7)
-            out[f"q_{s}"] = q
-            out[f"pad_slide_{s}"] = pos[[7, 8, 11]]  # ground truth, for judging and viewing
-            out[f"pad_tilt_{s}"] = pos[9:11].copy()
-            out[f"qd_meas_{s}"] = sk.getVelocities()[:7].copy()
-            if sample_ft:
-                # Before the first step DART has no body forces yet: at the start the pads
-                # touch the box without force, so the tared sensor reads zero.
-                ft = (self.ft_reading(s) if self.steps else np.zeros(6)) + np.asarray(
-                    p.ft_bias, float)
-                if p.ft_force_noise > 0 or p.ft_torque_noise > 0:
-                    ft = ft + self.rng.normal(0.0, 1.0, 6) * np.repeat(
-                        [p.ft_force_noise, p.ft_torque_noise], 3)
-                self._ft[s] = ft
-            out[f"ft_{s}"] = self._ft[s].copy()
-            if self.ft_faults:
-                self._ft_fault(s, out)
-        pos, quat = self._T_box[:3, 3].copy(), _quat_wxyz(self._T_box[:3, :3])
-        # Camera: frames captured at camera_rate, each available camera_latency later; the
-        # last available frame is held (the first frame is available from the start).
+            # Before the first step DART has no body forces yet: at the start the pads
+            # touch the box without force, so the tared sensor reads zero.
+            w = self._ft_values(s, q) if self.steps else [0.0] * 6
+            w = [x + b for x, b in zip(w, self._ft_bias, strict=True)]
+            if self._ft_noisy:
+                z = self.rng.normal(0.0, 1.0, 6).tolist()
+                w = [x + e * k for x, e, k in zip(w, z, self._ft_scale, strict=True)]
+            self._ft[s] = np.array(w)
+        out[f"ft_{s}"] = self._ft[s]
+        if self.ft_faults:
+            self._ft_fault(s, out)
+
+    def _read_box(self, out: dict) -> None:
+        """The box's true pose and twist, and the camera's frame of it."""
+        T = self._Tb
+        pos = np.array([T[0][3], T[1][3], T[2][3]])
+        quat = _quat_wxyz(T)
+        self._camera(pos, quat)
+        out["box_pose_cam"] = self._cam
+        out["box_pos"], out["box_quat"] = pos, np.array(quat)
+        sv = self.box_bn.getSpatialVelocity(_WORLD, _WORLD)  # DART order: angular, linear
+        out["box_twist"] = sv[[3, 4, 5, 0, 1, 2]]
+
+    def _camera(self, pos: np.ndarray, quat: list) -> None:
+        """Frames captured at camera_rate, each available camera_latency later; the last
+        available frame is held (the first frame is available from the start)."""
+        p = self.p
         if self._due(self._cam_frames, p.camera_rate):
             while self._due(self._cam_frames, p.camera_rate):
                 self._cam_frames += 1
@@ -488,29 +611,32 @@ class Plant:
         while self._cam_queue and (self._cam is None
                                    or self._cam_queue[0][0] <= self.time + 1e-12):
             self._cam = self._cam_queue.pop(0)[1]
-        out["box_pose_cam"] = self._cam.copy()
-        out["box_pos"], out["box_quat"] = pos, quat
-        sv = np.asarray(self.box_bn.getSpatialVelocity(_WORLD, _WORLD))
-        out["box_twist"] = np.concatenate([sv[3:], sv[:3]])
+
+    def _read_truth(self, out: dict) -> None:
+        """Ground truth for judging a run: per pad its force F on the box, the slip, the cone
+        margin mu N - |F_t| and the friction reserve (mu N - max(|F_x|, |F_y|) under Dantzig's
+        pyramid, the cone margin under FBF's cone), with N = max(F.n, 0); and the drop, the
+        applied force, the added mass."""
+        forces = self._pad_contact_forces()
+        mu, cone = self.p.mu, self.p.lcp_solver == "fbf"
         for s in SIDES:
-            f = self._pad_force[s]
-            n = self._T_pad[s][:3, 2]
-            fn = f @ n
-            ft = np.linalg.norm(f - fn * n)
-            d = self._box_in_pad(s) - self._box_in_pad0[s]
-            out[f"pad_force_{s}"] = f.copy()
+            f, T, d = forces[s], self._Tp[s], self._slip[s]
+            nx, ny, nz = T[0][2], T[1][2], T[2][2]  # the pad's normal, world
+            fn = f[0] * nx + f[1] * ny + f[2] * nz
+            tx, ty, tz = f[0] - fn * nx, f[1] - fn * ny, f[2] - fn * nz
+            grip = mu * max(fn, 0.0)
+            margin = grip - math.sqrt(tx * tx + ty * ty + tz * tz)
+            if not cone:  # Dantzig's boxed LCP: |F_t| <= mu N along each pad axis
+                fx = f[0] * T[0][0] + f[1] * T[1][0] + f[2] * T[2][0]
+                fy = f[0] * T[0][1] + f[1] * T[1][1] + f[2] * T[2][1]
+            self._pad_force[s] = out[f"pad_force_{s}"] = np.array(f)
             out[f"slip_{s}"] = np.array([1e3 * math.hypot(d[0], d[1])])
-            out[f"cone_margin_{s}"] = np.array([p.mu * max(fn, 0.0) - ft])
-            if p.lcp_solver == "fbf":  # isotropic Coulomb cone
-                reserve = p.mu * max(fn, 0.0) - ft
-            else:  # Dantzig's boxed LCP: a pyramid, |F_t| <= mu N along each pad axis
-                Tp = self._T_pad[s]
-                reserve = p.mu * max(fn, 0.0) - max(abs(f @ Tp[:3, 0]), abs(f @ Tp[:3, 1]))
-            out[f"friction_reserve_{s}"] = np.array([reserve])
+            out[f"cone_margin_{s}"] = np.array([margin])
+            out[f"friction_reserve_{s}"] = np.array(
+                [margin if cone else grip - max(abs(fx), abs(fy))])
         out["dropped"] = np.array([0.0 if self.dropped_at is None else 1.0])
-        out["external_force"] = self._ext.copy()
+        out["external_force"] = self._ext
         out["added_mass"] = np.array([self._mass_added])
-        self._out = out
 
     # -- the scene for a viewer ------------------------------------------------------------
     def posed_shapes(self, q_l=None, q_r=None) -> list[tuple]:

@@ -56,6 +56,7 @@ class PlantComponent(Component):
         + [Variable(n, "output", size, unit, desc) for n, (size, unit, desc) in OUTPUTS.items()]
         + [Variable("seed", "parameter", 1, "1", "sensor-noise seed", start=0, type="integer")]
     ) + law_parameters(PlantParams, _DOC)
+    plant_class = Plant  # (a benchmark puts the test-only reference read-out here)
 
     def accepts_any_parameter(self) -> bool:
         return True  # PlantParams.from_mapping checks the names (events is not declared)
@@ -72,7 +73,7 @@ class PlantComponent(Component):
     def initialize(self) -> None:
         params = as_law_kwargs(self.parameters)
         seed = int(params.pop("seed", 0))
-        self.plant = Plant(params)
+        self.plant = self.plant_class(params)
         self._out = self.plant.reset(seed)
 
     def do_step(self, t: float, h: float) -> None:

@@ -42,22 +42,28 @@ def commands(k: int) -> dict:
     return {"qd_l": a * w + big, "qd_r": -a * w[::-1]}
 
 
-def same_run(params: dict, dt: float, steps: int):
-    """Step both plants with the same commands; yield their outputs after each step."""
+def plants(params: dict) -> tuple:
+    """The lean plant and the reference, reset with the same seed."""
     new, ref = Plant(params), ReferencePlant(params)
     new.reset(7)
     ref.reset(7)
-    yield new.read(), ref.read(), new, ref
+    return new, ref
+
+
+def same_run(new, ref, dt: float, steps: int):
+    """Step both plants with the same commands; yield their outputs, from the start's on."""
+    yield new.read(), ref.read()
     for k in range(steps):
         cmd = commands(k)
-        yield new.step(cmd, dt), ref.step(cmd, dt), new, ref
+        yield new.step(cmd, dt), ref.step(cmd, dt)
 
 
 @pytest.mark.parametrize("case", CASES)
 def test_lean_outputs_equal_the_reference_ones(case):
     params, dt = CASES[case]
     dropped = False
-    for a, b, new, ref in same_run(params, dt, 250):
+    new, ref = plants(params)
+    for a, b in same_run(new, ref, dt, 250):
         assert set(a) == set(OUTPUTS) == set(b)
         for name in OUTPUTS:
             assert a[name].shape == b[name].shape == (OUTPUTS[name][0],), name
@@ -74,19 +80,21 @@ def test_lean_outputs_equal_the_reference_ones(case):
 
 def test_reruns_are_bit_identical():
     params, dt = CASES["held, pushed"]
-    runs = [[a for a, *_ in same_run(params, dt, 120)] for _ in range(2)]
+    runs = [[a for a, _b in same_run(*plants(params), dt, 120)] for _ in range(2)]
     for x, y in zip(*runs, strict=True):
         for name in OUTPUTS:
             np.testing.assert_array_equal(x[name], y[name], err_msg=name)
 
 
-def test_outputs_are_new_arrays_each_step():
-    """Outputs are never touched by the plant once returned (the master keeps them as is)."""
+def test_outputs_are_never_touched_once_returned():
+    """The master keeps the plant's outputs as they are: none changes in later steps (a held
+    reading, the camera's frame say, may be the same array from step to step)."""
     pl = Plant(CASES["held, pushed"][0])
     hold = {k: np.zeros(7) for k in INPUTS}
-    first = pl.step(hold)
-    kept = {k: v.copy() for k, v in first.items()}
-    second = pl.step(hold)
-    for name in OUTPUTS:
-        np.testing.assert_array_equal(first[name], kept[name], err_msg=name)
-        assert not np.shares_memory(first[name], second[name]), name
+    outs = [pl.read()] + [pl.step(hold) for _ in range(30)]
+    kept = [{k: v.copy() for k, v in o.items()} for o in outs]
+    for _ in range(30):
+        pl.step(hold)
+    for o, k in zip(outs, kept, strict=True):
+        for name in OUTPUTS:
+            np.testing.assert_array_equal(o[name], k[name], err_msg=name)
