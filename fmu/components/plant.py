@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from plant_dart.events import parse_events
 from plant_dart.params import PlantParams
 from plant_dart.plant import INPUTS, OUTPUTS, Plant
@@ -44,6 +46,9 @@ _DOC = {
 }
 
 
+_SHAPES = {name: (size,) for name, (size, _u, _d) in INPUTS.items()}
+
+
 class PlantComponent(Component):
     """Joint velocity commands in; sensors and ground truth out (see plant_dart.plant).
 
@@ -76,8 +81,18 @@ class PlantComponent(Component):
         self.plant = self.plant_class(params)
         self._out = self.plant.reset(seed)
 
+    def set_inputs(self, values: dict) -> None:
+        """Both joint velocity commands, float arrays of their sizes, are taken as they are
+        (the plant checks their values at its step); anything else gets the general checks."""
+        if values.keys() == INPUTS.keys() and all(
+                [type(v) is np.ndarray and v.dtype == float and v.shape == _SHAPES[k]
+                 for k, v in values.items()]):
+            self._inputs.update(values)
+        else:
+            super().set_inputs(values)
+
     def do_step(self, t: float, h: float) -> None:
-        self._out = self.plant.step({k: self.inputs[k] for k in INPUTS}, h)
+        self._out = self.plant.step(self._inputs, h)
 
     def get_outputs(self) -> dict:
         return self._out
