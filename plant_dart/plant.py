@@ -311,7 +311,7 @@ class Plant:
                 raise ValueError(f"plant: input signal {name!r} must have {size} values, "
                                  f"got shape {v.shape}")
             vl = v.tolist()
-            if not math.isfinite(sum(vl)):  # NaN or inf anywhere makes the sum non-finite
+            if not all(map(math.isfinite, vl)):
                 raise ValueError(f"plant: input signal {name!r} contains NaN or inf")
             out.append((v, max(map(abs, vl)) <= self._vlim_min or all(
                 [-b <= x <= b for x, b in zip(vl, self._vlim_list, strict=True)])))

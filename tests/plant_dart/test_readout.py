@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 
 from plant_dart.plant import INPUTS, OUTPUTS, Plant
+from plant_dart.plant import _quat_wxyz as lean_quat
 
 from .reference_plant import ReferencePlant
+from .reference_plant import _quat_wxyz as reference_quat
 
 #: outputs a law reads, and the state of the DART world: bit-identical (a last-bit change in
 #: either would feed back into the physics)
@@ -98,3 +100,42 @@ def test_outputs_are_never_touched_once_returned():
     for o, k in zip(outs, kept, strict=True):
         for name in OUTPUTS:
             np.testing.assert_array_equal(o[name], k[name], err_msg=name)
+
+
+def test_quaternions_are_bit_for_bit_the_reference_ones():
+    """Shepperd's method in scalars against the numpy one, on rotations that take each of
+    its four branches (the largest of trace, R_xx, R_yy, R_zz)."""
+    rng = np.random.default_rng(3)
+    qs = np.vstack([rng.normal(size=(400, 4)), np.eye(4), [[0.0, 1.0, 1.0, 0.0]]])
+    seen = set()
+    for q in qs / np.linalg.norm(qs, axis=1)[:, None]:
+        w, x, y, z = q
+        R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                      [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+        seen.add(int(np.argmax([np.trace(R), *np.diag(R)])))
+        np.testing.assert_array_equal(lean_quat(R.tolist()), reference_quat(R))
+    assert seen == {0, 1, 2, 3}
+
+
+@pytest.mark.parametrize("cmd, match", [
+    ({"qd_l": np.zeros(7), "qd_r": np.array([0, 0, 0, np.inf, 0, 0, 0])}, "qd_r.*NaN or inf"),
+    ({"qd_l": [0.0] * 7, "qd_r": np.zeros(7), "qd_x": np.zeros(7)}, "unknown.*qd_x"),
+    ({"qd_l": np.zeros((7, 1)), "qd_r": np.zeros(7)}, "qd_l.*7 values"),
+    ({}, "qd_l.*missing"),
+])
+def test_bad_commands_keep_their_clear_errors(cmd, match):
+    with pytest.raises(ValueError, match=match):
+        Plant().step(cmd)
+
+
+def test_commands_as_lists_and_beyond_the_limits_are_taken_and_clipped():
+    """As lists or arrays, far beyond the speed limits or just beyond: the same clipped
+    commands, the same steps as the reference's."""
+    new, ref = Plant(), ReferencePlant()
+    cmd = {"qd_l": [0.1, -9.0, 0.0, 50.0, 0.0, 0.0, 0.2], "qd_r": [0] * 7}
+    huge = {"qd_l": [0.1, -1e308, 0.0, 1e308, 0.0, 0.0, 0.2], "qd_r": np.zeros(7)}
+    for _ in range(3):
+        a, b = new.step(huge), ref.step({k: np.asarray(v, float) for k, v in cmd.items()})
+        np.testing.assert_array_equal(a["qd_meas_l"], b["qd_meas_l"])
+    assert new.clipped == ref.clipped == 6
