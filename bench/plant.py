@@ -57,7 +57,8 @@ def commands(k: int) -> dict:
 
 
 def measure(sides: dict, solver: str, seconds: float) -> dict:
-    """Step every side once per tick, in turn, timing each full call and its DART steps."""
+    """Step every side once per tick, in turn (ABBA), timing each full call and its DART
+    steps."""
     comps = {}
     for name, cls in sides.items():
         c = cls()
@@ -67,9 +68,12 @@ def measure(sides: dict, solver: str, seconds: float) -> dict:
         comps[name] = c
     h = comps["lean"].plant.p.time_step
     calls = {name: [] for name in sides}
+    order = list(comps.items())
     for k in range(int(round(seconds / h))):
         cmd = commands(k)
-        for name, c in comps.items():
+        # each side first at every other step: neither DART step always follows the other
+        # side's read-out (a heavier read-out leaves colder caches to what runs next)
+        for name, c in (order if k % 2 == 0 else order[::-1]):
             t0 = time.perf_counter()
             c.set_inputs(cmd)
             c.do_step(k * h, h)
@@ -84,7 +88,7 @@ def report(solver: str, seconds: float, figures: dict) -> None:
     contacts = lean.world.getLastCollisionResult().getNumContacts()
     held = lean.read()["dropped"][0] == 0
     print(f"\n[{solver}] transport scene, {seconds:g} s simulated at 1 ms, {contacts} contacts "
-          f"at the end, box held: {held}; sides alternated step by step\n")
+          f"at the end, box held: {held}; sides alternated step by step (ABBA)\n")
     print(f"{'':<22}{'full call us':>14}{'p99':>8}{'world.step us':>15}{'p99':>8}"
           f"{'ratio':>8}{'rest us':>9}")
     for name, (call, dart, _c) in figures.items():

@@ -101,7 +101,12 @@ def _in_frame(T, x) -> tuple:
 
 
 class Plant:
-    """Two velocity-commanded Gen3 arms holding the transport box in DART."""
+    """Two velocity-commanded Gen3 arms holding the transport box in DART.
+
+    Between steps the plant owns its DART world: the pad springs of a step start from the
+    joints read at the end of the last one, so whatever moves the joints in between goes
+    through :meth:`set_state` or :meth:`posed_shapes` (which make it read them anew).
+    """
 
     inputs = INPUTS
     outputs = OUTPUTS
@@ -217,7 +222,8 @@ class Plant:
         self._ft_scale = np.repeat([p.ft_force_noise, p.ft_torque_noise], 3).tolist()
         self._neg_g = -p.gravity
         self._box_half_y = p.box_size[1] / 2.0
-        self._pos = {}
+        self._pos = {}  # side -> joint positions read at the end of the last step
+        self._joints = {}  # side -> (positions, velocities) for the next step's springs
 
     # -- state save and restore ------------------------------------------------------------
     def get_state(self) -> dict:
@@ -272,6 +278,7 @@ class Plant:
             sk.setPositions(q)
             sk.setVelocities(v)
             sk.setAccelerations(a)
+        self._joints = {}  # the springs read the restored joints
         world.setTime(state["world_time"])
         # a fresh broad phase: the continuation of a restore does not depend on what the
         # detector saw before it (see get_state)
@@ -411,13 +418,14 @@ class Plant:
 
     def _pad_springs(self) -> None:
         """Pad spring and damper forces k (q_rest - q) - d qdot as joint commands."""
-        gains = self._springs
-        for name in ("left", "right"):
+        gains, joints = self._springs, self._joints
+        for s, name in _NAMES:
             # Commands: 7 joint velocities, then the forces of the pad's springs and dampers
             # (shear x, shear y, tilt x, tilt y, normal). DART clears them after each step.
             sk = self.arms[name]
             cmd = self._commands[name]
-            q, v = sk.getPositions().tolist(), sk.getVelocities().tolist()
+            q, v = joints.pop(s) if s in joints else (sk.getPositions().tolist(),
+                                                     sk.getVelocities().tolist())
             cmd[7:] = [k * (r - q[i]) - d * v[i] for i, k, d, r in gains]
             sk.setCommands(cmd)
 
@@ -571,15 +579,19 @@ class Plant:
                          if p.encoder_noise > 0 else pos[:7])
         out[f"pad_slide_{s}"] = np.array([q[7], q[8], q[11]])  # ground truth
         out[f"pad_tilt_{s}"] = pos[9:11]
-        out[f"qd_meas_{s}"] = sk.getVelocities()[:7]
+        vel = sk.getVelocities()
+        out[f"qd_meas_{s}"] = vel[:7]
+        self._joints[s] = (q, vel.tolist())  # what the next step's pad springs start from
         if sample_ft:
             # Before the first step DART has no body forces yet: at the start the pads
             # touch the box without force, so the tared sensor reads zero.
             w = self._ft_values(s, q) if self.steps else [0.0] * 6
-            w = [x + b for x, b in zip(w, self._ft_bias, strict=True)]
-            if self._ft_noisy:
+            if self._ft_noisy:  # reading + bias + noise
                 z = self.rng.normal(0.0, 1.0, 6).tolist()
-                w = [x + e * k for x, e, k in zip(w, z, self._ft_scale, strict=True)]
+                w = [x + b + e * k for x, b, e, k in zip(w, self._ft_bias, z, self._ft_scale,
+                                                         strict=True)]
+            else:
+                w = [x + b for x, b in zip(w, self._ft_bias, strict=True)]
             self._ft[s] = np.array(w)
         out[f"ft_{s}"] = self._ft[s]
         if self.ft_faults:
@@ -653,6 +665,7 @@ class Plant:
                 q = np.asarray(q, float)
                 pos[:len(q)] = q  # 7 arm joints, or 12 with the pad's shear, tilt, normal
                 sk.setPositions(pos)
+                self._joints = {}
         out = []
         for i in range(self.world.getNumSkeletons()):
             sk = self.world.getSkeleton(i)

@@ -139,3 +139,22 @@ def test_commands_as_lists_and_beyond_the_limits_are_taken_and_clipped():
         a, b = new.step(huge), ref.step({k: np.asarray(v, float) for k, v in cmd.items()})
         np.testing.assert_array_equal(a["qd_meas_l"], b["qd_meas_l"])
     assert new.clipped == ref.clipped == 6
+
+
+def test_a_restored_state_continues_from_the_restored_joints():
+    """After set_state the springs start from the restored joints, not from those the plant
+    read at its last step: two restores of one state continue bit for bit alike, and as the
+    run went on from the save up to the collision detector's round-off (get_state)."""
+    pl = Plant(CASES["held, pushed"][0])
+    for k in range(40):
+        pl.step(commands(k))
+    state = pl.get_state()
+    runs = []
+    for _ in range(3):
+        runs.append([pl.step(commands(40 + k)) for k in range(30)])
+        pl.set_state(state)
+    for a, b, c in zip(*runs, strict=True):
+        for name in EXACT:
+            np.testing.assert_array_equal(b[name], c[name], err_msg=name)
+        np.testing.assert_allclose(a["box_pos"], b["box_pos"], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(a["pad_slide_l"], b["pad_slide_l"], rtol=0, atol=1e-9)
