@@ -73,6 +73,21 @@ OUTPUTS = {
 }
 
 
+_ARM_KEYS = {s: tuple(f"{n}_{s}" for n in ("q", "pad_slide", "pad_tilt", "qd_meas", "ft"))
+             for s in SIDES}
+_TRUTH_KEYS = {s: tuple(f"{n}_{s}" for n in ("pad_force", "slip", "cone_margin",
+                                             "friction_reserve")) for s in SIDES}
+
+
+def _split(values: list, sizes: tuple) -> list:
+    """One new array of ``values``, handed out as consecutive views of the given sizes."""
+    a, out, i = np.array(values), [], 0
+    for n in sizes:
+        out.append(a[i:i + n])
+        i += n
+    return out
+
+
 def _quat_wxyz(R) -> list:
     """Unit quaternion (w, x, y, z) of a rotation matrix given as rows (Shepperd's method)."""
     r00, r11, r22 = R[0][0], R[1][1], R[2][2]
@@ -573,14 +588,15 @@ class Plant:
     def _read_arm(self, s: str, sk, sample_ft: bool, out: dict) -> None:
         """Encoders (seeded noise), the wrist F/T (at its rate) and the pad joints of arm s."""
         p = self.p
+        k_q, k_slide, k_tilt, k_qd, k_ft = _ARM_KEYS[s]
         pos = sk.getPositions()
         q = self._pos[s] = pos.tolist()
-        out[f"q_{s}"] = (pos[:7] + self.rng.normal(0.0, p.encoder_noise, 7)
-                         if p.encoder_noise > 0 else pos[:7])
-        out[f"pad_slide_{s}"] = np.array([q[7], q[8], q[11]])  # ground truth
-        out[f"pad_tilt_{s}"] = pos[9:11]
+        out[k_q] = (pos[:7] + self.rng.normal(0.0, p.encoder_noise, 7)
+                    if p.encoder_noise > 0 else pos[:7])
+        out[k_slide] = np.array([q[7], q[8], q[11]])  # ground truth
+        out[k_tilt] = pos[9:11]
         vel = sk.getVelocities()
-        out[f"qd_meas_{s}"] = vel[:7]
+        out[k_qd] = vel[:7]
         self._joints[s] = (q, vel.tolist())  # what the next step's pad springs start from
         if sample_ft:
             # Before the first step DART has no body forces yet: at the start the pads
@@ -593,18 +609,18 @@ class Plant:
             else:
                 w = [x + b for x, b in zip(w, self._ft_bias, strict=True)]
             self._ft[s] = np.array(w)
-        out[f"ft_{s}"] = self._ft[s]
+        out[k_ft] = self._ft[s]
         if self.ft_faults:
             self._ft_fault(s, out)
 
     def _read_box(self, out: dict) -> None:
         """The box's true pose and twist, and the camera's frame of it."""
         T = self._Tb
-        pos = np.array([T[0][3], T[1][3], T[2][3]])
         quat = _quat_wxyz(T)
+        pos, out["box_quat"] = _split([T[0][3], T[1][3], T[2][3], *quat], (3, 4))
         self._camera(pos, quat)
         out["box_pose_cam"] = self._cam
-        out["box_pos"], out["box_quat"] = pos, np.array(quat)
+        out["box_pos"] = pos
         sv = self.box_bn.getSpatialVelocity(_WORLD, _WORLD)  # DART order: angular, linear
         out["box_twist"] = sv[[3, 4, 5, 0, 1, 2]]
 
@@ -631,6 +647,7 @@ class Plant:
         applied force, the added mass."""
         forces = self._pad_contact_forces()
         mu, cone = self.p.mu, self.p.lcp_solver == "fbf"
+        values = []
         for s in SIDES:
             f, T, d = forces[s], self._Tp[s], self._slip[s]
             nx, ny, nz = T[0][2], T[1][2], T[2][2]  # the pad's normal, world
@@ -641,14 +658,15 @@ class Plant:
             if not cone:  # Dantzig's boxed LCP: |F_t| <= mu N along each pad axis
                 fx = f[0] * T[0][0] + f[1] * T[1][0] + f[2] * T[2][0]
                 fy = f[0] * T[0][1] + f[1] * T[1][1] + f[2] * T[2][1]
-            self._pad_force[s] = out[f"pad_force_{s}"] = np.array(f)
-            out[f"slip_{s}"] = np.array([1e3 * math.hypot(d[0], d[1])])
-            out[f"cone_margin_{s}"] = np.array([margin])
-            out[f"friction_reserve_{s}"] = np.array(
-                [margin if cone else grip - max(abs(fx), abs(fy))])
-        out["dropped"] = np.array([0.0 if self.dropped_at is None else 1.0])
+            values += [*f, 1e3 * math.hypot(d[0], d[1]), margin,
+                       margin if cone else grip - max(abs(fx), abs(fy))]
+        values += [0.0 if self.dropped_at is None else 1.0, self._mass_added]
+        arrays = _split(values, (3, 1, 1, 1, 3, 1, 1, 1, 1, 1))
+        for i, s in enumerate(SIDES):
+            out.update(zip(_TRUTH_KEYS[s], arrays[4 * i:4 * i + 4], strict=True))
+            self._pad_force[s] = arrays[4 * i]
+        out["dropped"], out["added_mass"] = arrays[8:]
         out["external_force"] = self._ext
-        out["added_mass"] = np.array([self._mass_added])
 
     # -- the scene for a viewer ------------------------------------------------------------
     def posed_shapes(self, q_l=None, q_r=None) -> list[tuple]:
