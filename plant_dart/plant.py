@@ -397,8 +397,7 @@ class Plant:
         """One DART step: due mass events, the disturbance force, the pad springs, the step."""
         if self._next_mass < len(self.mass_events):
             self._due_masses()
-        if self.force_events:
-            self._push()
+        pushed = self.force_events and self._push()
         self._pad_springs()
         if self.dart_step_times is None:
             self.world.step()
@@ -406,7 +405,7 @@ class Plant:
             t0 = time.perf_counter()
             self.world.step()
             self.dart_step_times.append(time.perf_counter() - t0)
-        if self.force_events:
+        if pushed:
             self.box_bn.clearExternalForces()
         self.steps += 1
         self.time = self.steps * self.p.time_step / self.p.substeps
@@ -420,16 +419,21 @@ class Plant:
             self._add_mass(self.mass_events[self._next_mass])
             self._next_mass += 1
 
-    def _push(self) -> None:
-        """The force events' sum on the box, world frame (box-frame ones rotated by R)."""
+    def _push(self) -> bool:
+        """The sum of the force events acting now on the box, world frame (box-frame ones
+        rotated by R), applied at its origin; whether any acts (none: no force is set)."""
         t = self.time
         f = np.zeros(3)
+        self._ext = f
+        acting = [ev for ev in self.force_events if ev.start <= t < ev.start + ev.duration]
+        if not acting:
+            return False
         R = self._T_box[:3, :3]
-        for ev in self.force_events:
+        for ev in acting:
             fe = ev.force(t)
             f += R @ fe if ev.frame == "box" else fe
-        self._ext = f
         self.box_bn.setExtForce(f, np.zeros(3), False, True)
+        return True
 
     def _pad_springs(self) -> None:
         """Pad spring and damper forces k (q_rest - q) - d qdot as joint commands."""
