@@ -5,7 +5,8 @@ own ``world.step`` timed inside it (``Plant.dart_step_times``), over S seconds s
 ``python bench/plant.py [--seconds S] [--solver dantzig|fbf|both]`` prints the medians and
 p99s and the ratio of the medians, for the lean plant and, alternated with it step by step in
 the same process, the read-out it replaced (tests/plant_dart/reference_plant.py, when the
-tests are beside this folder), so that both ratios share the machine's state.
+tests are beside this folder), so that both ratios share the machine's state. The packages
+timed are those Python imports (an installed checkout; ``PYTHONPATH=.`` for this one).
 """
 
 from __future__ import annotations
