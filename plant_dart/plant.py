@@ -497,27 +497,23 @@ class Plant:
         """
         T = self._Tb
         ax, ay, az = T[0][1], T[1][1], T[2][1]  # the box's y axis, world
-        ox, oy, oz = T[0][3], T[1][3], T[2][3]
+        oa = T[0][3] * ax + T[1][3] * ay + T[2][3] * az  # the box origin along it
         half = self._box_half_y
         lx = ly = lz = rx = ry = rz = 0.0
         for c in self.world.getLastCollisionResult().getContacts():
             px, py, pz = c.point.tolist()
-            yb = (px - ox) * ax + (py - oy) * ay + (pz - oz) * az
+            yb = px * ax + py * ay + pz * az - oa
             if not abs(abs(yb) - half) < 2e-3:
                 continue
             fx, fy, fz = c.force.tolist()
             # Into the box: the left pad (at +y) pushes it towards -y, the right one to +y.
             push = fx * ax + fy * ay + fz * az
             if yb > 0.0:
-                if push <= 0.0:
-                    lx, ly, lz = lx + fx, ly + fy, lz + fz
-                else:
-                    lx, ly, lz = lx - fx, ly - fy, lz - fz
+                k = 1.0 if push <= 0.0 else -1.0
+                lx, ly, lz = lx + k * fx, ly + k * fy, lz + k * fz
             elif yb < 0.0:
-                if push >= 0.0:
-                    rx, ry, rz = rx + fx, ry + fy, rz + fz
-                else:
-                    rx, ry, rz = rx - fx, ry - fy, rz - fz
+                k = 1.0 if push >= 0.0 else -1.0
+                rx, ry, rz = rx + k * fx, ry + k * fy, rz + k * fz
         return {"l": (lx, ly, lz), "r": (rx, ry, rz)}
 
     def _ft_values(self, s: str, q: list) -> list:
