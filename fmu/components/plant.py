@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from plant_dart.events import parse_events
 from plant_dart.params import PlantParams
 from plant_dart.plant import INPUTS, OUTPUTS, Plant
@@ -44,6 +46,9 @@ _DOC = {
 }
 
 
+_SHAPES = {name: (size,) for name, (size, _u, _d) in INPUTS.items()}
+
+
 class PlantComponent(Component):
     """Joint velocity commands in; sensors and ground truth out (see plant_dart.plant).
 
@@ -56,6 +61,7 @@ class PlantComponent(Component):
         + [Variable(n, "output", size, unit, desc) for n, (size, unit, desc) in OUTPUTS.items()]
         + [Variable("seed", "parameter", 1, "1", "sensor-noise seed", start=0, type="integer")]
     ) + law_parameters(PlantParams, _DOC)
+    plant_class = Plant  # (a benchmark puts the test-only reference read-out here)
 
     def accepts_any_parameter(self) -> bool:
         return True  # PlantParams.from_mapping checks the names (events is not declared)
@@ -72,11 +78,21 @@ class PlantComponent(Component):
     def initialize(self) -> None:
         params = as_law_kwargs(self.parameters)
         seed = int(params.pop("seed", 0))
-        self.plant = Plant(params)
+        self.plant = self.plant_class(params)
         self._out = self.plant.reset(seed)
 
+    def set_inputs(self, values: dict) -> None:
+        """Both joint velocity commands, float arrays of their sizes, are taken as they are
+        (the plant checks their values at its step); anything else gets the general checks."""
+        if values.keys() == INPUTS.keys() and all(
+                [type(v) is np.ndarray and v.dtype == float and v.shape == _SHAPES[k]
+                 for k, v in values.items()]):
+            self._inputs.update(values)
+        else:
+            super().set_inputs(values)
+
     def do_step(self, t: float, h: float) -> None:
-        self._out = self.plant.step({k: self.inputs[k] for k in INPUTS}, h)
+        self._out = self.plant.step(self._inputs, h)
 
     def get_outputs(self) -> dict:
         return self._out
