@@ -151,9 +151,8 @@ class SlaveCore:
         for vr, s in enumerate(self.scalars):
             first.setdefault(s.variable, vr)
         self._slices = {n: slice(first[n], first[n] + v.size) for n, v in self._vars.items()}
-        self._in = [(n, self._slices[n]) for n, v in self._vars.items() if v.causality == "input"]
-        self._out = [(n, self._slices[n]) for n, v in self._vars.items()
-                     if v.causality == "output"]
+        self._pack("input")
+        self._pack("output")
         self._param_vr = {vr for vr, s in enumerate(self.scalars) if s.causality == "parameter"}
         self.component = cls()
         self._ready = False
@@ -176,7 +175,7 @@ class SlaveCore:
             kw = dict(causality=getattr(causality, s.causality),
                       variability=getattr(variability, s.variability),
                       description=s.description,
-                      getter=lambda vr=vr: self.values[vr],
+                      getter=lambda vr=vr: self._value_at(vr),
                       setter=lambda x, vr=vr: self.core_set((vr,), (x,)), **extra.get(s, {}))
             if s.causality == "output":
                 kw["initial"] = calculated
@@ -223,7 +222,7 @@ class SlaveCore:
     def _get_fmu_state(self) -> dict:
         """The slave's values and the component's state (module docstring)."""
         return copy.deepcopy({
-            "duet_fmu_state": 1, "kind": self.component_kind, "values": self.values,
+            "duet_fmu_state": 1, "kind": self.component_kind, "values": self._all_values(),
             "given": sorted(self._given), "exited": self._exited,
             "tuned": sorted(self._tuned), "error": self.error,
             "component": self.component.get_state() if self._ready else None})
@@ -244,7 +243,7 @@ class SlaveCore:
                              "not one of this FMU's")
         state = copy.deepcopy(state)
         saved = state["values"]
-        self.values = list(saved)
+        self._load_values(saved)
         self._given, self._tuned = set(state["given"]), set(state["tuned"])
         self._exited, self.error = state["exited"], state["error"]
         if state["component"] is None:
@@ -253,7 +252,7 @@ class SlaveCore:
         if not self._ready:
             self._initialize_component()  # with the restored parameters (writes outputs)
         self.component.set_state(state["component"])
-        self.values = saved  # the outputs as they were saved
+        self._load_values(saved)  # the outputs as they were saved
         self._ready = True
 
     @staticmethod
@@ -275,6 +274,61 @@ class SlaveCore:
                 raise self._fatal(exc) from None
 
     # -- values ----------------------------------------------------------------------------
+    # Inputs and outputs live in two packed lists in value-reference order (``_in_list``,
+    # ``_out_list``), parameters in ``values``. The importer's one set of all inputs and one
+    # get of all outputs per step (the order of the model description) take or give a whole
+    # list at once; any other selection goes scalar by scalar.
+    def _pack(self, causality: str) -> None:
+        """The packed store of the inputs or the outputs: value references, positions,
+        each variable's slice of the store, the list itself (the scalars' starts)."""
+        vrs = [vr for vr, s in enumerate(self.scalars) if s.causality == causality]
+        names = [n for n, v in self._vars.items() if v.causality == causality]
+        slices, k = [], 0
+        for n in names:
+            slices.append((n, slice(k, k + self._vars[n].size)))
+            k += self._vars[n].size
+        pos = {vr: i for i, vr in enumerate(vrs)}
+        starts = [self.scalars[vr].start for vr in vrs]
+        if causality == "input":
+            self._in_vrs, self._in_pos, self._in, self._in_list = vrs, pos, slices, starts
+        else:
+            self._out_vrs, self._out_pos, self._out, self._out_list = vrs, pos, slices, starts
+
+    def _value_at(self, vr: int):
+        """One scalar's value, wherever it is kept."""
+        i = self._out_pos.get(vr)
+        if i is not None:
+            return self._out_list[i]
+        i = self._in_pos.get(vr)
+        return self._in_list[i] if i is not None else self.values[vr]
+
+    def _store_at(self, vr: int, x) -> None:
+        """Set one scalar's value, wherever it is kept."""
+        i = self._in_pos.get(vr)
+        if i is not None:
+            self._in_list[i] = x
+            return
+        i = self._out_pos.get(vr)
+        if i is not None:
+            self._out_list[i] = x
+        else:
+            self.values[vr] = x
+
+    def _all_values(self) -> list:
+        """Every scalar's value in value-reference order (for a state)."""
+        v = list(self.values)
+        for vr, x in zip(self._in_vrs, self._in_list, strict=True):
+            v[vr] = x
+        for vr, x in zip(self._out_vrs, self._out_list, strict=True):
+            v[vr] = x
+        return v
+
+    def _load_values(self, values: list) -> None:
+        """Put every scalar's value back (the inverse of :meth:`_all_values`)."""
+        self.values = list(values)
+        self._in_list = [values[vr] for vr in self._in_vrs]
+        self._out_list = [values[vr] for vr in self._out_vrs]
+
     def core_get(self, vrs) -> list:
         # After a failure the values as they were (the failure was reported when it came),
         # unless the outputs were never computed: their None would leave a Python error
@@ -284,11 +338,14 @@ class SlaveCore:
                 self.guarded(self._initialize_component)
             except SlaveError as exc:
                 raise self._fatal(exc) from None
-        v = self.values
-        return [v[r] for r in vrs]
+        if vrs == self._out_vrs:  # all outputs: the list a step made (never changed after)
+            return self._out_list
+        return [self._value_at(r) for r in vrs]
 
     def core_set(self, vrs, values) -> None:
-        v = self.values
+        if vrs == self._in_vrs:  # all inputs, the importer's call before each step
+            self._in_list = list(values)
+            return
         if not self._param_vr.isdisjoint(vrs):
             if self._exited:
                 hit = self._param_vr.intersection(vrs)
@@ -300,14 +357,14 @@ class SlaveCore:
                     self.report(self.error)
                     raise self._fatal(SlaveError(self.error))
                 for r, x in zip(vrs, values, strict=False):
-                    v[r] = x
+                    self._store_at(r, x)
                 self._tuned.update(self.scalars[r].variable for r in hit)
                 return
             for r in self._param_vr.intersection(vrs):
                 self._given.add(self.scalars[r].variable or JSON_PARAMETER)
             self._ready = False  # a parameter changed: set the component up again
         for r, x in zip(vrs, values, strict=False):
-            v[r] = x
+            self._store_at(r, x)
 
     # -- lifecycle -------------------------------------------------------------------------
     def _parameters(self) -> dict:
@@ -345,10 +402,15 @@ class SlaveCore:
         self._ready = True
 
     def _read_outputs(self) -> None:
+        """The component's outputs as a new packed list (one concatenation, one tolist)."""
         out = self.component.get_outputs()
-        v = self.values
-        for name, sl in self._out:
-            v[sl] = np.asarray(out[name], dtype=float).tolist()
+        if not self._out:
+            return
+        flat = np.concatenate([out[name] for name, _ in self._out], dtype=float)
+        if flat.shape != (len(self._out_vrs),):
+            raise SlaveError(f"{self.component_kind}: its outputs have {flat.size} values, "
+                             f"its variables declare {len(self._out_vrs)}")
+        self._out_list = flat.tolist()
 
     def core_exit_initialization(self) -> None:
         self._exited = True
@@ -374,14 +436,16 @@ class SlaveCore:
     def core_do_step(self, t: float, h: float) -> None:
         if not self._ready:
             self._initialize_component()
-        v = self.values
         if self._tuned:
             changes = {n: self._value_of(n) for n in sorted(self._tuned)}
             self._tuned.clear()
             self.component.tune(changes)
-        inputs = self.component.inputs  # sizes hold by construction: skip set_inputs' checks
+        # One new array of all inputs per step; each input a view of it (never written to
+        # afterwards). Sizes hold by construction: set_inputs' checks are skipped.
+        buf = np.array(self._in_list, dtype=float)
+        inputs = self.component.inputs
         for name, sl in self._in:
-            inputs[name] = np.array(v[sl], dtype=float)
+            inputs[name] = buf[sl]
         self.component.do_step(t, h)
         self._read_outputs()
 
