@@ -2,9 +2,13 @@
 
 ``FMUComponent(path, name)`` takes the FMU's variables from its model description (vectors
 from structured names, :mod:`fmu.importer.archive`) and runs it with fmpy's
-``FMU2Slave`` / ``FMU3Slave``. Value transfer uses fmpy's low-level functions on ctypes
-arrays allocated once, with value references resolved once: one set call for all inputs,
-one doStep, one get call for all outputs per step.
+``FMU2Slave`` / ``FMU3Slave``. A step calls the FMU's C functions directly (ctypes function
+objects of its own, argument types declared, the status checked here as fmpy checks it,
+without fmpy's Python wrapper per call): one set call for all inputs, one doStep, one get
+call for all outputs, on ctypes arrays of value references and values allocated once, filled
+and read through numpy views of their buffers. The outputs of a step are one new array
+(each output a view of it) that the adapter never writes to afterwards, so a caller may
+keep them.
 
 Parameters of a run configuration go to the FMU's parameters of the same name; those it has
 no variable for go, as JSON, into its string parameter ``parameters`` when it has one (Duet's
@@ -191,29 +195,50 @@ class FMUComponent(Component):
             raise self._fail("initialization")
         self._in = self._arrays("input")
         self._out_arr = self._arrays("output")
-        if self.version == 2:
-            self._set_fn, self._get_fn = f.fmi2SetReal, f.fmi2GetReal
-        else:
-            self._set_fn, self._get_fn = f.fmi3SetFloat64, f.fmi3GetFloat64
-            self._flags = [fmi3.fmi3Boolean() for _ in range(3)]
-            self._last = fmi3.fmi3Float64()
-            self._flag_refs = [ctypes.byref(x) for x in self._flags] + [ctypes.byref(self._last)]
+        self._bind_calls()
         for v in self.of("input"):
             self._in[2][self._in[3][v.name]] = v.start_value()
         self._fetch()
 
+    def _bind_calls(self) -> None:
+        """The C functions of a step with their arguments made once (module docstring)."""
+        f, v = self._fmu, self.version
+        inst = ctypes.c_void_p(f.component)
+        real = ctypes.POINTER(ctypes.c_double)
+        vals = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint32), ctypes.c_size_t, real]
+        if v == 3:
+            vals.append(ctypes.c_size_t)
+        self._set_fn = _c_function(f, ("fmi2SetReal", "fmi3SetFloat64")[v - 2], vals)
+        self._get_fn = _c_function(f, ("fmi2GetReal", "fmi3GetFloat64")[v - 2], vals)
+        (vr, val, _, _), (ovr, oval, _, _) = self._in, self._out_arr
+        n, m = ctypes.c_size_t(len(vr)), ctypes.c_size_t(len(ovr))
+        self._set_args = (inst, vr, n, val) + ((n,) if v == 3 else ())
+        self._get_args = (inst, ovr, m, oval) + ((m,) if v == 3 else ())
+        if v == 2:
+            self._step_fn = _c_function(f, "fmi2DoStep", [ctypes.c_void_p, ctypes.c_double,
+                                                          ctypes.c_double, ctypes.c_int])
+            self._step_tail = (ctypes.c_int(1),)
+        else:
+            flag = ctypes.POINTER(ctypes.c_bool)
+            self._step_fn = _c_function(f, "fmi3DoStep", [
+                ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_bool, flag, flag,
+                flag, real])
+            self._flags = [ctypes.c_bool() for _ in range(3)]
+            self._last = ctypes.c_double()
+            self._step_tail = (ctypes.c_bool(True), *map(ctypes.byref, self._flags),
+                               ctypes.byref(self._last))
+        self._inst = inst
+        self._names = (("fmi2SetReal", "fmi2DoStep", "fmi2GetReal") if v == 2 else
+                       ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64"))
+
     def _fetch(self) -> None:
-        vr, val, view, slices = self._out_arr
-        n = len(vr)
-        if n:
-            try:
-                if self.version == 2:
-                    self._get_fn(self._fmu.component, vr, n, val)
-                else:
-                    self._get_fn(self._fmu.component, vr, n, val, n)
-            except Exception as exc:
-                raise self._fail("getting the outputs", exc) from None
-        snap = view.copy()
+        vr, _val, view, slices = self._out_arr
+        if len(vr):
+            status = self._get_fn(*self._get_args)
+            if status > _WARNING:
+                exc = CallFailed(self._names[2], status)
+                raise self._fail("getting the outputs", exc)
+        snap = view.copy()  # the step's outputs: a new array, never written to after
         self._outputs = {name: snap[sl] for name, sl in slices.items()}
 
     def tune(self, changes: dict) -> None:
@@ -237,20 +262,14 @@ class FMUComponent(Component):
             view[sl] = v
 
     def do_step(self, t: float, h: float) -> None:
-        f = self._fmu
-        vr, val, _view, _sl = self._in
-        n = len(vr)
-        try:
-            if self.version == 2:
-                if n:
-                    self._set_fn(f.component, vr, n, val)
-                f.fmi2DoStep(f.component, t, h, 1)
-            else:
-                if n:
-                    self._set_fn(f.component, vr, n, val, n)
-                f.fmi3DoStep(f.component, t, h, True, *self._flag_refs)
-        except Exception as exc:
-            raise self._fail(f"doStep at t = {t:.6g} s", exc) from None
+        status = self._set_fn(*self._set_args) if len(self._in[0]) else 0
+        if status > _WARNING:
+            exc = CallFailed(self._names[0], status)
+            raise self._fail(f"doStep at t = {t:.6g} s", exc)
+        status = self._step_fn(self._inst, t, h, *self._step_tail)
+        if status > _WARNING:
+            exc = CallFailed(self._names[1], status)
+            raise self._fail(f"doStep at t = {t:.6g} s", exc)
         self._fetch()
 
     def get_outputs(self) -> dict:
@@ -270,6 +289,26 @@ class FMUComponent(Component):
                     f.freeInstance()
                 except Exception:  # an FMU in error may refuse to be freed
                     pass
+
+
+class CallFailed(Exception):
+    """An FMI function returned a status above warning (as fmpy's FMICallException)."""
+
+    def __init__(self, function: str, status: int):
+        super().__init__(f"{function} failed with status {status} ({_status(status).lower()})")
+        self.status = status
+
+
+_WARNING = 1  # fmi2Warning, fmi3Warning: a higher status fails the call (as fmpy has it)
+
+
+def _c_function(fmu, name: str, argtypes: list):
+    """A ctypes function object of the FMU's C function ``name``, of its own (fmpy's, which
+    ``fmu`` uses, keeps its settings), with ``argtypes`` and an int status."""
+    fn = fmu.dll[name]
+    fn.argtypes = argtypes
+    fn.restype = ctypes.c_int
+    return fn
 
 
 def _status(code) -> str:
