@@ -1,17 +1,33 @@
-"""FMU benchmark: what the FMU path costs, in one run.
+"""FMU benchmark: what the FMU path costs, side by side in one process.
 
-1. Per call (set inputs + doStep + get outputs) of components through the orchestrator's FMU
-   adapter, FMI 2 and FMI 3, against the same component in-process with the same inputs.
-2. Experiment A (mode mpc_neso_ac) all in-process against all FMI 2 and all FMI 3 FMUs:
-   real-time factor and the per-tick cost of the FMU path.
+1. Per call (set inputs + doStep + get outputs) of each component of experiment A (mode
+   mpc_neso_ac) on the inputs it was given in a short in-process run (recorded, then replayed
+   in the same order), three sides alternated call by call, the first side rotating:
+   the in-process component, its FMI 2 FMU through the orchestrator's adapter
+   (fmu.importer.FMUComponent), and a trivial pythonfmu FMU with the same real inputs and
+   outputs (same structured names) whose do_step does nothing, through the same adapter:
+   the floor of pythonfmu + fmpy. FMU call overhead = FMU call - in-process call (medians);
+   ``fmu_overhead_per_trivial`` = overhead / trivial call, largest over the 1 kHz
+   components. A fourth side, ``floor_call_us``, is the same trivial FMU with pythonfmu's
+   per-scalar dispatch replaced by one that takes and gives whole lists (set_real keeps
+   nothing, get_real returns one list made at start): what pythonfmu's C++ wrapper, ctypes
+   and the adapter cost with no Python work in the slave. The FMU's outputs are compared
+   with the in-process ones, bit for bit.
+2. The closed-loop tick: experiment A all in-process against all FMI 2 FMUs (and FMI 3 with
+   ``--fmi3``), runs alternated, wall time per 1 ms tick.
 
-``python bench/fmu.py [--seconds S] [--calls N] [--fmus DIR2 DIR3]`` (FMUs from
-``duet build-fmus``; default build/fmus/fmi2 and build/fmus/fmi3).
+``python bench/fmu.py [--json] [--record S] [--seconds S] [--repeat N] [--fmus DIR2]
+[--fmi3 DIR3]`` (FMUs from ``duet build-fmus``). ``--json`` prints one JSON object and
+nothing else on stdout.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
+import json
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -20,87 +36,223 @@ import _path  # noqa: F401  (must come first: keeps this folder from shadowing p
 import numpy as np
 
 from fmu.components import BUILTIN
+from fmu.export.slave import scalars
 from fmu.importer import FMUComponent, exit_now
 from orchestrator.config import load
 from orchestrator.run import run
 
 ROOT = Path(__file__).resolve().parent.parent
-POSE = np.array([0.30, 0.0, 0.30, 1.0, 0.0, 0.0, 0.0])
-Q0 = np.array([0.0, 0.26, 3.14, -2.27, 0.0, 0.96, 1.57])
-INPUTS = {
-    "observer": {"box_pose": POSE, "f_applied": np.array([0.0, 0.0, 2.7468])},
-    "admittance": {"ft_l": np.zeros(6), "ft_r": np.zeros(6), "wrench_des_l": np.zeros(6),
-                   "wrench_des_r": np.zeros(6), "q_l": Q0, "q_r": Q0, "v_ref": np.zeros(3),
-                   "box_pose": POSE},
-    "plant": {"qd_l": np.zeros(7), "qd_r": np.zeros(7)},
-}
+CONFIG = ROOT / "configs" / "experiment_a.toml"
+KINDS = ("reference", "observer", "admittance", "plant", "mpc", "contact_qp")
+FAST = ("reference", "observer", "admittance", "plant")  # the 1 kHz components
+
+_TRIVIAL = '''"""A trivial FMU: {kind}'s real inputs and outputs, a do_step that does nothing."""
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Real
+
+_KEEP = [globals()]  # pythonfmu 0.7 drops a reference to this namespace per instance
+INPUTS = {inputs!r}
+OUTPUTS = {outputs!r}
 
 
-def per_call(comp, inputs: dict, calls: int) -> np.ndarray:
-    """Wall time (us) of set_inputs + do_step + get_outputs, call by call."""
-    out = np.empty(calls)
-    for k in range(calls):
-        t0 = time.perf_counter()
-        comp.set_inputs(inputs)
-        comp.do_step(k * 1e-3, 1e-3)
-        comp.get_outputs()
-        out[k] = time.perf_counter() - t0
-    return out * 1e6
+class {cls}(Fmi2Slave):
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.v = [0.0] * (len(INPUTS) + len(OUTPUTS))
+        for vr, name in enumerate(INPUTS + OUTPUTS):
+            kw = dict(getter=lambda vr=vr: self.v[vr])
+            if vr < len(INPUTS):
+                kw["setter"] = lambda x, vr=vr: self.v.__setitem__(vr, x)
+            self.register_variable(Real(name, causality=Fmi2Causality.input
+                                        if vr < len(INPUTS) else Fmi2Causality.output, **kw))
+
+    def do_step(self, current_time, step_size):
+        return True
+{floor}'''
+
+_FLOOR = '''
+    def set_real(self, vrs, values):
+        pass
+
+    def get_real(self, vrs):
+        return self.v[len(INPUTS):]
+'''
 
 
-def call_overheads(dirs: dict, calls: int) -> list[tuple]:
-    rows = []
-    for kind, inputs in INPUTS.items():
-        inproc = BUILTIN[kind]()
-        inproc.setup({})
-        inproc.initialize()
-        per_call(inproc, inputs, 50)
-        base = np.median(per_call(inproc, inputs, calls))
-        for v, d in dirs.items():
-            c = FMUComponent(d / f"{kind}.fmu", kind)
-            c.setup({})
-            c.initialize()
-            per_call(c, inputs, 50)
-            fmu_t = np.median(per_call(c, inputs, calls))
-            c.terminate()
-            rows.append((kind, v, base, fmu_t))
-    return rows
+def trivial_fmu(kind: str, folder: Path, floor: bool = False) -> Path:
+    """Build the trivial pythonfmu FMU of ``kind`` (or its floor variant, module docstring)
+    into ``folder``."""
+    from pythonfmu import FmuBuilder
+
+    sc = scalars(kind)
+    cls = f"{'floor' if floor else 'trivial'}_{kind}"
+    script = folder / f"{cls}.py"
+    script.write_text(_TRIVIAL.format(
+        kind=kind, cls=cls, inputs=[s.name for s in sc if s.causality == "input"],
+        outputs=[s.name for s in sc if s.causality == "output"],
+        floor=_FLOOR if floor else ""))
+    with contextlib.redirect_stdout(io.StringIO()):
+        path = FmuBuilder.build_FMU(script, dest=folder)
+    sys.modules.pop(cls, None)  # the builder imported the script
+    return Path(path)
+
+
+def record(seconds: float) -> dict:
+    """Each component's parameters and its (t, h, inputs) per step in experiment A."""
+    rec = {k: {"params": None, "calls": []} for k in KINDS}
+    saved = {}
+    for kind in KINDS:
+        cls = BUILTIN[kind]
+        saved[kind] = (cls.setup, cls.do_step)
+        cls.setup = _recording_setup(cls.setup, rec[kind])
+        cls.do_step = _recording_step(cls.do_step, rec[kind])
+    try:
+        experiment(seconds, None)
+    finally:
+        for kind, (setup, step) in saved.items():
+            BUILTIN[kind].setup, BUILTIN[kind].do_step = setup, step
+    return rec
+
+
+def _recording_setup(setup, into: dict):
+    """``setup`` that also keeps the parameters it was given."""
+    def wrapped(self, parameters=None):
+        into["params"] = dict(parameters or {})
+        return setup(self, parameters)
+    return wrapped
+
+
+def _recording_step(step, into: dict):
+    """``do_step`` that also keeps (t, h, a copy of the inputs)."""
+    def wrapped(self, t, h):
+        into["calls"].append((t, h, {k: np.array(v, float) for k, v in self.inputs.items()}))
+        return step(self, t, h)
+    return wrapped
+
+
+def one_call(comp, t: float, h: float, inputs: dict) -> tuple[float, dict]:
+    """Wall time (s) of set_inputs + do_step + get_outputs, and the outputs."""
+    t0 = time.perf_counter()
+    comp.set_inputs(inputs)
+    comp.do_step(t, h)
+    out = comp.get_outputs()
+    return time.perf_counter() - t0, out
+
+
+def side_by_side(kind: str, rec: dict, fmu_path: Path, trivial: Path, floor: Path) -> dict:
+    """Per-call times (us) of the four sides, alternated call by call (module docstring)."""
+    sides = (BUILTIN[kind](), FMUComponent(fmu_path, kind),
+             FMUComponent(trivial, f"trivial_{kind}"), FMUComponent(floor, f"floor_{kind}"))
+    for c, p in zip(sides, (rec["params"], rec["params"], {}, {}), strict=True):
+        c.setup(p)
+        c.initialize()
+    n = len(sides)
+    times = np.empty((len(rec["calls"]), n))
+    identical = True
+    for k, (t, h, inputs) in enumerate(rec["calls"]):
+        outs = [None] * n
+        for j in range(n):
+            i = (k + j) % n
+            times[k, i], outs[i] = one_call(sides[i], t, h, inputs)
+        identical &= all(np.array_equal(outs[0][n], outs[1][n], equal_nan=True)
+                         for n in outs[0])
+    for c in sides:
+        c.terminate()
+    med = np.median(times, axis=0) * 1e6
+    return {"inprocess": med[0], "fmu": med[1], "trivial": med[2], "floor": med[3],
+            "calls": len(times),
+            "identical": bool(identical),
+            "overhead": float(np.median(times[:, 1] - times[:, 0]) * 1e6)}
 
 
 def experiment(seconds: float, fmu_dir: Path | None) -> dict:
-    cfg = load(ROOT / "configs" / "experiment_a.toml",
-               overrides=[f"simulation.stop_time={seconds}"], fmu_dir=fmu_dir)
+    """Experiment A for ``seconds`` (all in-process, or all FMUs of ``fmu_dir``)."""
+    cfg = load(CONFIG, overrides=[f"simulation.stop_time={seconds}"], fmu_dir=fmu_dir)
     with tempfile.TemporaryDirectory() as d:
         return run(cfg, d, progress=False)
 
 
+def closed_loop(seconds: float, dirs: dict, repeat: int) -> dict:
+    """Wall time per tick (us, median over ``repeat`` alternated runs) of each side."""
+    ticks = round(seconds / 1e-3)
+    walls: dict[str, list] = {"in-process": [], **{v: [] for v in dirs}}
+    for _ in range(repeat):
+        walls["in-process"].append(experiment(seconds, None)["wall_s"])
+        for v, d in dirs.items():
+            walls[v].append(experiment(seconds, d)["wall_s"])
+    return {k: float(np.median(w)) / ticks * 1e6 for k, w in walls.items()}
+
+
+def figures(args) -> dict:
+    """Every figure of the benchmark (module docstring)."""
+    dirs = {"FMI 2": args.fmus, **({"FMI 3": args.fmi3} if args.fmi3 else {})}
+    rec = record(args.record)
+    rows = {}
+    with tempfile.TemporaryDirectory(prefix="duet_bench_") as tmp:
+        for kind in KINDS:
+            folder = Path(tmp) / kind
+            folder.mkdir()
+            rows[kind] = side_by_side(kind, rec[kind], args.fmus / f"{kind}.fmu",
+                                      trivial_fmu(kind, folder),
+                                      trivial_fmu(kind, folder, floor=True))
+        tick = closed_loop(args.seconds, dirs, args.repeat)
+    over = {k: r["overhead"] for k, r in rows.items()}
+    triv = {k: r["trivial"] for k, r in rows.items()}
+    return {
+        "fmu_call_overhead_us": over,
+        "trivial_pythonfmu_call_us": triv,
+        "fmu_overhead_per_trivial": max(over[k] / triv[k] for k in FAST),
+        "floor_call_us": {k: r["floor"] for k, r in rows.items()},
+        "fmu_overhead_per_floor": max(over[k] / rows[k]["floor"] for k in FAST),
+        "inprocess_call_us": {k: r["inprocess"] for k, r in rows.items()},
+        "fmu_call_us": {k: r["fmu"] for k, r in rows.items()},
+        "calls": {k: r["calls"] for k, r in rows.items()},
+        "identical_outputs": {k: r["identical"] for k, r in rows.items()},
+        "closed_loop_tick_us": tick,
+        "closed_loop_tick_ratio": {v: tick[v] / tick["in-process"] for v in dirs},
+    }
+
+
+def table(f: dict, args) -> None:
+    """The figures as a readable table."""
+    print(f"per call: set inputs + doStep + get outputs (us, medians; FMI 2; inputs of "
+          f"{args.record:g} s of experiment A, sides alternated call by call)")
+    print(f"{'component':<12}{'calls':>6}{'in-proc':>9}{'FMU':>9}{'overhead':>10}"
+          f"{'trivial':>9}{'ovh/triv':>10}{'floor':>7}{'ovh/floor':>10}  same outputs")
+    for k in KINDS:
+        o, t = f["fmu_call_overhead_us"][k], f["trivial_pythonfmu_call_us"][k]
+        fl = f["floor_call_us"][k]
+        print(f"{k:<12}{f['calls'][k]:>6}{f['inprocess_call_us'][k]:>9.1f}"
+              f"{f['fmu_call_us'][k]:>9.1f}{o:>10.1f}{t:>9.1f}{o / t:>10.2f}{fl:>7.1f}"
+              f"{o / fl:>10.2f}  {'bit for bit' if f['identical_outputs'][k] else 'NO'}")
+    print(f"largest over the 1 kHz components: overhead / trivial "
+          f"{f['fmu_overhead_per_trivial']:.2f}, overhead / floor "
+          f"{f['fmu_overhead_per_floor']:.2f}")
+    print(f"\nclosed-loop tick, experiment A for {args.seconds:g} s, median of {args.repeat} "
+          "alternated runs (us / tick)")
+    base = f["closed_loop_tick_us"]["in-process"]
+    for k, v in f["closed_loop_tick_us"].items():
+        print(f"{k:<12}{v:>9.0f}{v / base:>8.2f}x")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=3.0, help="simulated time of each run")
-    ap.add_argument("--calls", type=int, default=2000, help="calls per component")
-    ap.add_argument("--fmus", nargs=2, type=Path, metavar=("DIR2", "DIR3"),
-                    default=[ROOT / "build/fmus/fmi2", ROOT / "build/fmus/fmi3"])
+    ap.add_argument("--json", action="store_true", help="print one JSON object only")
+    ap.add_argument("--record", type=float, default=2.0,
+                    help="simulated seconds of experiment A whose inputs are replayed")
+    ap.add_argument("--seconds", type=float, default=2.0, help="simulated time of each "
+                    "closed-loop run")
+    ap.add_argument("--repeat", type=int, default=3, help="closed-loop runs per side")
+    ap.add_argument("--fmus", type=Path, default=ROOT / "build/fmus/fmi2",
+                    help="folder of the FMI 2 FMUs")
+    ap.add_argument("--fmi3", type=Path, help="folder of FMI 3 FMUs for the closed loop too")
     args = ap.parse_args()
-    dirs = {"FMI 2": args.fmus[0], "FMI 3": args.fmus[1]}
-
-    print(f"per call: set inputs + doStep + get outputs, median of {args.calls} (us)")
-    print(f"{'component':<12}{'FMI':>7}{'in-process':>12}{'FMU':>9}{'overhead':>10}{'ratio':>8}")
-    for kind, v, base, fmu_t in call_overheads(dirs, args.calls):
-        print(f"{kind:<12}{v:>7}{base:>12.1f}{fmu_t:>9.1f}{fmu_t - base:>10.1f}"
-              f"{fmu_t / base:>8.2f}")
-
-    ticks = round(args.seconds / 1e-3)
-    print(f"\nexperiment A, mode mpc_neso_ac, {args.seconds:g} s simulated ({ticks} ticks)")
-    print(f"{'components':<22}{'RTF':>7}{'wall s':>9}{'us / tick':>11}{'FMU cost / tick':>17}")
-    base = experiment(args.seconds, None)
-    rows = [("all in-process", base)] + [(f"all {v} FMUs", experiment(args.seconds, d))
-                                        for v, d in dirs.items()]
-    for label, s in rows:
-        extra = (s["wall_s"] - base["wall_s"]) / ticks * 1e6
-        print(f"{label:<22}{s['rtf']:>7.2f}{s['wall_s']:>9.2f}{s['wall_s'] / ticks * 1e6:>11.0f}"
-              f"{'' if s is base else f'{extra:+.0f} us':>17}")
-    print("\nFMU cost per tick: the all-FMU run's wall time minus the in-process run's, per "
-          "1 ms tick (4 components step every tick, 2 every 100th).")
+    if args.json:
+        with contextlib.redirect_stdout(sys.stderr):
+            f = figures(args)
+        print(json.dumps(f, sort_keys=True))
+    else:
+        table(figures(args), args)
 
 
 if __name__ == "__main__":
