@@ -4,9 +4,12 @@ Each FMU is pythonfmu's (FMI 2) or pythonfmu3's (FMI 3) binary wrapper around a 
 short script that names the component; the script's class derives from the version's
 adapter of the one generic slave. Resources carry the Duet packages (``controller``,
 ``plant_dart``, ``fmu``: sources and URDFs) under one package of the FMU's own,
-``duet_<hash>`` (:mod:`fmu.export.bundle`), ``requirements.txt`` with the PyPI
-distributions they import, and ``duet_bundle.json`` with the fingerprint of the sources.
-An FMU whose fingerprint matches the current sources is up to date and is not rebuilt.
+``duet_<hash>`` (:mod:`fmu.export.bundle`), the compiled laws its component uses in that
+package's ``build/casadi`` (:mod:`fmu.export.libraries`), ``requirements.txt`` with the PyPI
+distributions they import, and ``duet_bundle.json`` with the fingerprint of the sources, the
+libraries (name and SHA-256) and casadi's version. An FMU is up to date, and not rebuilt,
+when its fingerprint matches the current sources, casadi's version is the same and each of
+its libraries is in the cache with the same bytes.
 
 Builds are reproducible (:func:`reproducible_archive`): the same sources and the same
 pythonfmu give the same bytes, GUID included.
@@ -26,6 +29,8 @@ from pathlib import Path
 from ..components import BUILTIN
 from ..components.chain import member_kinds
 from .bundle import (
+    LIBRARY_DIR,
+    MANIFEST,
     PACKAGES,
     PLANT_REQUIREMENTS,
     REQUIREMENTS,
@@ -37,6 +42,7 @@ from .bundle import (
     requirements,
 )
 from .host import BUILDING
+from .libraries import probe
 
 #: the components the design card lists as FMUs (constant_wrenches is built on request)
 KINDS = ("plant", "reference", "observer", "mpc", "contact_qp", "empc", "admittance",
@@ -90,18 +96,76 @@ def _stage_packages(dest: Path) -> str:
     return fingerprint_of([dest / n for n in PACKAGES])
 
 
-def bundled_fingerprint(fmu_path: Path) -> str | None:
-    """The fingerprint an FMU was built with (None when it is not a Duet FMU)."""
+def bundle_info(fmu_path: Path) -> dict | None:
+    """What an FMU was built from (``duet_bundle.json``; None when it is not a Duet FMU)."""
     try:
         with zipfile.ZipFile(fmu_path) as z:
-            return json.loads(z.read(f"resources/{BUNDLE_INFO}"))["fingerprint"]
+            return json.loads(z.read(f"resources/{BUNDLE_INFO}"))
     except (OSError, KeyError, ValueError, zipfile.BadZipFile):
         return None
 
 
+def bundled_fingerprint(fmu_path: Path) -> str | None:
+    """The fingerprint an FMU was built with (None when it is not a Duet FMU)."""
+    return (bundle_info(fmu_path) or {}).get("fingerprint")
+
+
+def _sha256(path: Path) -> str | None:
+    """A file's SHA-256 (None when it is missing)."""
+    return hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else None
+
+
+def up_to_date(target: Path, fp: str) -> bool:
+    """Whether ``target`` was built from these sources and libraries (module docstring)."""
+    import casadi
+
+    from controller.codegen import cache_dir
+
+    info = bundle_info(target) if target.exists() else None
+    if not info or info.get("fingerprint") != fp or info.get("casadi") != casadi.__version__:
+        return False
+    libs = info.get("libraries")
+    return isinstance(libs, dict) and all(
+        _sha256(cache_dir() / f"{name}.so") == sha for name, sha in libs.items())
+
+
+#: (kind, sources' fingerprint, cache folder) -> what probe found (one probe per process)
+_PROBED: dict[tuple, dict] = {}
+
+
+def _libraries_of(kind: str, libraries, fp: str) -> dict[str, Path]:
+    """``libraries(kind)`` as paths; the default probe runs once per kind and sources in a
+    process (again when a library it found has gone)."""
+    if libraries is not probe:
+        return {n: Path(p) for n, p in libraries(kind).items()}
+    from controller.codegen import cache_dir
+
+    key = (kind, fp, str(cache_dir()))
+    libs = _PROBED.get(key)
+    if libs is None or not all(p.is_file() for p in libs.values()):
+        libs = _PROBED[key] = probe(kind)
+    return dict(libs)
+
+
+def _carry_libraries(package: Path, libraries: dict[str, Path]) -> list[Path]:
+    """Copy the libraries into the bundle's ``build/casadi`` with their manifest."""
+    folder = package / LIBRARY_DIR
+    folder.mkdir(parents=True, exist_ok=True)
+    out = []
+    for name in sorted(libraries):
+        out.append(folder / f"{name}.so")
+        shutil.copyfile(libraries[name], out[-1])
+    (folder / MANIFEST).write_text("".join(f"{p.name}\n" for p in out))
+    return out
+
+
 def build_fmus(version: int = 2, out: Path | None = None, kinds=KINDS + CHAINS, force: bool = False,
-               log=print) -> list[Path]:
-    """Build (or keep, when up to date) ``NAME.fmu`` for each kind in ``out``."""
+               log=print, libraries=probe) -> list[Path]:
+    """Build (or keep, when up to date) ``NAME.fmu`` for each kind in ``out``;
+    ``libraries(kind)`` names the compiled libraries (name -> file) the FMU of ``kind``
+    carries (default: those its component loads, :func:`fmu.export.libraries.probe`)."""
+    import casadi
+
     if version not in (2, 3):
         raise ValueError(f"--fmi must be 2 or 3, got {version!r}")
     for k in kinds:
@@ -122,16 +186,21 @@ def build_fmus(version: int = 2, out: Path | None = None, kinds=KINDS + CHAINS, 
     with tempfile.TemporaryDirectory(prefix="duet_build_") as tmp:
         tmp = Path(tmp)
         staged = tmp / "src"
-        bundle_fp = _stage_packages(staged)
+        _stage_packages(staged)
         for kind in kinds:
             target = out / f"{kind}.fmu"
-            if not force and target.exists() and bundled_fingerprint(target) == fp:
+            if not force and up_to_date(target, fp):
                 built.append(target)
                 continue
-            package = package_name(bundle_fp, kind, version)
+            libs = _libraries_of(kind, libraries, fp)
             work = tmp / f"fmi{version}_{kind}"
-            work.mkdir()
-            shutil.copytree(staged, work / package)
+            bundle = work / "bundle"  # renamed to its package once the fingerprint is known
+            shutil.copytree(staged, bundle)
+            carried = _carry_libraries(bundle, libs)
+            bundle_fp = fingerprint_of([bundle / n for n in PACKAGES], carried)
+            package = package_name(bundle_fp, kind, version)
+            bundle.rename(work / package)
+            carried = [work / package / LIBRARY_DIR / p.name for p in carried]
             # The script's module name is the FMU's own too (pythonfmu imports it by name).
             script = work / f"{package}_fmi{version}_{kind}.py"
             script.write_text(_SCRIPT.format(kind=kind, version=version, lib=lib, base=base,
@@ -144,7 +213,8 @@ def build_fmus(version: int = 2, out: Path | None = None, kinds=KINDS + CHAINS, 
                 + "\n")
             (work / BUNDLE_INFO).write_text(json.dumps(
                 {"component": kind, "fmi": version, "fingerprint": fp, "package": package,
-                 "packages": PACKAGES}, sort_keys=True))
+                 "packages": PACKAGES, "casadi": casadi.__version__,
+                 "libraries": {p.stem: _sha256(p) for p in carried}}, sort_keys=True))
             os.environ[BUILDING] = "1"
             try:
                 tmp_fmu = FmuBuilder.build_FMU(script, dest=work / "out",
@@ -198,6 +268,7 @@ def reproducible_archive(src: Path, dest: Path, version: int) -> None:
             info = zipfile.ZipInfo(name, date_time=_ZIP_TIME)
             info.compress_type = zipfile.ZIP_DEFLATED
             info.create_system = 3  # unix, so the mode below is read
-            info.external_attr = (0o755 if name.startswith("binaries/") else 0o644) << 16
+            exe = name.startswith("binaries/") or name.endswith(".so")
+            info.external_attr = (0o755 if exe else 0o644) << 16
             z.writestr(info, members[name], compresslevel=9)
     os.replace(tmp, dest)

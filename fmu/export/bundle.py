@@ -12,9 +12,11 @@ may have been extracted to a folder its host has deleted since). Rewriting at bu
 chosen over an import hook because it needs nothing installed in the host's import system
 and gives plain modules whose names say where they come from.
 
-The slave compares the fingerprint of the bundled code it runs with the one baked into the
-FMU's script and refuses to instantiate on a mismatch (an FMU whose sources were changed
-after the build).
+Beside the packages, ``duet_<hash>/build/casadi`` holds the compiled laws the component
+uses (:mod:`fmu.export.libraries`), named in its manifest ``bundled.txt``. The slave compares
+the fingerprint of the bundled code and libraries it runs with the one baked into the FMU's
+script and refuses to instantiate on a mismatch (an FMU whose sources or libraries were
+changed after the build).
 """
 
 from __future__ import annotations
@@ -43,14 +45,32 @@ def package_files(root: Path) -> list[Path]:
                   and "__pycache__" not in p.parts)
 
 
-def fingerprint_of(roots: list[Path]) -> str:
-    """SHA-256 over the bundled files' relative paths and bytes."""
+#: the compiled laws' folder inside a bundle (controller.codegen's cache beside the packages)
+LIBRARY_DIR = Path("build") / "casadi"
+MANIFEST = "bundled.txt"
+
+
+def fingerprint_of(roots: list[Path], libraries: list[Path] = ()) -> str:
+    """SHA-256 over the bundled files' relative paths and bytes, then the libraries' names
+    and bytes (a missing one counts as such)."""
     h = hashlib.sha256()
     for root in roots:
         for p in package_files(root):
             h.update(p.relative_to(root.parent).as_posix().encode())
             h.update(p.read_bytes())
+    for lib in sorted(libraries, key=lambda p: p.name):
+        h.update(b"\0library\0" + lib.name.encode() + b"\0")
+        h.update(lib.read_bytes() if lib.is_file() else b"\0missing\0")
     return h.hexdigest()[:16]
+
+
+def bundled_libraries(top: Path) -> list[Path]:
+    """The libraries the bundle under ``top`` carries, as its manifest names them (none in
+    the source tree, which has no manifest)."""
+    manifest = top / LIBRARY_DIR / MANIFEST
+    if not manifest.is_file():
+        return []
+    return [top / LIBRARY_DIR / n for n in manifest.read_text().split()]
 
 
 def package_name(fingerprint: str, kind: str, version: int) -> str:
@@ -104,5 +124,6 @@ def package_roots() -> list[Path]:
 
 @lru_cache(maxsize=1)
 def loaded_fingerprint() -> str:
-    """Fingerprint of the Duet code this module belongs to (computed once)."""
-    return fingerprint_of(package_roots())
+    """Fingerprint of the Duet code and libraries this module belongs to (computed once)."""
+    roots = package_roots()
+    return fingerprint_of(roots, bundled_libraries(roots[0].parent))

@@ -138,7 +138,8 @@ class SlaveCore:
         self.error: str | None = None
         if self.bundle_fingerprint and self.bundle_fingerprint != loaded_fingerprint():
             self.error = (
-                f"{self.component_kind}: this FMU's bundled Duet sources (fingerprint "
+                f"{self.component_kind}: this FMU's bundled Duet sources and libraries "
+                f"(fingerprint "
                 f"{loaded_fingerprint()}) are not the ones it was built from "
                 f"({self.bundle_fingerprint}); rebuild it (duet build-fmus)")
         self.scalars = scalars(self.component_kind)
