@@ -33,15 +33,18 @@ import time
 from pathlib import Path
 
 import _path  # noqa: F401  (must come first: keeps this folder from shadowing packages)
-import numpy as np
-
-from fmu.components import BUILTIN
-from fmu.export.slave import scalars
-from fmu.importer import FMUComponent, exit_now
-from orchestrator.config import load
-from orchestrator.run import run
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))  # this tree's packages, not those of an installed checkout
+
+import numpy as np  # noqa: E402
+
+from fmu.components import BUILTIN  # noqa: E402
+from fmu.export.slave import scalars  # noqa: E402
+from fmu.importer import FMUComponent, exit_now  # noqa: E402
+from orchestrator.config import load  # noqa: E402
+from orchestrator.run import run  # noqa: E402
+
 CONFIG = ROOT / "configs" / "experiment_a.toml"
 KINDS = ("reference", "observer", "admittance", "plant", "mpc", "contact_qp")
 FAST = ("reference", "observer", "admittance", "plant")  # the 1 kHz components

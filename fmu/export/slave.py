@@ -345,7 +345,8 @@ class SlaveCore:
 
     def core_set(self, vrs, values) -> None:
         if vrs == self._in_vrs:  # all inputs, the importer's call before each step
-            self._in_list = list(values)
+            # the wrapper's new list, kept as it is (it drops its reference after the call)
+            self._in_list = values if type(values) is list else list(values)
             return
         if not self._param_vr.isdisjoint(vrs):
             if self._exited:
