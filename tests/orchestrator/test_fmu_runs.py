@@ -49,7 +49,9 @@ def test_experiment_a_gives_identical_signals_with_fmus(fmus, in_process, tmp_pa
     names, values = _signals(tmp_path)
     ref_names, ref = in_process
     assert names == ref_names and values.shape == ref.shape and values.shape[0] == 151
-    assert np.max(np.abs(values - ref)) <= 1e-12  # in practice bit-identical (0.0)
+    # bit for bit: the FMUs run the same code on the same inputs (and carry the compiled
+    # laws the in-process components load, fmu.export.libraries)
+    assert values.tobytes() == ref.tobytes()
     assert summary["held"]
 
 
