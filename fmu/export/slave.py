@@ -404,15 +404,31 @@ class SlaveCore:
         self._ready = True
 
     def _read_outputs(self) -> None:
-        """The component's outputs as a new packed list (one concatenation, one tolist)."""
+        """The component's outputs as a new packed list: one ``tolist`` per output into one
+        list (for a handful of small float arrays about twice as fast as concatenating them
+        first); outputs that are not arrays or not of the declared total size go through
+        :meth:`_checked`, which converts them or names the wrong one."""
         out = self.component.get_outputs()
-        if not self._out:
-            return
-        flat = np.concatenate([out[name] for name, _ in self._out], dtype=float)
-        if flat.shape != (len(self._out_vrs),):
-            raise SlaveError(f"{self.component_kind}: its outputs have {flat.size} values, "
-                             f"its variables declare {len(self._out_vrs)}")
-        self._out_list = flat.tolist()
+        flat: list = []
+        try:
+            for name, _ in self._out:
+                flat += out[name].tolist()
+        except (AttributeError, TypeError):  # not an array, or a 0-d one
+            flat = []
+        if len(flat) != len(self._out_vrs):
+            flat = self._checked(out)
+        self._out_list = flat
+
+    def _checked(self, out: dict) -> list:
+        """The outputs as floats, each checked against its declared size."""
+        flat: list = []
+        for name, sl in self._out:
+            a = np.asarray(out[name], dtype=float).reshape(-1)
+            if a.size != sl.stop - sl.start:
+                raise SlaveError(f"{self.component_kind}: output {name!r} has {a.size} "
+                                 f"values, its variable declares {sl.stop - sl.start}")
+            flat += a.tolist()
+        return flat
 
     def core_exit_initialization(self) -> None:
         self._exited = True
