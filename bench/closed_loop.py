@@ -17,10 +17,12 @@ Figures (us):
 * ``master_us_per_tick``: the ticks' total wall time minus the components' full calls, per
   tick;
 * ``fmu_tick_us``, ``fmu_per_inprocess``: the all-FMU tick and its ratio to the in-process
-  one; ``fmu_call_overhead_us``: per component, its FMU full call minus its in-process full
-  call (medians, same ticks); ``trivial_pythonfmu_call_us`` and ``fmu_overhead_per_trivial``
-  from ``bench/fmu.py`` (a pythonfmu FMU with the same variables and an empty step, through
-  the same adapter, alternated call by call there);
+  one; ``fmu_call_overhead_in_loop_us``: per component, its FMU full call minus its
+  in-process full call in those two runs (medians);
+* ``fmu_call_overhead_us``, ``trivial_pythonfmu_call_us``, ``fmu_overhead_per_trivial``
+  (the largest ratio over the 1 kHz components), from ``bench/fmu.py``'s functions: each
+  component on experiment A's recorded inputs, in-process, as its FMU and as a trivial
+  pythonfmu FMU with the same variables and an empty step, alternated call by call;
 * ``rtf_in_process``, ``rtf_all_fmu``: simulated time over the ticks' wall time.
 
 ``python bench/closed_loop.py [--seconds S] [--fmus DIR] [--json]``: FMI 2 FMUs from DIR
@@ -36,6 +38,7 @@ import gc
 import io
 import json
 import sys
+import tempfile
 import time
 from importlib import util
 from pathlib import Path
@@ -109,20 +112,28 @@ def alternated(seconds: float, fmu_dir: Path) -> dict:
     return res
 
 
-def with_trivial(res: dict, fmu_dir: Path, calls: int) -> dict:
-    """The trivial-FMU floor of bench/fmu.py beside the closed loop's overheads."""
+def with_trivial(res: dict, fmu_dir: Path, record_s: float) -> dict:
+    """The per-call FMU overhead and the trivial-FMU floor from bench/fmu.py: each component
+    on experiment A's recorded inputs, in-process, as its FMU and as a trivial pythonfmu FMU
+    with the same variables and an empty step, alternated call by call."""
     spec = util.spec_from_file_location("bench_fmu", Path(__file__).with_name("fmu.py"))
     mod = util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    if not hasattr(mod, "trivial_floor"):
-        res["trivial_pythonfmu_call_us"] = None
-        res["fmu_overhead_per_trivial"] = None
-        return res
-    floor = mod.trivial_floor(fmu_dir, calls)  # {NAME: {"overhead": us, "trivial": us}}
-    res["trivial_pythonfmu_call_us"] = {k: v["trivial"] for k, v in floor.items()}
-    res["fmu_call_overhead_alternated_us"] = {k: v["overhead"] for k, v in floor.items()}
-    res["fmu_overhead_per_trivial"] = max(v["overhead"] / v["trivial"]
-                                          for k, v in floor.items() if k in FAST)
+    rec = mod.record(record_s)
+    rows = {}
+    with tempfile.TemporaryDirectory(prefix="duet_bench_") as tmp:
+        for kind in mod.KINDS:
+            folder = Path(tmp) / kind
+            folder.mkdir()
+            rows[kind] = mod.side_by_side(kind, rec[kind], fmu_dir / f"{kind}.fmu",
+                                          mod.trivial_fmu(kind, folder),
+                                          mod.trivial_fmu(kind, folder, floor=True))
+    res["fmu_call_overhead_in_loop_us"] = res.pop("fmu_call_overhead_us")
+    res["fmu_call_overhead_us"] = {k: r["overhead"] for k, r in rows.items()}
+    res["trivial_pythonfmu_call_us"] = {k: r["trivial"] for k, r in rows.items()}
+    res["fmu_overhead_per_trivial"] = max(rows[k]["overhead"] / rows[k]["trivial"]
+                                          for k in FAST)
+    res["fmu_outputs_identical"] = all(r["identical"] for r in rows.values())
     return res
 
 
@@ -130,14 +141,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=3.0, help="simulated time")
     ap.add_argument("--fmus", type=Path, default=ROOT / "build" / "fmus" / "fmi2")
-    ap.add_argument("--calls", type=int, default=2000, help="calls per side (trivial FMU)")
+    ap.add_argument("--record", type=float, default=1.0,
+                    help="simulated seconds of recorded inputs for the per-call comparison")
     ap.add_argument("--json", action="store_true", help="one JSON object on stdout")
     args = ap.parse_args()
     quiet = io.StringIO()
     try:
         with contextlib.redirect_stdout(quiet if args.json else sys.stdout):
             build_fmus(2, args.fmus)  # kept when up to date
-            res = with_trivial(alternated(args.seconds, args.fmus), args.fmus, args.calls)
+            res = with_trivial(alternated(args.seconds, args.fmus), args.fmus, args.record)
     except Exception as exc:  # the reason, then a non-zero exit
         print(f"bench/closed_loop.py: {exc}", file=sys.stderr)
         exit_now(1)
@@ -160,7 +172,7 @@ def main() -> None:
         t = triv.get(name)
         print(f"{name:<12}{c['median']:>9.1f}{c['p99']:>9.1f}"
               f"{res['fmu_components_us'][name]['median']:>9.1f}"
-              f"{res['fmu_call_overhead_us'][name]:>10.1f}"
+              f"{res['fmu_call_overhead_us'].get(name, float('nan')):>10.1f}"
               f"{'' if t is None else f'{t:.1f}':>9}")
     fast = sum(res["components_us"][k]["median"] for k in ("reference", "observer",
                                                            "admittance"))
