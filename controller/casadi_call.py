@@ -46,6 +46,18 @@ class BufferedFunction:
     def _alloc(rows: int, cols: int) -> np.ndarray:
         return np.zeros(rows) if cols == 1 else np.zeros((rows, cols), order="F")
 
+    def input(self, name: str) -> np.ndarray:
+        """The input buffer of the input called ``name`` (write into it in place)."""
+        return self.args[self.f.index_in(name)]
+
+    def output(self, name: str) -> np.ndarray:
+        """The output buffer of the output called ``name`` (overwritten by each call)."""
+        return self.res[self.f.index_out(name)]
+
+    def evaluate(self) -> None:
+        """Evaluate on the values the input buffers hold now (results into the outputs)."""
+        self._trigger()
+
     def __call__(self, *values):
         for a, v in zip(self.args, values, strict=True):
             a[...] = v

@@ -8,7 +8,8 @@ across processes: the build is written to a temporary name and renamed into plac
 
 The cache folder is ``build/casadi`` beside the packages (the repository's ``build/`` in the
 source tree; inside a Python FMU, the folder the FMU carries next to its bundled packages),
-or ``$DUET_CODEGEN_DIR``. ``make run`` and ``make test`` fill it (``duet build-laws``).
+or ``$DUET_CODEGEN_DIR``. ``make run`` and ``make test`` fill it
+(``python -m controller.build_laws``).
 
 Fallback: when no C compiler is found (``$CC``, else ``cc``, ``gcc``), when the cache is not
 writable and holds no library for the function, or when ``DUET_CODEGEN=interpreted`` is set,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 
 
@@ -66,3 +67,22 @@ def twist_transform(R_ab, p_ab) -> np.ndarray:
     X[3:, 3:] = R_ab
     X[:3, 3:] = skew(p_ab) @ R_ab
     return X
+
+
+def quat_to_matrix_sx(q):
+    """Rotation matrix of a (w, x, y, z) quaternion, normalised first, as casadi SX (the
+    same expression as :func:`quat_to_matrix`)."""
+    n = ca.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    w, x, y, z = q[0] / n, q[1] / n, q[2] / n, q[3] / n
+    return ca.vertcat(
+        ca.horzcat(1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+        ca.horzcat(2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+        ca.horzcat(2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
+
+
+def finite_sx(v):
+    """casadi SX 1 where every entry of v is finite, else 0 (NaN and inf fail |v| <= max)."""
+    ok = 1
+    for i in range(v.numel()):
+        ok = ca.logic_and(ok, ca.fabs(v[i]) <= 1.7976931348623157e308)
+    return ok

@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from controller.admittance import AdmittanceParams, ArmAdmittance, sensor_reference_twist
+from controller.admittance import AdmittanceParams
+from controller.casadi_call import BufferedFunction
+from controller.laws import step_function
 
 from ..component import Component, Variable, as_law_kwargs, law_parameters
-from .geometry import ArmModels, check_pose, pose
+from .buffered_inputs import BufferedInputs
+from .geometry import ArmModels, check_pose
 
 
-class AdmittanceComponent(Component):
+class AdmittanceComponent(BufferedInputs, Component):
     """Desired and measured wrenches, joint positions and the reference velocity in; joint
     velocity commands of both arms out (eq. 21-25)."""
 
@@ -42,7 +45,21 @@ class AdmittanceComponent(Component):
 
     def initialize(self) -> None:
         self.arms = ArmModels()
-        self.ctrl = {s: ArmAdmittance(self.arms.chain, self._params()) for s in ("l", "r")}
+        prm = self._params()
+        # One compiled function does both arms' step (controller.admittance_step); the
+        # parameters sit in its input buffers, the law's memory in its state buffer.
+        f = self._f = BufferedFunction(step_function("admittance_step"))
+        f.input("base_l")[...] = self.arms.base["l"][:3, 3]
+        f.input("base_r")[...] = self.arms.base["r"][:3, 3]
+        self._set_params(prm)
+        self._state = f.input("state")
+        self._state_next = f.output("state_next")
+        self._w = f.output("manipulability")
+        self._manip = np.full(2, np.nan)  # the last step's manipulability (none yet)
+        self._pose_ok = f.output("pose_ok")
+        self.bind_inputs({n: f.input(n) for n in _INPUTS})
+        self._res = [(f.output(n), n) for n in ("qd_l", "qd_r", "f_measured")]
+        self._h, self._n = None, 1
         self._out = {"qd_l": np.zeros(7), "qd_r": np.zeros(7), "f_measured": np.zeros(3)}
 
     def _params(self) -> AdmittanceParams:
@@ -53,36 +70,34 @@ class AdmittanceComponent(Component):
         lim = tuple(scale * np.asarray(self.arms.chain.velocity_limits))
         return AdmittanceParams(**{"joint_velocity_limits": lim, **p})
 
+    def _set_params(self, prm: AdmittanceParams) -> None:
+        lim = prm.joint_velocity_limits
+        if lim is not None and len(lim) != self.arms.chain.dof:
+            raise ValueError(f"admittance joint_velocity_limits must have "
+                             f"{self.arms.chain.dof} values")
+        f = self._f
+        for name in ("M", "B", "K", "period", "damping_max", "manipulability_threshold"):
+            f.input(name)[...] = getattr(prm, name)
+        f.input("velocity_limits")[...] = np.inf if lim is None else lim
+        self.prm = prm
+        self.ctrl = {s: _ArmView(self, k, prm) for k, s in enumerate(("l", "r"))}
+
     def apply_tuning(self, changes: dict) -> None:
-        """New M, B, K: the step function is generated anew, the admittance state kept."""
-        prm = self._params()
-        for s, old in self.ctrl.items():
-            new = ArmAdmittance(self.arms.chain, prm)
-            new.twist, new.x_err = old.twist.copy(), old.x_err.copy()
-            self.ctrl[s] = new
+        """New M, B, K: new values of the step function's inputs, the admittance state kept."""
+        self._set_params(self._params())
 
     def do_step(self, t: float, h: float) -> None:
-        for _ in range(self.substeps(h)):  # h / period steps with the inputs held
-            self._step()
-
-    def _step(self) -> None:
-        T_wb = pose(check_pose("admittance", self.inputs["box_pose"]))
-        R_wb = T_wb[:3, :3]
-        v_b = R_wb.T @ self.inputs["v_ref"]
-        out = {}
-        f_w = np.zeros(3)
-        for s in ("l", "r"):
-            q = self.inputs[f"q_{s}"]
-            T_ws = self.arms.sensor(s, q)
-            # The sensor reads the box's force on the tool: the pad applies its negative.
-            f_w -= T_ws[:3, :3] @ self.inputs[f"ft_{s}"][:3]
-            R_bs = R_wb.T @ T_ws[:3, :3]
-            p_bs = R_wb.T @ (T_ws[:3, 3] - T_wb[:3, 3])
-            tw = sensor_reference_twist(v_b, np.zeros(3), R_bs, p_bs)
-            out[f"qd_{s}"] = self.ctrl[s].step(q, self.inputs[f"ft_{s}"],
-                                               self.inputs[f"wrench_des_{s}"], tw)
-        out["f_measured"] = R_wb.T @ f_w
-        self._out = out
+        if h != self._h:
+            self._n, self._h = self.substeps(h), h
+        self.sync_inputs()
+        f = self._f
+        for k in range(self._n):  # h / period steps with the inputs held
+            f.evaluate()
+            if k == 0 and not self._pose_ok[0]:
+                check_pose("admittance", self.inputs["box_pose"])
+            self._state[...] = self._state_next
+            self._manip[...] = self._w
+        self._out = {name: buf.copy() for buf, name in self._res}
 
     def get_outputs(self) -> dict:
         return self._out
@@ -93,3 +108,33 @@ class AdmittanceComponent(Component):
     def set_law_state(self, state: dict) -> None:
         for s, c in self.ctrl.items():
             c.set_state(state[s])
+
+
+_INPUTS = ("q_l", "q_r", "ft_l", "ft_r", "wrench_des_l", "wrench_des_r", "v_ref", "box_pose")
+
+
+class _ArmView:
+    """One arm's share of the component's law memory (the layout of ArmAdmittance's state):
+    its twist and x_err are the arm's rows of the step function's state buffer."""
+
+    def __init__(self, comp: AdmittanceComponent, k: int, p: AdmittanceParams):
+        self._comp, self._k, self.p = comp, k, p
+
+    @property
+    def twist(self) -> np.ndarray:
+        return self._comp._state[12 * self._k:12 * self._k + 6].copy()
+
+    @property
+    def x_err(self) -> np.ndarray:
+        return self._comp._state[12 * self._k + 6:12 * self._k + 12].copy()
+
+    def get_state(self) -> dict:
+        """twist, x_err and the last manipulability, as ArmAdmittance.get_state gives them."""
+        return {"twist": self.twist, "x_err": self.x_err,
+                "manipulability": float(self._comp._manip[self._k])}
+
+    def set_state(self, state: dict) -> None:
+        x = self._comp._state[12 * self._k:12 * self._k + 12]
+        x[:6] = np.array(state["twist"], dtype=float).reshape(6)
+        x[6:] = np.array(state["x_err"], dtype=float).reshape(6)
+        self._comp._manip[self._k] = float(state["manipulability"])

@@ -29,11 +29,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from controller.box_model import GRAVITY
+from controller.casadi_call import BufferedFunction
+from controller.laws import step_function
 from controller.observer import NESO, ESOParams
-from controller.spatial import quat_to_matrix
 
 from ..component import Component, Variable, as_law_kwargs, law_parameters
+from .buffered_inputs import BufferedInputs
 from .geometry import check_pose
 
 FORCE_INPUTS = ("measured", "commanded")
@@ -42,7 +43,7 @@ FORCE_INPUTS = ("measured", "commanded")
 TOOL_MASS = 0.98
 
 
-class ObserverComponent(Component):
+class ObserverComponent(BufferedInputs, Component):
     """Measured box pose and the pads' force in; f_e, position, velocity estimates out."""
 
     period_parameter = "period"  # ESOParams.period, eq. 7's h
@@ -81,44 +82,73 @@ class ObserverComponent(Component):
             raise ValueError(f"observer force_input must be one of {FORCE_INPUTS}, "
                              f"got {self.force_input!r}")
         tool = float(p.pop("tool_mass", self.param("tool_mass")))
-        self.release_height = float(p.pop("release_height", self.param("release_height")))
+        release_height = float(p.pop("release_height", self.param("release_height")))
         if not (np.isfinite(tool) and tool >= 0):
             raise ValueError(f"observer tool_mass must be >= 0, got {tool}")
-        if not (np.isfinite(self.release_height) and self.release_height >= 0):
-            raise ValueError(f"observer release_height must be >= 0, got {self.release_height}")
+        if not (np.isfinite(release_height) and release_height >= 0):
+            raise ValueError(f"observer release_height must be >= 0, got {release_height}")
         self.p = ESOParams(**p)
         observed = self.p.mass + (tool if self.force_input == "measured" else 0.0)
-        self.neso = NESO(ESOParams(**{**p, "mass": observed}))
-        self._gravity = self.p.mass * GRAVITY  # the box's weight alone, either way
-        self._z_first = None
-        self._released = False
+        self._observed = ESOParams(**{**p, "mass": observed})
+        # One compiled function does the whole step (controller.observer_step); the
+        # parameters sit in its input buffers, the law's memory in z / released / z_first.
+        f = self._f = BufferedFunction(step_function("observer_step"))
+        for name, value in (("beta", self.p.beta), ("alpha", self.p.alpha),
+                            ("delta", self.p.delta), ("mass", observed),
+                            ("box_mass", self.p.mass), ("release_height", release_height),
+                            ("period", self.p.period)):
+            f.input(name)[...] = value
+        self._z, self._pose = f.input("z"), f.input("box_pose")
+        self.bind_inputs({"box_pose": self._pose, "f_applied": f.input("f_applied")})
+        self._released, self._z_first = f.input("released"), f.input("z_first")
+        self._r = {n: f.output(n) for n in ("z_next", "released_next", "f_e", "f_e_world",
+                                             "x_est", "pose_ok", "force_ok")}
+        self._started = False
+        self._h, self._n = None, 1
         self._out = {"f_e": np.zeros(3), "f_e_world": np.zeros(3), "x_est": np.zeros(6),
                      "released": np.zeros(1)}
 
+    @property
+    def neso(self) -> NESO:
+        """The law's state as a :class:`controller.observer.NESO` (a snapshot)."""
+        n = NESO(self._observed)
+        n.set_state(self.law_state()["neso"])
+        return n
+
     def do_step(self, t: float, h: float) -> None:
-        n = self.substeps(h)
-        pose = check_pose("observer", self.inputs["box_pose"])
-        y = pose[:3]
-        R = quat_to_matrix(pose[3:])
-        if self._z_first is None:
-            self.neso.reset(y0=y)
-            self._z_first = float(y[2])
-        if not self._released and y[2] - self._z_first >= self.release_height:
-            self._released = True
-        f_w = R @ self.inputs["f_applied"] + self._gravity
-        for _ in range(n):  # h / period updates of eq. 7 with the inputs held
-            self.neso.update(y, f_w, self._released)
-        self._out = {"f_e": self.neso.force_body(R), "f_e_world": self.neso.force_world,
-                     "x_est": np.concatenate([self.neso.position, R.T @ self.neso.velocity]),
-                     "released": np.array([float(self._released)])}
+        if h != self._h:
+            self._n, self._h = self.substeps(h), h
+        self.sync_inputs()
+        if not self._started:  # the first camera position starts z1 and the release rule
+            pose = check_pose("observer", self._pose)
+            self._z[...] = 0.0
+            self._z[0] = pose[:3]
+            self._z_first[0] = pose[2]
+            self._started = True
+        r, f = self._r, self._f
+        for k in range(self._n):  # h / period updates of eq. 7 with the inputs held
+            f.evaluate()
+            if k == 0 and not (r["pose_ok"][0] and r["force_ok"][0]):
+                check_pose("observer", self._pose)
+                raise ValueError("observer: applied force must be 3 finite values")
+            self._z[...] = r["z_next"]
+            self._released[0] = r["released_next"][0]
+        self._out = {"f_e": r["f_e"].copy(), "f_e_world": r["f_e_world"].copy(),
+                     "x_est": r["x_est"].copy(), "released": r["released_next"].copy()}
 
     def get_outputs(self) -> dict:
         return self._out
 
     def law_state(self) -> dict:
-        return {"neso": self.neso.get_state(), "z_first": self._z_first,
-                "released": self._released}
+        return {"neso": {"z": self._z.copy(), "initialized": self._started},
+                "z_first": float(self._z_first[0]) if self._started else None,
+                "released": bool(self._released[0])}
 
     def set_law_state(self, state: dict) -> None:
-        self.neso.set_state(state["neso"])
-        self._z_first, self._released = state["z_first"], state["released"]
+        z = np.array(state["neso"]["z"], dtype=float)
+        if z.shape != (3, 3):
+            raise ValueError(f"observer state: z must have shape (3, 3), got {z.shape}")
+        self._z[...] = z
+        self._started = state["z_first"] is not None
+        self._z_first[0] = state["z_first"] if self._started else 0.0
+        self._released[0] = float(bool(state["released"]))

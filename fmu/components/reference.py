@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 
+from controller.casadi_call import BufferedFunction
+from controller.laws import PREVIEW_HORIZON, step_function
 from controller.reference import Ramp, RampSum
+from controller.reference_casadi import PARAM_NAMES
 
 from ..component import Component, Variable
 
-HORIZON = 10
+HORIZON = PREVIEW_HORIZON
 
 
 def _speed_to_end(distance: float, duration: float, accel: float) -> float:
@@ -68,18 +73,35 @@ class ReferenceComponent(Component):
                 abs(lift), t0 - t1, accel)), t1, accel)
             self.ramp = RampSum(start, (rise, transport))
         self.ts = float(self.param("ts"))
+        if not (np.isfinite(self.ts) and self.ts > 0):
+            raise ValueError(f"reference ts must be positive, got {self.ts}")
+        # Compiled casadi forms of the same path (controller.reference_casadi), the
+        # parameters in their input buffers; the preview is evaluated only when read.
+        self._sample = BufferedFunction(step_function("reference_sample"))
+        self._preview = BufferedFunction(step_function("reference_preview"))
+        for f in (self._sample, self._preview):
+            for name in PARAM_NAMES:
+                f.input(name)[...] = self.param(name)
+        self._preview.input("ts")[...] = self.ts
+        self._t = self._sample.input("t")
+        self._p, self._v = self._sample.output("p_ref"), self._sample.output("v_ref")
         self._eval(0.0)
 
     def _eval(self, t: float) -> None:
-        # One evaluation for the preview's N + 1 points; its first is the reference at t.
-        p, v = self.ramp.sample_many(t + self.ts * np.arange(HORIZON + 1))
-        self._out = {"p_ref": p[0].copy(), "v_ref": v[0].copy(),
-                     "preview": np.hstack([p, v]).reshape(-1)}
+        self._t[0] = t
+        self._sample.evaluate()
+        self._out = Outputs(self._p.copy(), self._v.copy(), t, self._preview_at)
+
+    def _preview_at(self, t: float) -> np.ndarray:
+        """x_ref = [p, v] at t, t + Ts, .., t + N Ts, flattened (eq. of the Ramp)."""
+        self._preview.input("t")[0] = t
+        self._preview.evaluate()
+        return self._preview.res[0].copy()
 
     def do_step(self, t: float, h: float) -> None:
         self._eval(t + h)
 
-    def get_outputs(self) -> dict:
+    def get_outputs(self) -> Mapping:
         return self._out
 
     def law_state(self) -> dict:
@@ -88,3 +110,28 @@ class ReferenceComponent(Component):
     def set_law_state(self, state: dict) -> None:
         pass
 
+
+class Outputs(Mapping):
+    """The reference's outputs at one time: p_ref and v_ref, and the preview computed on
+    first read (only the 10 Hz MPC reads it). Never changed once made; a deep copy is a
+    plain dict of all three."""
+
+    _NAMES = ("p_ref", "v_ref", "preview")
+
+    def __init__(self, p_ref: np.ndarray, v_ref: np.ndarray, t: float, preview_at):
+        self._d = {"p_ref": p_ref, "v_ref": v_ref}
+        self._t, self._preview_at = t, preview_at
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name == "preview" and name not in self._d:
+            self._d["preview"] = self._preview_at(self._t)
+        return self._d[name]
+
+    def __iter__(self):
+        return iter(self._NAMES)
+
+    def __len__(self) -> int:
+        return 3
+
+    def __deepcopy__(self, memo) -> dict:
+        return {k: self[k].copy() for k in self._NAMES}

@@ -1,0 +1,69 @@
+"""The observer component's whole 1 kHz step as one casadi Function (transport paper, eq. 7).
+
+``observer_step_function()`` maps (state, inputs, parameters) to (next state, outputs):
+
+    R        = R(q)                       (the measured box quaternion, normalised)
+    released = released_prev or (y_z - z_first >= release_height)     (the release gate)
+    U        = (R f_applied + m_box g) / m                            (known acceleration)
+    z+       = eq. 7 at period h with the gate on the z3 row (controller.observer)
+    f_e      = m R^T z3,  f_e_world = m z3,  x_est = [z1, R^T z2]
+
+with m the observed mass (the box plus the tools when the force is measured, see
+fmu/components/observer.py) and m_box the box's mass whose weight is the known gravity.
+Every parameter is an input, so one compiled library serves any values (and a native FMU
+can set them). ``pose_ok`` and ``force_ok`` are 1 when the pose is finite with a unit
+quaternion (to 1e-6) and the force finite; the caller raises on 0 and discards the step.
+
+Inputs:  z (3x3: rows z1, z2, z3; a column per world axis), box_pose (7), f_applied (3),
+         released (1), z_first (1), beta (3), alpha (2), delta, mass, box_mass,
+         release_height, period.
+Outputs: z_next (3x3), released_next, f_e (3), f_e_world (3), x_est (6), pose_ok,
+         force_ok.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from .box_model import GRAVITY
+from .casadi_call import dense_function
+from .spatial import finite_sx, quat_to_matrix_sx
+
+IN_NAMES = ("z", "box_pose", "f_applied", "released", "z_first", "beta", "alpha", "delta",
+            "mass", "box_mass", "release_height", "period")
+OUT_NAMES = ("z_next", "released_next", "f_e", "f_e_world", "x_est", "pose_ok", "force_ok")
+
+
+def fal_sx(e, alpha, delta):
+    """Han's gain gamma(e, alpha, delta) of eq. 7 with symbolic alpha and delta."""
+    lin = e / ca.fabs(delta) ** (1.0 - alpha)
+    return ca.if_else(ca.fabs(e) <= delta, lin, ca.fabs(e) ** alpha * ca.sign(e))
+
+
+def observer_step_function() -> ca.Function:
+    """One step of the observer component: release gate, known force, eq. 7, outputs."""
+    s = {n: ca.SX.sym(n, *shape) for n, shape in (
+        ("z", (3, 3)), ("box_pose", (7, 1)), ("f_applied", (3, 1)), ("released", (1, 1)),
+        ("z_first", (1, 1)), ("beta", (3, 1)), ("alpha", (2, 1)), ("delta", (1, 1)),
+        ("mass", (1, 1)), ("box_mass", (1, 1)), ("release_height", (1, 1)),
+        ("period", (1, 1)))}
+    z, pose, f, h = s["z"], s["box_pose"], s["f_applied"], s["period"]
+    beta, alpha, delta, m = s["beta"], s["alpha"], s["delta"], s["mass"]
+    y = pose[:3]
+    R = quat_to_matrix_sx(pose[3:])
+    released = ca.logic_or(s["released"], y[2] - s["z_first"] >= s["release_height"])
+    f_w = ca.mtimes(R, f) + s["box_mass"] * ca.DM(GRAVITY)
+    u = f_w / m
+    z1, z2, z3 = z[0, :].T, z[1, :].T, z[2, :].T
+    e = z1 - y
+    z1n = z1 + h * (z2 - beta[0] * e)
+    z2n = z2 + h * (z3 + u - beta[1] * fal_sx(e, alpha[0], delta))
+    z3n = ca.if_else(released, z3 + h * (-(beta[2] * fal_sx(e, alpha[1], delta))), z3)
+    z_next = ca.horzcat(z1n, z2n, z3n).T
+    f_world = m * z3n
+    qn = ca.sqrt(ca.sumsqr(pose[3:]))
+    pose_ok = ca.logic_and(finite_sx(pose), ca.fabs(qn - 1) <= 1e-6)
+    outs = [z_next, released, ca.mtimes(R.T, f_world), f_world,
+            ca.vertcat(z1n, ca.mtimes(R.T, z2n)), pose_ok, finite_sx(f)]
+    return dense_function("observer_step", [s[n] for n in IN_NAMES], outs, list(IN_NAMES),
+                          list(OUT_NAMES))
