@@ -81,11 +81,13 @@ def reference_sample_function() -> ca.Function:
 
 
 def reference_preview_function(horizon: int) -> ca.Function:
-    """(t, ts, parameters) -> preview: [p, v] at t + k ts, k = 0..N, stacked."""
-    t, ts, prm = ca.SX.sym("t"), ca.SX.sym("ts"), _params()
-    rows = []
-    for k in range(horizon + 1):
-        p, v = path_sx(t + ts * k, prm)
-        rows += [p, v]
-    return dense_function("reference_preview", [t, ts, *prm.values()], [ca.vertcat(*rows)],
-                       ["t", "ts", *PARAM_NAMES], ["preview"])
+    """(t, ts, parameters) -> preview: [p, v] at t + k ts, k = 0..N, stacked (one loop over
+    reference_sample in the generated code)."""
+    sample = reference_sample_function()
+    t, ts = ca.MX.sym("t"), ca.MX.sym("ts")
+    prm = [ca.MX.sym(n, _SIZES[n]) for n in PARAM_NAMES]
+    times = (t + ts * ca.DM(list(range(horizon + 1)))).T
+    p, v = sample.map(horizon + 1)(times, *prm)
+    return dense_function("reference_preview", [t, ts, *prm],
+                          [ca.reshape(ca.vertcat(p, v), -1, 1)], ["t", "ts", *PARAM_NAMES],
+                          ["preview"])

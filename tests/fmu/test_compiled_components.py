@@ -265,7 +265,7 @@ def test_interpreted_components_give_the_compiled_outputs(cls, name, key, monkey
                        steps, key)
     monkeypatch.setenv("DUET_CODEGEN", "interpreted")
     c = component(cls, REF_PARAMS if name == "reference" else None)
-    assert all(f.f.class_name() == "SXFunction" for f in vars(c).values()
+    assert all(f.f.class_name() != "External" for f in vars(c).values()
                if hasattr(f, "evaluate"))  # casadi's interpreter evaluates them
     np.testing.assert_array_equal(_replay(c, name, steps, key), compiled)
 
