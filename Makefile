@@ -17,13 +17,18 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev,sweep]'
 	@touch $(STAMP)
 
+# Every law's casadi step functions generated to C and compiled into build/casadi (kept
+# while their sources are unchanged; without a C compiler the laws run interpreted).
+laws: $(STAMP)
+	$(BIN)/python -m controller.build_laws
+
 # FMI 2 and FMI 3 FMUs of every component in build/fmus/; an FMU whose bundled sources
 # match the tree is kept, so this is quick when nothing changed.
 fmus: $(STAMP)
 	$(BIN)/duet build-fmus
 
 # Main job: experiment A in mode mpc_neso_ac on the DART plant, results in runs/.
-run: fmus
+run: laws fmus
 	$(BIN)/duet run configs/experiment_a.toml --out runs/experiment_a
 
 # Debian's chromium for the real-browser tests of the HTML pages: installed when missing and
@@ -34,7 +39,7 @@ browser:
 	  >/dev/null 2>&1 || echo "could not install chromium: the browser tests will be skipped"; \
 	  else echo "no chromium (apt-get install chromium): the browser tests will be skipped"; fi; }
 
-test: fmus browser
+test: laws fmus browser
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q
 
@@ -42,7 +47,7 @@ test: fmus browser
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow
 
-bench: fmus
+bench: laws fmus
 	$(BIN)/python bench/plant.py
 	$(BIN)/python bench/controller.py
 	$(BIN)/python bench/fmu.py
