@@ -5,14 +5,21 @@ A's pushes (0.5-1 N: stronger pushes drop the floating box) plus a run with a we
 which the friction constraints bind, so both free and constrained problems are timed.
 ``python bench/controller.py`` prints a table with the paper's numbers beside ours;
 ``--json`` prints one JSON object and nothing else (times in microseconds).
+
+The 1 kHz components (reference, observer, admittance) are timed as the master calls them,
+set_inputs + do_step + get_outputs (the reference's preview read every 100th call, as the
+10 Hz MPC reads it), on experiment A's recorded inputs (tests/fmu/data), today's compiled
+steps alternated call by call with the components of git revision ``before.BEFORE``.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import sys
 import time
+from pathlib import Path
 
 import _path  # noqa: F401  (must come first: keeps this folder from shadowing packages)
 import numpy as np
@@ -26,6 +33,10 @@ from controller.mpc import MPC, MPCParams
 from controller.observer import NESO
 
 PAPER_MS = {"mpc_plus_qp": 76.4, "empc": 857}
+ROOT = Path(__file__).resolve().parent.parent
+COMPONENTS_TARGET_US = 30.0  # issue 14: reference + observer + admittance full calls
+REFERENCE_A = {"start": [0.30, 0.0, 0.30], "end": [0.72, 0.0, 0.33], "speed": [0.4, 0.0, 0.1],
+               "t0": 1.0, "lift": 0.02, "lift_start": 0.3}  # configs/experiment_a.toml
 
 
 GRASP = two_pad_grasp(0.125)
@@ -101,20 +112,92 @@ def bench_fast_loops(n: int = 5000) -> dict:
     return {"neso_us": stats(t_neso), "admittance_us": stats(t_adm)}
 
 
+def _before():
+    """bench/before.py (this folder is off sys.path, see _path)."""
+    spec = importlib.util.spec_from_file_location("duet_bench_before",
+                                                  Path(__file__).with_name("before.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+before = _before()
+
+
+def bench_components(passes: int = 4) -> dict:
+    """Full-call medians of the three 1 kHz components, before and after (module docstring)."""
+    from fmu.components.admittance import AdmittanceComponent
+    from fmu.components.observer import ObserverComponent
+    from fmu.components.reference import ReferenceComponent
+
+    data = dict(np.load(ROOT / "tests" / "fmu" / "data" / "experiment_a_inputs.npz"))
+    old = before.load()
+    new = {"reference": ReferenceComponent, "observer": ObserverComponent,
+           "admittance": AdmittanceComponent}
+    comps = {}
+    for name in new:
+        pair = (old[name](), new[name]())
+        for c in pair:
+            c.setup(REFERENCE_A if name == "reference" else {})
+            c.initialize()
+        keys = [k for k in data if k.startswith(name + ".")]
+        rows = [{k.split(".", 1)[1]: data[k][i] for k in keys} for i in range(len(data["t"]))]
+        comps[name] = (pair, rows)
+    times = {name: ([], []) for name in new}
+    clock = time.perf_counter
+    n = len(data["t"])
+    for j in range(passes * n):
+        i, t = j % n, float(data["t"][j % n]) + (j // n) * 10.0
+        for name, (pair, rows) in comps.items():
+            inputs = rows[i]
+            for k in ((0, 1) if j % 2 else (1, 0)):  # who goes first alternates
+                c = pair[k]
+                t0 = clock()
+                c.set_inputs(inputs)
+                c.do_step(t, 1e-3)
+                out = c.get_outputs()
+                if name == "reference" and j % 100 == 0:
+                    out["preview"]
+                times[name][k].append(clock() - t0)
+    return {name: {"before_us": stats(b), "after_us": stats(a)}
+            for name, (b, a) in times.items()}
+
+
+def print_components(res: dict) -> None:
+    print(f"\n1 kHz components, full call (set_inputs + do_step + get_outputs) on experiment "
+          f"A's inputs, before ({before.BEFORE}) and after alternated call by call; "
+          "median (p99) in us:")
+    print(f"{'component':<24}{'before':>16}{'after':>16}{'ratio':>9}")
+    tot_b = tot_a = 0.0
+    for name, r in res.items():
+        b, a = r["before_us"], r["after_us"]
+        tot_b, tot_a = tot_b + b["median"], tot_a + a["median"]
+        print(f"{name:<24}{b['median']:>9.1f} ({b['p99']:>4.0f}){a['median']:>9.1f} "
+              f"({a['p99']:>4.0f}){b['median'] / a['median']:>8.1f}x")
+    print(f"{'sum of medians':<24}{tot_b:>16.1f}{tot_a:>16.1f}{tot_b / tot_a:>8.1f}x"
+          f"   target <= {COMPONENTS_TARGET_US:.0f}")
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="print one JSON object only")
     ap.add_argument("--empc-every", type=int, default=4, help="time EMPC on every k-th instance")
+    ap.add_argument("--components", action="store_true",
+                    help="time the 1 kHz components only (before and after)")
     args = ap.parse_args(argv)
+    if args.components:
+        print_components(bench_components())
+        return
     instances = log_instances()
     d_mpc, d_qp = MPCParams().backend, ContactQPParams().backend
     main_res = bench(d_mpc, d_qp, instances, args.empc_every)
     fast = bench_fast_loops()
+    components = bench_components()
     out = {**{k: main_res[k] for k in ("mpc_us", "contact_qp_us", "mpc_plus_qp_us",
                                         "empc_us")},
            **fast, "empc_qp_size": main_res["empc_qp_size"],
            "active_constraint_share": main_res["active_constraint_share"],
-           "paper_ms": PAPER_MS}
+           "paper_ms": PAPER_MS, "components": components}
     if args.json:
         json.dump(out, sys.stdout)
         print()
@@ -136,6 +219,7 @@ def main(argv=None) -> None:
     print(f"{'admittance_us (2 arms)':<24}{out['admittance_us']['median']:>10.1f} "
           f"({out['admittance_us']['p99']:.0f})")
     print(f"{'neso + admittance':<24}{fl:>10.1f}{'':>38}{'100':>13}")
+    print_components(components)
     paper = PAPER_MS["empc"] / PAPER_MS["mpc_plus_qp"]
     print(f"\nEMPC QP: {out['empc_qp_size']['variables']} variables, "
           f"{out['empc_qp_size']['constraints']} constraints.")
