@@ -38,6 +38,7 @@ OUT_NAMES = ("state_next", "qd_l", "qd_r", "f_measured", "manipulability", "pose
 
 
 def _skew_sx(p):
+    """Skew matrix S(p), S(p) w = p x w (transport paper, eq. 1), casadi SX."""
     return ca.vertcat(ca.horzcat(0, -p[2], p[1]), ca.horzcat(p[2], 0, -p[0]),
                       ca.horzcat(-p[1], p[0], 0))
 

@@ -57,3 +57,30 @@ def test_bad_urdf_and_links_are_named(tmp_path):
         load_chain(gen3_urdf_path(), "base_link", "nowhere")
     with pytest.raises(ValueError, match="joint positions"):
         CHAIN.fk(np.zeros(6))
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(
+    lambda q: np.linalg.norm(q) > 0.1))
+def test_the_casadi_quaternion_rotation_is_the_numpy_one_and_a_rotation(q):
+    import casadi as ca
+
+    from controller.spatial import quat_to_matrix, quat_to_matrix_sx
+
+    x = ca.SX.sym("q", 4)
+    R = np.array(ca.Function("R", [x], [quat_to_matrix_sx(x)])(q))
+    np.testing.assert_allclose(R, quat_to_matrix(q), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-14)  # independent: orthonormal
+    assert np.linalg.det(R) == pytest.approx(1.0, abs=1e-14)
+
+
+def test_finite_sx_flags_nan_and_inf_only():
+    import casadi as ca
+
+    from controller.spatial import finite_sx
+
+    x = ca.SX.sym("x", 3)
+    f = ca.Function("ok", [x], [finite_sx(x)])
+    assert float(f([1e308, -1e308, 0.0])) == 1.0
+    for bad in ([np.nan, 0, 0], [0, np.inf, 0], [0, 0, -np.inf]):
+        assert float(f(bad)) == 0.0
