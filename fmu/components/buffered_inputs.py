@@ -3,7 +3,7 @@
 A component that calls a :class:`controller.casadi_call.BufferedFunction` every step mixes
 :class:`BufferedInputs` in and calls :meth:`BufferedInputs.bind_inputs` from ``initialize``
 with the buffers of its inputs: ``self.inputs[name]`` then *is* that buffer, and
-``set_inputs`` copies a float array of the right shape into it in place (other values go
+``set_inputs`` copies a float64 array of the right shape into it in place (other values go
 through :meth:`Component.set_inputs`, with its checks and errors, and are copied after).
 Whoever replaces an entry of ``self.inputs`` instead (an FMU slave writes its scalars there)
 is caught by :meth:`BufferedInputs.sync_inputs`, which ``do_step`` calls first.
@@ -42,7 +42,8 @@ class BufferedInputs:
             return
         for name, v in values.items():
             buf = bufs.get(name)
-            if buf is not None and type(v) is np.ndarray and v.shape == buf.shape:
+            if (buf is not None and type(v) is np.ndarray and v.shape == buf.shape
+                    and v.dtype == buf.dtype):
                 buf[...] = v
             else:  # the general conversion and its checks
                 super().set_inputs({name: v})

@@ -278,3 +278,18 @@ def test_compiled_components_call_compiled_libraries():
         c = component(cls)
         assert all(f.f.class_name() == "External" for f in vars(c).values()
                    if hasattr(f, "evaluate"))
+
+
+def test_inputs_replaced_behind_set_inputs_reach_the_step():
+    """An FMU slave writes its input scalars into ``component.inputs`` directly."""
+    a, b = component(ObserverComponent), component(ObserverComponent)
+    for i in range(0, 200, 5):
+        inp = inputs_of("observer", i)
+        a.set_inputs(inp)
+        b.inputs.update({k: np.array(v) for k, v in inp.items()})
+        for c in (a, b):
+            c.do_step(0.0, 1e-3)
+        np.testing.assert_array_equal(a.get_outputs()["x_est"], b.get_outputs()["x_est"])
+    c = component(AdmittanceComponent)
+    c.set_inputs({"v_ref": np.array([1, 2, 3])})  # integers: the general conversion
+    assert c.inputs["v_ref"].dtype == float and list(c.inputs["v_ref"]) == [1.0, 2.0, 3.0]
