@@ -1,7 +1,9 @@
 """The reference, observer and admittance components, each step one compiled casadi call,
-replayed on experiment A's recorded inputs (tests/fmu/data, written by
-bench/experiment_a_inputs.py, every 8th step of 6 s) against readable numpy steps built
-from the laws' numpy references, not from the components' casadi functions."""
+replayed on experiment A's recorded inputs (tests/fmu/data, written by ``python
+bench/experiment_a_inputs.py tests/fmu/data/experiment_a_inputs.npz --seconds 6 --every 8``)
+against readable numpy steps built from the laws' numpy references, not from the
+components' casadi functions. Observed: the observer within 2.3e-16 of numpy, the
+admittance within 7.2e-15 (f_measured; qdot within 7e-16), the reference bit-equal."""
 
 from __future__ import annotations
 
