@@ -78,7 +78,11 @@ class DAQPSolver:
     """DAQP through its Python API, with the same call signature as :class:`ProxQPSolver`.
 
     Rows are stacked as [box; A (equalities); C]; infinite bounds become +-1e20 (DAQP wants
-    finite numbers). The stacked matrix and bound vectors are preallocated.
+    finite numbers). The stacked matrix and bound vectors are preallocated, and one
+    ``daqp.Model`` is set up on the first solve and updated with each problem's data after
+    it (its workspace is kept; what ``daqp.solve`` would allocate and set up anew). Every
+    solve starts cold, from the constraint senses of the set-up (no working set carried
+    over), so an answer depends on its problem alone: the same bits as ``daqp.solve``.
     """
 
     BIG = 1e20
@@ -94,6 +98,7 @@ class DAQPSolver:
         self._hi = np.zeros(nb + n_eq + n_in)
         self._sense = np.zeros(nb + n_eq + n_in, dtype=np.int32)
         self._sense[nb:nb + n_eq] = 5
+        self._model = None
 
     def solve(self, H, g, A=None, b=None, C=None, l=None, u=None, lb=None, ub=None) -> QPResult:
         nb, ne = self._nb, self.n_eq
@@ -109,13 +114,30 @@ class DAQPSolver:
             self._hi[nb + ne:] = u
         np.clip(self._lo, -self.BIG, self.BIG, out=self._lo)
         np.clip(self._hi, -self.BIG, self.BIG, out=self._hi)
-        x, fval, flag, info = daqp.solve(np.ascontiguousarray(H, float),
-                                         np.ascontiguousarray(g, float), self._A, self._hi,
-                                         self._lo, self._sense, primal_tol=self.eps,
-                                         dual_tol=self.eps, eps_prox=self.eps_prox)
-        x = np.asarray(x, float)
+        return self.solve_stacked(H, np.ascontiguousarray(g, float), self._A, self._lo,
+                                  self._hi)
+
+    def solve_stacked(self, H, g, A, lo, hi) -> QPResult:
+        """Solve with the rows already stacked (class docstring): A (rows x n, C order), lo
+        and hi finite (box rows first); ``H=None`` keeps the previous solve's Hessian (the
+        model's factorization of it too)."""
+        m = self._model
+        if m is None:
+            m = daqp.Model()
+            m.settings = {"primal_tol": self.eps, "dual_tol": self.eps,
+                          "eps_prox": self.eps_prox}
+            flag = m.setup(np.ascontiguousarray(H, float), g, A, hi, lo, self._sense)[0]
+            if flag < 0:
+                raise RuntimeError(f"DAQP set-up failed (exit flag {flag})")
+            self._model = m
+        elif H is None:
+            m.update(f=g, A=A, bupper=hi, blower=lo, sense=self._sense)
+        else:
+            m.update(H=np.ascontiguousarray(H, float), f=g, A=A, bupper=hi, blower=lo,
+                     sense=self._sense)
+        x, fval, flag, info = m.solve()
         # DAQP exit flags: 1 optimal (2 soft-optimal), -1 primal infeasible.
-        return QPResult(x, float(fval), flag in (1, 2), f"DAQP_EXIT_{flag}",
+        return QPResult(np.asarray(x, float), float(fval), flag in (1, 2), f"DAQP_EXIT_{flag}",
                         int(info.get("iterations", 0)), flag == -1)
 
 

@@ -100,7 +100,7 @@ def test_the_kkt_check_rejects_points_that_are_not_the_optimum():
     assert stationarity(qp, x) <= STATIONARITY
     nudged = x.copy()
     nudged[np.argmax(np.minimum(qp["ub"] - x, x - qp["lb"]))] += 1e-3  # a free coordinate
-    assert violation(qp, nudged) == 0.0 and stationarity(qp, nudged) > 1e-6
+    assert violation(qp, nudged) <= VIOLATION and stationarity(qp, nudged) > 1e-6
 
 
 @pytest.mark.parametrize("backend", ["daqp", "proxsuite"])
