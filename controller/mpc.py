@@ -66,6 +66,7 @@ applies something else passes ``u_prev`` itself).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -74,7 +75,8 @@ import numpy as np
 
 from .box_model import GRAVITY
 from .casadi_call import BufferedFunction, dense_function
-from .qp import make_solver
+from .codegen import compiled
+from .qp import DAQPSolver, make_solver
 
 MODELS = ("admittance", "free_mass")
 
@@ -127,51 +129,68 @@ def prediction_matrices(p: MPCParams) -> tuple[np.ndarray, np.ndarray]:
     Lv[j, l] = [l = j] / B_t (velocities over the intervals j = 0..N-1), Kp[i-1, l] =
     Ts/B_t [l < i].
     """
-    N, ts, m = p.horizon, p.ts, p.mass
-    i = np.arange(1, N + 1)[:, None]
-    l = np.arange(N)[None, :]
-    if p.model == "admittance":
-        bt = p.coupling_damping
-        return ts / bt * (l < i).astype(float), np.eye(N) / bt
-    Lv = ts / m * (l < i).astype(float)
-    Kp = ts * ts / m * np.maximum(0, i - 1 - l).astype(float)
-    return Kp, Lv
+    Kp, Lv = _prediction_sx(p.horizon, p.model, p.ts, p.mass, p.coupling_damping)
+    return np.array(Kp), np.array(Lv)
+
+
+#: the law's parameters the QP function takes as its input ``params``, in order (sizes)
+QP_PARAMS = (("q", 6), ("r", 3), ("p", 3), ("mass", 1), ("ts", 1), ("v_max", 1),
+             ("a_max", 1), ("gravity", 3), ("coupling_damping", 1))
+
+
+def qp_parameters(p: MPCParams) -> np.ndarray:
+    """The ``params`` input of the QP function: the fields of QP_PARAMS, concatenated."""
+    return np.concatenate([np.atleast_1d(np.asarray(getattr(p, k), float))
+                           for k, _ in QP_PARAMS])
+
+
+def _unpack(params) -> dict:
+    """Symbolic parameters by name from the ``params`` input (QP_PARAMS)."""
+    out, i = {}, 0
+    for k, n in QP_PARAMS:
+        out[k] = params[i] if n == 1 else params[i:i + n]
+        i += n
+    return out
 
 
 def build_condensed_qp(p: MPCParams) -> ca.Function:
+    """The condensed QP function of p's structure: horizon, model and input-weight form
+    (:func:`condensed_qp_function`; the other fields are its input ``params``)."""
+    return condensed_qp_function(p.horizon, p.model, p.input_weight_about)
+
+
+@functools.lru_cache(maxsize=16)
+def condensed_qp_function(N: int, model: str, about: str) -> ca.Function:
     """casadi Function of the condensed MPC QP of eq. 11-17 (see module docstring).
 
-    Decision U = [u_0; ...; u_{N-1}]. With the matrices of :func:`prediction_matrices` the
-    Hessian is 2 [ (Kp'Kp) (x) R'Q_p R + (Lv'Lv) (x) Q_v + I (x) R_w + (D'D) (x) P_w ] with
-    (x) the Kronecker product and D the first-difference operator; only the first term depends
-    on the orientation R. Inputs: x0 (6), xref (6 x (N+1), columns k .. k+N), u_prev (3),
-    fe (3, {b}), R (3x3). Outputs: H (3N x 3N), g (3N), C (3N x 3N), l, u (3N: its row
-    bounds), lb, ub (3N: the box on U). free_mass: C holds the predicted velocities (eq. 16)
-    and the box is eq. 17; admittance: C holds the velocity changes (eq. 17) and the box is
-    eq. 16.
+    Decision U = [u_0; ...; u_{N-1}]. With Kp, Lv of :func:`prediction_matrices` (constant
+    patterns times ts, m and B_t) the Hessian is 2 [ (Kp'Kp) (x) R'Q_p R + (Lv'Lv) (x) Q_v
+    + I (x) R_w + (D'D) (x) P_w ] with (x) the Kronecker product and D the first-difference
+    operator. Inputs: x0 (6), xref (6 x (N+1), columns k .. k+N), u_prev (3), fe (3, {b}),
+    R (3x3), params (:data:`QP_PARAMS`). Outputs: H (3N x 3N), g (3N), C (3N x 3N), l, u (3N:
+    its row bounds), lb, ub (3N: the box on U), and lo = [lb; l], hi = [ub; u] (the rows as
+    DAQP stacks them). free_mass: C holds the predicted velocities (eq. 16) and the box is
+    eq. 17; admittance: C holds the velocity changes (eq. 17) and the box is eq. 16.
     """
-    N, ts, m = p.horizon, p.ts, p.mass
-    Kp, Lv = prediction_matrices(p)
-    Dm = np.eye(N) - np.eye(N, k=-1)
     x0 = ca.SX.sym("x0", 6)
     xref = ca.SX.sym("xref", 6, N + 1)
     u_prev = ca.SX.sym("u_prev", 3)
     fe = ca.SX.sym("fe", 3)
     R = ca.SX.sym("R", 3, 3)
-    g = ca.DM(p.gravity)
-    Qp, Qv = ca.diag(ca.DM(p.q[:3])), ca.diag(ca.DM(p.q[3:]))
-    Rw, Pw = ca.diag(ca.DM(p.r)), ca.diag(ca.DM(p.p))
+    params = ca.SX.sym("params", sum(n for _, n in QP_PARAMS))
+    k = _unpack(params)
+    ts, m, bt = k["ts"], k["mass"], k["coupling_damping"]
+    Kp, Lv = _prediction_sx(N, model, ts, m, bt)
+    Dm = ca.DM(np.eye(N) - np.eye(N, k=-1))
+    Qp, Qv = ca.diag(k["q"][:3]), ca.diag(k["q"][3:])
+    Rw, Pw = ca.diag(k["r"]), ca.diag(k["p"])
     W = ca.mtimes([R.T, Qp, R])
-    H = 2 * (ca.kron(ca.DM(Kp.T @ Kp), W)
-             + ca.DM(np.kron(Lv.T @ Lv, np.diag(p.q[3:])) + np.kron(np.eye(N), np.diag(p.r))
-                     + np.kron(Dm.T @ Dm, np.diag(p.p))))
-
-    gw = ca.mtimes(R.T, m * g)
-    a = fe + gw  # non-input force on the box, {b}
+    H = 2 * (ca.kron(ca.mtimes(Kp.T, Kp), W) + ca.kron(ca.mtimes(Lv.T, Lv), Qv)
+             + ca.kron(ca.DM.eye(N), Rw) + ca.kron(ca.mtimes(Dm.T, Dm), Pw))
+    a = fe + ca.mtimes(R.T, m * k["gravity"])  # non-input force on the box, {b}
     p0, v0 = x0[0:3], x0[3:6]
     vref = xref[3:6, :]
-    if p.model == "admittance":
-        bt = p.coupling_damping
+    if model == "admittance":
         # Free response (U = 0): v_j = v_ref,j + a/B_t;  p_i = p0 + Ts R sum_{j<i} v_j.
         Ev = ca.repmat(a / bt, 1, N)  # v_j - v_ref,j, j = 0..N-1
         Ep, acc = [], ca.SX.zeros(3)
@@ -186,41 +205,49 @@ def build_condensed_qp(p: MPCParams) -> ca.Function:
         Ep = ca.horzcat(*[p0 + ts * ca.mtimes(R, i * v0 + ts / m * a * (i * (i - 1) / 2))
                           - xref[0:3, i] for i in range(1, N + 1)])
         Uref = ca.horzcat(*[m * (vref[:, i + 1] - vref[:, i]) / ts - a for i in range(N)])
-    if p.input_weight_about == "zero":
+    if about == "zero":
         Uref = ca.SX.zeros(3, N)
     Dd0 = ca.horzcat(-u_prev, ca.SX.zeros(3, N - 1))  # D U - d0 with d0 = (u_prev, 0, ...)
-    G3 = (ca.mtimes([R.T, Qp, Ep, ca.DM(Kp)]) + ca.mtimes([Qv, Ev, ca.DM(Lv)])
-          - ca.mtimes(Rw, Uref) + ca.mtimes([Pw, Dd0, ca.DM(Dm)]))
+    G3 = (ca.mtimes([R.T, Qp, Ep, Kp]) + ca.mtimes([Qv, Ev, Lv])
+          - ca.mtimes(Rw, Uref) + ca.mtimes([Pw, Dd0, Dm]))
     gvec = 2 * ca.reshape(G3, 3 * N, 1)
-    if p.model == "admittance":
-        return _admittance_constraints(p, [x0, xref, u_prev, fe, R], H, gvec, a, v0, vref)
+    ins = [x0, xref, u_prev, fe, R, params]
+    if model == "admittance":
+        return _admittance_constraints(N, k, ins, H, gvec, a, v0, vref)
     # Velocity rows (eq. 16): v_j = v_j^free + (Lv (x) I) U.
-    Cv = ca.DM(np.kron(Lv, np.eye(3)))
+    Cv = ca.kron(Lv, ca.DM.eye(3))
     v_free = ca.reshape(Ev + vref[:, 1:], 3 * N, 1)
-    bounds = []
-    for i in range(N):
-        for k in range(3):
-            reach = ca.fabs(v0[k]) - (i + 1) * ts * p.a_max
-            bounds.append(ca.fmax(p.v_max, reach + 1e-9))
-    vb = ca.vertcat(*bounds)
+    step = ca.DM(np.repeat(np.arange(1, N + 1), 3))  # (i + 1) of each row
+    reach = ca.repmat(ca.fabs(v0), N, 1) - step * ts * k["a_max"]
+    vb = ca.fmax(k["v_max"], reach + 1e-9)
     # Acceleration bound (eq. 17) as a box on u.
-    lb = ca.repmat(-m * p.a_max * ca.DM.ones(3) - a, N, 1)
-    ub = ca.repmat(m * p.a_max * ca.DM.ones(3) - a, N, 1)
-    return _function(x0, xref, u_prev, fe, R, H, gvec, Cv, -vb - v_free, vb - v_free, lb, ub)
+    lb = ca.repmat(-m * k["a_max"] * ca.DM.ones(3) - a, N, 1)
+    ub = ca.repmat(m * k["a_max"] * ca.DM.ones(3) - a, N, 1)
+    return _function(ins, H, gvec, Cv, -vb - v_free, vb - v_free, lb, ub)
 
 
-def _admittance_constraints(p: MPCParams, ins, H, gvec, a, v0, vref) -> ca.Function:
+def _prediction_sx(N: int, model: str, ts, m, bt):
+    """Kp, Lv of :func:`prediction_matrices` as casadi expressions in ts, m and B_t."""
+    i = np.arange(1, N + 1)[:, None]
+    l = np.arange(N)[None, :]
+    if model == "admittance":
+        return ts / bt * ca.DM((l < i).astype(float)), ca.DM.eye(N) / bt
+    return (ts * ts / m * ca.DM(np.maximum(0, i - 1 - l).astype(float)),
+            ts / m * ca.DM((l < i).astype(float)))
+
+
+def _admittance_constraints(N: int, k: dict, ins, H, gvec, a, v0, vref) -> ca.Function:
     """Eq. 16 and 17 under the admittance model (module docstring) and the QP function.
 
     v_j = v_ref,j + (u_j + a)/B_t: |v_j| <= v_max is the box B_t (-+v_max - v_ref,j) - a on
     u_j; the rows (D (x) I) U / B_t bound the velocity changes v_j - v_{j-1} by a_max Ts,
     with v_{-1} the estimate v0 clamped to +-v_max.
     """
-    N, ts, bt = p.horizon, p.ts, p.coupling_damping
+    ts, bt, v_max = k["ts"], k["coupling_damping"], k["v_max"]
     Dm = np.eye(N) - np.eye(N, k=-1)
-    C = ca.DM(np.kron(Dm, np.eye(3)) / bt)
-    dv = p.a_max * ts
-    v_prev = ca.fmin(ca.fmax(v0, -p.v_max), p.v_max)
+    C = ca.DM(np.kron(Dm, np.eye(3))) / bt
+    dv = k["a_max"] * ts
+    v_prev = ca.fmin(ca.fmax(v0, -v_max), v_max)
     # Free part of each row: v_0^free - v_{-1} = v_ref,0 + a/B_t - v_{-1}, then
     # v_j^free - v_{j-1}^free = v_ref,j - v_ref,j-1.
     free = ca.horzcat(vref[:, 0] + a / bt - v_prev,
@@ -228,15 +255,16 @@ def _admittance_constraints(p: MPCParams, ins, H, gvec, a, v0, vref) -> ca.Funct
     free = ca.reshape(free, 3 * N, 1)
     vr = ca.reshape(vref[:, :N], 3 * N, 1)
     aa = ca.repmat(a, N, 1)
-    lb = bt * (-p.v_max - vr) - aa
-    ub = bt * (p.v_max - vr) - aa
-    return _function(*ins, H, gvec, C, -dv - free, dv - free, lb, ub)
+    lb = bt * (-v_max - vr) - aa
+    ub = bt * (v_max - vr) - aa
+    return _function(ins, H, gvec, C, -dv - free, dv - free, lb, ub)
 
 
-def _function(x0, xref, u_prev, fe, R, H, g, C, lo, hi, lb, ub) -> ca.Function:
-    return dense_function("mpc_qp", [x0, xref, u_prev, fe, R], [H, g, C, lo, hi, lb, ub],
-                          ["x0", "xref", "u_prev", "fe", "R"],
-                          ["H", "g", "C", "l", "u", "lb", "ub"])
+def _function(ins, H, g, C, lo, hi, lb, ub) -> ca.Function:
+    return dense_function("mpc_qp", ins, [H, g, C, lo, hi, lb, ub, ca.vertcat(lb, lo),
+                                          ca.vertcat(ub, hi)],
+                          ["x0", "xref", "u_prev", "fe", "R", "params"],
+                          ["H", "g", "C", "l", "u", "lb", "ub", "lo", "hi"])
 
 
 @dataclass
@@ -274,8 +302,10 @@ class MPC:
     def __init__(self, params: MPCParams | None = None):
         self.p = params or MPCParams()
         N = self.p.horizon
-        self._qp = BufferedFunction(build_condensed_qp(self.p))
+        self._qp = BufferedFunction(compiled(build_condensed_qp(self.p)))
+        self._params = qp_parameters(self.p)
         self._solver = make_solver(self.p.backend, 3 * N, 0, 3 * N, True)
+        self._stacked = isinstance(self._solver, DAQPSolver)
         self._eye = np.eye(3)
         self.reset()
 
@@ -306,21 +336,33 @@ class MPC:
                              f"{f_e.shape}, {R.shape}, {up.shape}")
         if not _finite(x0, xref.ravel(), f_e, R.ravel(), up):
             raise ValueError("mpc: non-finite value in x0, xref, f_e, R or u_prev")
-        return self._qp(x0, xref.T, up, f_e, R)
+        return self._qp(x0, xref.T, up, f_e, R, self._params)
 
     def condensed(self, x0, xref, f_e=(0.0, 0.0, 0.0), R_wb=None, u_prev=None) -> dict:
-        """The condensed QP of eq. 11-17 as views of internal buffers (valid until next call)."""
-        H, g, C, lo, hi, lb, ub = self._evaluate(x0, xref, f_e, R_wb, u_prev)
-        return {"H": H, "g": g.ravel(), "C": C, "l": lo.ravel(), "u": hi.ravel(),
-                "lb": lb.ravel(), "ub": ub.ravel()}
+        """The condensed QP of eq. 11-17 as views of internal buffers (valid until next call);
+        ``lo``, ``hi``: the box and row bounds stacked as DAQP takes them."""
+        H, g, C, lo, hi, lb, ub, blo, bhi = self._evaluate(x0, xref, f_e, R_wb, u_prev)
+        return {"H": H, "g": g, "C": C, "l": lo, "u": hi, "lb": lb, "ub": ub, "lo": blo,
+                "hi": bhi}
+
+    def _solve_qp(self, qp: dict):
+        """One solve of a condensed QP; DAQP takes the stacked bounds when they are given."""
+        if self._stacked and "lo" in qp:
+            return self._solver.solve_stacked(qp["H"], qp["g"], np.ascontiguousarray(qp["C"]),
+                                              qp["lo"], qp["hi"])
+        return self._solver.solve(qp["H"], qp["g"], None, None, qp["C"], qp["l"], qp["u"],
+                                  qp["lb"], qp["ub"])
 
     def solve(self, x0, xref, f_e=(0.0, 0.0, 0.0), R_wb=None, u_prev=None) -> MPCResult:
         """Solve eq. 12-17 and return the first input u_0 (receding horizon); ``u_prev``
         becomes u_0 only if the QP was solved (see the module docstring)."""
-        qp = self.condensed(x0, xref, f_e, R_wb, u_prev)
-        H, C = qp["H"], qp["C"]
-        res = self._solver.solve(H, qp["g"], None, None, C, qp["l"], qp["u"], qp["lb"],
-                                 qp["ub"])
+        return self.solve_condensed(self.condensed(x0, xref, f_e, R_wb, u_prev))
+
+    def solve_condensed(self, qp: dict) -> MPCResult:
+        """Solve a condensed QP (as :meth:`condensed` returns it, or the outputs of the
+        function of :func:`condensed_qp_function`) and take its first input as in
+        :meth:`solve`."""
+        res = self._solve_qp(qp)
         U = res.x
         u0 = U[:3].copy()
         if res.solved:

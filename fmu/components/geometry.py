@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 
 from controller.contact_qp import Grasp, grasp_from_pads, sensor_wrench
@@ -78,3 +79,22 @@ def desired_readings(grasp: Grasp, forces, sensors: dict) -> dict:
         pts = (grasp.points[4 * k:4 * k + 4] - T_bs[:3, 3]) @ R_sb.T
         out[f"wrench_des_{s}"] = -sensor_wrench(forces[4 * k:4 * k + 4], pts, R_sb)
     return out
+
+
+def quat_matrix_sx(q) -> ca.SX:
+    """R of a (w, x, y, z) quaternion, normalised first, as a casadi expression (the formula
+    of controller.spatial.quat_to_matrix)."""
+    w, x, y, z = ca.vertsplit(q / ca.sqrt(ca.sumsqr(q)))
+    return ca.blockcat([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def pose_checks_sx(box_pose, others) -> ca.SX:
+    """1 when ``box_pose`` is not a finite position and unit quaternion (to 1e-6, as
+    :func:`check_pose`) or an entry of ``others`` is not finite, else 0 (casadi)."""
+    finite = ca.SX(1)
+    for v in [box_pose, *others]:
+        finite = ca.logic_and(finite, ca.dot(v, v) < ca.inf)  # false for inf and NaN
+    unit = ca.fabs(ca.sqrt(ca.sumsqr(box_pose[3:])) - 1) <= 1e-6
+    return 1 - ca.logic_and(finite, unit)

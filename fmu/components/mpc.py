@@ -7,14 +7,21 @@ last solved step (before any, its initial value, gravity compensation), ``solved
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
-from controller.mpc import MPC, MPCParams
-from controller.spatial import quat_to_matrix
+import casadi as ca
+
+from controller.casadi_call import BufferedFunction, dense_function
+from controller.codegen import compiled
+from controller.mpc import MPC, MPCParams, condensed_qp_function, qp_parameters
 
 from ..component import Component, Variable, as_law_kwargs, law_parameters
-from .geometry import check_pose
+from .geometry import check_pose, pose_checks_sx, quat_matrix_sx
 from .reference import HORIZON
+
+QP_OUTPUTS = ("H", "g", "C", "l", "u", "lb", "ub", "lo", "hi")
 
 
 class MPCComponent(Component):
@@ -55,6 +62,11 @@ class MPCComponent(Component):
         self.use_estimate = bool(self.param("use_estimate"))
         p.pop("use_estimate", None)
         self.mpc = MPC(MPCParams(**p))
+        mp = self.mpc.p
+        self._qp = BufferedFunction(compiled(measured_qp_function(mp.horizon, mp.model,
+                                                                  mp.input_weight_about)))
+        self._params = qp_parameters(mp)
+        self._no_fe = np.zeros(3)
         self._out = {"f_body": self.mpc.u_prev.copy(), "solved": np.ones(1),
                      "unsolved": np.zeros(1)}
 
@@ -62,12 +74,19 @@ class MPCComponent(Component):
         for _ in range(self.substeps(h)):  # h / Ts solves with the inputs held
             self._step()
 
+    def condensed(self) -> dict:
+        """This step's condensed QP from the inputs (views of buffers, valid until the next)."""
+        inp = self.inputs
+        fe = inp["f_e"] if self.use_estimate else self._no_fe
+        *qp, bad = self._qp(inp["x_est"], fe, inp["box_pose"], inp["preview"],
+                            self.mpc.u_prev, self._params)
+        if bad[0] != 0.0:  # a non-finite input or no unit quaternion: say which
+            check_pose("mpc", inp["box_pose"])
+            raise ValueError("mpc: non-finite value in x_est, f_e or preview")
+        return dict(zip(QP_OUTPUTS, qp, strict=True))
+
     def _step(self) -> None:
-        fe = self.inputs["f_e"] if self.use_estimate else np.zeros(3)
-        R = quat_to_matrix(check_pose("mpc", self.inputs["box_pose"])[3:])
-        xref = self.inputs["preview"].reshape(self.mpc.p.horizon + 1, 6).copy()
-        xref[:, 3:] = xref[:, 3:] @ R  # the preview's world velocities in {b}: rows R^T v
-        res = self.mpc.solve(self.inputs["x_est"], xref, fe, R)
+        res = self.mpc.solve_condensed(self.condensed())
         if res.solved:
             self._out = {"f_body": res.u, "solved": np.ones(1), "unsolved": np.zeros(1)}
         else:  # keep the last solved command (see the module docstring)
@@ -82,3 +101,24 @@ class MPCComponent(Component):
 
     def set_law_state(self, state: dict) -> None:
         self.mpc.set_state(state["mpc"])
+
+
+@functools.lru_cache(maxsize=8)
+def measured_qp_function(N: int, model: str, about: str) -> ca.Function:
+    """The MPC's condensed QP (controller.mpc.condensed_qp_function) from the component's
+    inputs: R = R_wb of the box pose's quaternion, the preview's world velocities rotated
+    into {b} (R^T v), and ``bad`` = 1 when an input is not finite or the quaternion is not
+    a unit one to 1e-6 (geometry.pose_checks_sx)."""
+    x_est, fe = ca.SX.sym("x_est", 6), ca.SX.sym("f_e", 3)
+    box_pose, preview = ca.SX.sym("box_pose", 7), ca.SX.sym("preview", 6 * (N + 1))
+    u_prev = ca.SX.sym("u_prev", 3)
+    f = condensed_qp_function(N, model, about)
+    params = ca.SX.sym("params", f.size1_in(5))
+    R = quat_matrix_sx(box_pose[3:])
+    P = ca.reshape(preview, 6, N + 1)  # column k: x_ref at k (world position, velocity)
+    xref = ca.vertcat(P[0:3, :], ca.mtimes(R.T, P[3:6, :]))
+    qp = f(x_est, xref, u_prev, fe, R, params)
+    bad = pose_checks_sx(box_pose, [x_est, fe, preview])
+    return dense_function("mpc_measured_qp", [x_est, fe, box_pose, preview, u_prev, params],
+                          [*qp, bad], ["x_est", "f_e", "box_pose", "preview", "u_prev",
+                                       "params"], [*QP_OUTPUTS, "bad"])

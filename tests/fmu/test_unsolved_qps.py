@@ -43,18 +43,18 @@ def test_the_mpc_keeps_its_last_solved_command_when_proxqp_fails(monkeypatch):
     assert initial["unsolved"][0] == 0.0
     failing = mpc_qp("mpc", FAILING)
     wrong = solve("proxsuite", failing).x[:3]
-    real = c.mpc.condensed
+    real = c.condensed
     # At the start: the initial output (gravity compensation) is kept.
-    monkeypatch.setattr(c.mpc, "condensed", lambda *a, **k: failing)
+    monkeypatch.setattr(c, "condensed", lambda: failing)
     out = step(c, MPC_INPUTS)
     assert out["unsolved"][0] == 1.0 and out["solved"][0] == 0.0
     np.testing.assert_array_equal(out["f_body"], initial["f_body"])
     # A solved step publishes its answer; the next failing one keeps it.
-    monkeypatch.setattr(c.mpc, "condensed", real)
+    monkeypatch.setattr(c, "condensed", real)
     good = step(c, MPC_INPUTS, 0.1)
     assert good["unsolved"][0] == 0.0 and good["solved"][0] == 1.0
     assert not np.array_equal(good["f_body"], initial["f_body"])
-    monkeypatch.setattr(c.mpc, "condensed", lambda *a, **k: failing)
+    monkeypatch.setattr(c, "condensed", lambda: failing)
     out = step(c, MPC_INPUTS, 0.2)
     assert out["unsolved"][0] == 1.0 and out["solved"][0] == 0.0
     np.testing.assert_array_equal(out["f_body"], good["f_body"])
@@ -66,7 +66,7 @@ def test_the_mpc_on_its_default_daqp_solves_the_same_problem_and_publishes_it(mo
     c = component("mpc")
     assert c.mpc.p.backend == "daqp"
     failing = mpc_qp("mpc", FAILING)
-    monkeypatch.setattr(c.mpc, "condensed", lambda *a, **k: failing)
+    monkeypatch.setattr(c, "condensed", lambda: failing)
     out = step(c, MPC_INPUTS)
     assert out["unsolved"][0] == 0.0 and out["solved"][0] == 1.0
     np.testing.assert_array_equal(out["f_body"], solve("daqp", failing).x[:3])

@@ -1,0 +1,41 @@
+"""An earlier commit's laws and components, importable beside this tree's in one process.
+
+:func:`load` extracts ``controller/``, ``fmu/component.py`` and ``fmu/components/`` of a
+commit (``git archive``) into a temporary folder as the package ``duet_<commit>``, with the
+absolute imports of ``controller`` and ``fmu`` pointed into it, so that a benchmark can time
+the old and the new implementation call by call on the same inputs.
+"""
+
+from __future__ import annotations
+
+import importlib
+import io
+import re
+import subprocess
+import sys
+import tarfile
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+_IMPORT = re.compile(r"^(\s*)(from|import) (controller|fmu)\b", re.MULTILINE)
+
+
+def _extract(commit: str, dest: Path) -> None:
+    tar = subprocess.run(["git", "-C", str(ROOT), "archive", commit, "controller", "fmu"],
+                         capture_output=True, check=True).stdout
+    with tarfile.open(fileobj=io.BytesIO(tar)) as t:
+        t.extractall(dest, filter="data")
+
+
+def load(commit: str, module: str):
+    """``module`` (e.g. ``fmu.components.mpc``) as it was at ``commit``."""
+    pkg = f"duet_{commit[:12]}"
+    if pkg not in sys.modules:
+        base = Path(tempfile.mkdtemp(prefix="duet_previous_")) / pkg
+        _extract(commit, base)
+        for py in base.rglob("*.py"):
+            py.write_text(_IMPORT.sub(rf"\1\2 {pkg}.\3", py.read_text()))
+        (base / "__init__.py").write_text("")
+        sys.path.insert(0, str(base.parent))
+    return importlib.import_module(f"{pkg}.{module}")
