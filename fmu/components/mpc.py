@@ -9,9 +9,8 @@ from __future__ import annotations
 
 import functools
 
-import numpy as np
-
 import casadi as ca
+import numpy as np
 
 from controller.casadi_call import BufferedFunction, dense_function
 from controller.codegen import compiled
