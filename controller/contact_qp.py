@@ -66,6 +66,7 @@ import functools
 import math
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 
 from .observer import ramp_lag
@@ -245,6 +246,44 @@ def _pyramid_layout(n: int, f_lower: float, f_upper: float):
     return flat, lo, hi
 
 
+def friction_pyramid_sx(normals, tangents_o, tangents_t, mu, f_lower, f_upper, facets=5):
+    """Rows C and bounds l, u of eq. 18 as casadi expressions, in the layout of
+    :func:`friction_pyramid` (normals, tangents: n x 3); ``facets=4`` leaves out the
+    normal-force rows (and their bounds)."""
+    n = normals.size1()
+    zero = ca.SX.zeros(1, 3)
+    blocks, lo, hi = [], [], []
+    for i in range(n):
+        nr, o, t = normals[i, :], tangents_o[i, :], tangents_t[i, :]
+        rows = [mu * nr - o, mu * nr + o, mu * nr - t, mu * nr + t, nr + zero][:facets]
+        blocks.append(ca.vertcat(*rows))
+        lo += [ca.SX(0)] * 4 + [f_lower] * (facets - 4)
+        hi += [ca.SX(ca.inf)] * 4 + [f_upper] * (facets - 4)
+    return ca.diagcat(*blocks), ca.vertcat(*lo), ca.vertcat(*hi)
+
+
+def grasp_constraints_sx(normals, tangents_o, tangents_t, prm, reserve: bool):
+    """:func:`grasp_constraints` as casadi expressions; ``prm`` = (mu, mu_qp, f_lower,
+    f_upper, reserve R), the reserve rows (R / n on every facet of the physical pyramid)
+    present when ``reserve`` is true."""
+    mu, mu_qp, f_lower, f_upper, r = (prm[i] for i in range(5))
+    C, lo, hi = friction_pyramid_sx(normals, tangents_o, tangents_t, mu_qp, f_lower, f_upper)
+    if not reserve:
+        return C, lo, hi
+    n = normals.size1()
+    C2, lo2, hi2 = friction_pyramid_sx(normals, tangents_o, tangents_t, mu, 0, 0, facets=4)
+    return ca.vertcat(C, C2), ca.vertcat(lo, lo2 + r / n), ca.vertcat(hi, hi2)
+
+
+def grasp_matrix_sx(points, moment_rows: bool):
+    """:func:`grasp_matrix` of contact points (n x 3) as a casadi expression."""
+    n = points.size1()
+    F = ca.repmat(ca.SX.eye(3), 1, n)
+    if not moment_rows:
+        return F
+    return ca.vertcat(F, ca.horzcat(*[ca.skew(points[i, :].T) for i in range(n)]))
+
+
 def sensor_wrench(forces, points_s, R_sb) -> np.ndarray:
     """Equivalent wrench in the sensor frame of one pad's contact forces (transport paper, eq. 21).
 
@@ -286,6 +325,8 @@ class ContactQP:
         self._eye = np.eye(nv)
         self._zeros = np.zeros(nv)
         self._G = None if self.p.moment_rows else np.tile(np.eye(3), (1, n_contacts))
+        self._H1 = 2.0 * self._eye
+        self._H2 = None if self._G is None else self._ls_hessian(self._G)
 
     @property
     def _backends(self):
@@ -316,16 +357,25 @@ class ContactQP:
             raise ValueError(f"contact_qp: grasp has {grasp.n} contacts, solver built for {self.n}")
         G = self._G if self._G is not None else grasp_matrix(grasp, True)
         C, lo, hi = grasp_constraints(grasp, self.p)
-        res = self._first_solved(self._exact, 2.0 * self._eye, self._zeros, G, d, C, lo, hi)
+        return self.solve_constraints(d, G, C, lo, hi)
+
+    def solve_constraints(self, d, G, C, lo, hi) -> ContactResult:
+        """The two phases (module docstring) for a demand d whose checks have passed and a
+        grasp given by its rows: G (:func:`grasp_matrix`) and C, lo, hi
+        (:func:`grasp_constraints`, or the same rows from :func:`grasp_constraints_sx`)."""
+        res = self._first_solved(self._exact, self._H1, self._zeros, G, d, C, lo, hi)
         if res.solved:
             ach = G @ res.x
             r = float(np.linalg.norm(ach - d))
             if r <= self.p.tolerance:
                 return ContactResult(res.x.reshape(-1, 3), ach, False, r, res.objective,
                                      res.status, True)
-        eps = self.p.ls_regularization
-        H = 2.0 * (G.T @ G + eps * self._eye)
+        H = self._H2 if self._G is not None else self._ls_hessian(G)
         res = self._first_solved(self._ls, H, -2.0 * G.T @ d, None, None, C, lo, hi)
         ach = G @ res.x
         return ContactResult(res.x.reshape(-1, 3), ach, True, float(np.linalg.norm(ach - d)),
                              res.objective, res.status, res.solved)
+
+    def _ls_hessian(self, G) -> np.ndarray:
+        """Phase 2's Hessian 2 (G'G + eps I) (eq. 19 with the regularization)."""
+        return 2.0 * (G.T @ G + self.p.ls_regularization * self._eye)

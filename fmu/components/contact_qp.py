@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from controller.casadi_call import BufferedFunction
+from controller.codegen import compiled
 from controller.contact_qp import ContactQP, ContactQPParams
 
 from ..component import Component, Variable, as_law_kwargs, law_parameters
-from .geometry import ArmModels, check_pose, desired_readings, grasp_in_box
+from .geometry import ArmModels, check_pose, geometry_parameters, grasp_function
 
 
 class ContactQPComponent(Component):
@@ -55,29 +57,48 @@ class ContactQPComponent(Component):
 
     def initialize(self) -> None:
         self.pad_size = tuple(self.param("pad_size"))
-        self.qp = self._qp()
         self.arms = ArmModels()
+        self._geometry = geometry_parameters(self.arms, self.pad_size)
+        self.qp = self._qp()
         self._out = {"wrench_des_l": np.zeros(6), "wrench_des_r": np.zeros(6),
                      "saturated": np.zeros(1), "unsolved": np.zeros(1)}
 
     def _qp(self) -> ContactQP:
+        """The law for the parameters, and the compiled grasp rows of its structure."""
         p = as_law_kwargs(self.parameters)
         p.pop("pad_size", None)
-        return ContactQP(ContactQPParams(**p))
+        law = ContactQP(ContactQPParams(**p))
+        lp = law.p
+        if lp.moment_rows:
+            raise ValueError("contact_qp: moment_rows needs a 6-value demand; this "
+                             "component's f_body has 3 (moment_rows is for the law alone)")
+        self._grasp = BufferedFunction(compiled(grasp_function(lp.reserve > 0,
+                                                               lp.moment_rows)))
+        self._friction = np.array([lp.mu, lp.mu_qp, lp.f_lower, lp.f_upper, lp.reserve])
+        return law
 
     def apply_tuning(self, changes: dict) -> None:
         """New friction or force bounds: the QP (stateless between solves) is set up anew."""
         self.qp = self._qp()
 
-    def do_step(self, t: float, h: float) -> None:
+    def grasp_rows(self):
+        """G, C, lo, hi and the read-out W of the grasp at the inputs (grasp_function;
+        views of buffers, valid until the next call)."""
         inp = self.inputs
-        check_pose("contact_qp", inp["box_pose"])
-        grasp, sensors = grasp_in_box(self.arms, inp["box_pose"], inp["q_l"], inp["q_r"],
-                                      self.pad_size)
-        res = self.qp.solve(inp["f_body"], grasp)
+        G, C, lo, hi, W, bad = self._grasp(inp["f_body"], inp["box_pose"], inp["q_l"],
+                                           inp["q_r"], self._geometry, self._friction)
+        if bad[0] != 0.0:  # a non-finite input or no unit quaternion: say which
+            check_pose("contact_qp", inp["box_pose"])
+            raise ValueError("contact_qp: non-finite value in f_body, q_l or q_r")
+        return G, C, lo, hi, W
+
+    def do_step(self, t: float, h: float) -> None:
+        G, C, lo, hi, W = self.grasp_rows()
+        res = self.qp.solve_constraints(self.inputs["f_body"], G, C, lo, hi)
         if res.solved:
+            w = W @ res.forces.reshape(-1)  # a new array: the outputs are never written again
             self._out = {"saturated": np.array([float(res.saturated)]), "unsolved": np.zeros(1),
-                         **desired_readings(grasp, res.forces, sensors)}
+                         "wrench_des_l": w[:6], "wrench_des_r": w[6:]}
         else:  # keep the last solved wrenches (see the module docstring)
             self._out = {**self._out, "saturated": np.zeros(1), "unsolved": np.ones(1)}
 

@@ -2,10 +2,19 @@
 
 from __future__ import annotations
 
+import functools
+
 import casadi as ca
 import numpy as np
 
-from controller.contact_qp import Grasp, grasp_from_pads, sensor_wrench
+from controller.casadi_call import dense_function
+from controller.contact_qp import (
+    Grasp,
+    grasp_constraints_sx,
+    grasp_from_pads,
+    grasp_matrix_sx,
+    sensor_wrench,
+)
 from controller.kinematics import gen3_urdf_path, load_chain
 from controller.spatial import quat_to_matrix
 
@@ -98,3 +107,77 @@ def pose_checks_sx(box_pose, others) -> ca.SX:
         finite = ca.logic_and(finite, ca.dot(v, v) < ca.inf)  # false for inf and NaN
     unit = ca.fabs(ca.sqrt(ca.sumsqr(box_pose[3:])) - 1) <= 1e-6
     return 1 - ca.logic_and(finite, unit)
+
+
+#: the ``geometry`` input of :func:`grasp_function`: pad size (2), the left and right arm
+#: base positions (3 + 3), the pad offset (1)
+GEOMETRY_SIZE = 9
+
+
+def geometry_parameters(arms: ArmModels, pad_size) -> np.ndarray:
+    """The ``geometry`` input of :func:`grasp_function` for these arms and pads."""
+    return np.concatenate([np.asarray(pad_size, float), arms.base["l"][:3, 3],
+                           arms.base["r"][:3, 3], [arms.pad_offset]])
+
+
+def _inverse_pose_sx(box_pose):
+    """T_bw (4x4): the inverse of the box pose's T_wb, R^T and -R^T p (casadi)."""
+    Rt = quat_matrix_sx(box_pose[3:]).T
+    return ca.vertcat(ca.horzcat(Rt, -ca.mtimes(Rt, box_pose[:3])), ca.DM([[0, 0, 0, 1]]))
+
+
+def _pad_sx(T_bw, fk, q, base, offset, size):
+    """One pad in {b}: its corners, axes (x, y, z: rows, 4 each) and the sensor pose T_bs,
+    as :meth:`ArmModels.sensor`, :meth:`ArmModels.pad` and controller.contact_qp.pad_corners
+    compute them (casadi)."""
+    T = fk(q)[0]
+    Ts = ca.vertcat(ca.horzcat(T[:3, :3], T[:3, 3] + base), T[3, :])
+    T_bs = ca.mtimes(T_bw, Ts)
+    Tp = ca.vertcat(ca.horzcat(Ts[:3, :3], Ts[:3, 3] + offset * Ts[:3, 2]), Ts[3, :])
+    Tp = ca.mtimes(T_bw, Tp)
+    a, b = size[0] / 2, size[1] / 2
+    local = ca.vertcat(ca.horzcat(a, b, 0), ca.horzcat(-a, b, 0), ca.horzcat(-a, -b, 0),
+                       ca.horzcat(a, -b, 0))
+    corners = ca.repmat(Tp[:3, 3].T, 4, 1) + ca.mtimes(local, Tp[:3, :3].T)
+    axes = [ca.repmat(Tp[:3, k].T, 4, 1) for k in range(3)]
+    return corners, axes, T_bs
+
+
+def _readout_sx(corners, forces_to_sensor):
+    """W (6 x 12) of one pad: its desired reading -[sum R_sb f_i; sum r_i x R_sb f_i]
+    (eq. 21, reading sign) is W f for the pad's four contact forces f (casadi)."""
+    T_bs = forces_to_sensor
+    R_sb = T_bs[:3, :3].T
+    cols = []
+    for i in range(4):
+        r = ca.mtimes(R_sb, corners[i, :].T - T_bs[:3, 3])
+        cols.append(-ca.vertcat(R_sb, ca.mtimes(ca.skew(r), R_sb)))
+    return ca.horzcat(*cols)
+
+
+@functools.lru_cache(maxsize=8)
+def grasp_function(reserve: bool, moment_rows: bool) -> ca.Function:
+    """casadi Function from the measured box pose and joint positions to the contact QP's
+    rows and the read-out: inputs f_body (3 or 6), box_pose (7), q_l, q_r (7), geometry
+    (:data:`GEOMETRY_SIZE`, :func:`geometry_parameters`), friction (mu, mu_qp, f_lower,
+    f_upper, reserve R); outputs G, C, lo, hi (controller.contact_qp.grasp_matrix and
+    grasp_constraints of the grasp :func:`grasp_in_box` finds), W (12 x 24: the desired
+    readings of both arms, :func:`desired_readings`, are W f) and ``bad`` (1 when an input
+    is not finite or the quaternion not a unit one, as :func:`check_pose`)."""
+    fk = ArmModels().chain.casadi_function()
+    m = 6 if moment_rows else 3
+    f_body, box_pose = ca.SX.sym("f_body", m), ca.SX.sym("box_pose", 7)
+    q_l, q_r = ca.SX.sym("q_l", 7), ca.SX.sym("q_r", 7)
+    geo, fr = ca.SX.sym("geometry", GEOMETRY_SIZE), ca.SX.sym("friction", 5)
+    T_bw = _inverse_pose_sx(box_pose)
+    pads = [_pad_sx(T_bw, fk, q, geo[i:i + 3], geo[8], geo[:2])
+            for q, i in ((q_l, 2), (q_r, 5))]
+    points = ca.vertcat(pads[0][0], pads[1][0])
+    t_o, t_t, normals = (ca.vertcat(pads[0][1][k], pads[1][1][k]) for k in range(3))
+    C, lo, hi = grasp_constraints_sx(normals, t_o, t_t, fr, reserve)
+    W = ca.diagcat(*[_readout_sx(corners, T_bs) for corners, _, T_bs in pads])
+    bad = pose_checks_sx(box_pose, [f_body, q_l, q_r])
+    return dense_function("contact_grasp", [f_body, box_pose, q_l, q_r, geo, fr],
+                          [grasp_matrix_sx(points, moment_rows), C, lo, hi, W, bad],
+                          ["f_body", "box_pose", "q_l", "q_r", "geometry", "friction"],
+                          ["G", "C", "lo", "hi", "W", "bad"])

@@ -44,7 +44,9 @@ def test_feasible_demand_is_met_exactly_inside_the_cones(d):
     assert_in_cones(a.forces)
     b = DAQP.solve(d, GRASP)
     np.testing.assert_allclose(G @ a.forces.ravel(), G @ b.forces.ravel(), atol=1e-6)
-    assert a.objective == pytest.approx(b.objective, abs=5e-8)  # ProxQP: 2e-8 near f_c = 0
+    # ProxQP is off by up to 7.4e-8 near f_c = 0 (seen at f_c = (0, 0, 6.3e-9), before and
+    # after issue 14: the same objectives from both versions)
+    assert a.objective == pytest.approx(b.objective, abs=1.5e-7)
 
 
 @settings(max_examples=100, deadline=None)

@@ -5,9 +5,8 @@ answers without an optimum, the EMPC replaying a recorded infeasible problem."""
 import numpy as np
 import pytest
 
-import fmu.components.contact_qp as contact_module
 import fmu.components.empc as empc_module
-from controller.contact_qp import ContactResult
+from controller.contact_qp import ContactResult, grasp_constraints
 from fmu.components import BUILTIN
 from fmu.components.reference import HORIZON
 
@@ -89,11 +88,23 @@ def with_grasp(monkeypatch, module, g):
     monkeypatch.setattr(module, "grasp_in_box", lambda *args: (g, real(*args)[1]))
 
 
+def recorded_rows(monkeypatch, c, g):
+    """The contact-QP component's rows are those of the recorded grasp ``g``, its read-out
+    that of its inputs."""
+    real = c.grasp_rows
+
+    def rows():
+        G, _, _, _, W = real()
+        return (G, *grasp_constraints(g, c.qp.p), W)
+
+    monkeypatch.setattr(c, "grasp_rows", rows)
+
+
 def test_the_contact_qp_keeps_its_last_solved_wrenches_when_no_phase_solves(monkeypatch):
     c = component("contact_qp")
-    with_grasp(monkeypatch, contact_module, grasp("cqp", 0))  # experiment A's grasp at t = 0
+    recorded_rows(monkeypatch, c, grasp("cqp", 0))  # experiment A's grasp at t = 0
     with monkeypatch.context() as m:
-        m.setattr(c.qp, "solve", _unsolved)
+        m.setattr(c.qp, "solve_constraints", lambda d, *rows: _unsolved(d, grasp("cqp", 0)))
         out = step(c, CONTACT_INPUTS)  # at the start: the initial zeros are kept
     assert out["unsolved"][0] == 1.0 and out["saturated"][0] == 0.0
     for s in ("l", "r"):
@@ -105,7 +116,7 @@ def test_the_contact_qp_keeps_its_last_solved_wrenches_when_no_phase_solves(monk
     far = step(c, {**CONTACT_INPUTS, "f_body": np.array([0.0, 0.0, 60.0])}, 0.2)
     assert far["unsolved"][0] == 0.0 and far["saturated"][0] == 1.0
     assert not np.array_equal(far["wrench_des_l"], good["wrench_des_l"])
-    monkeypatch.setattr(c.qp, "solve", _unsolved)
+    monkeypatch.setattr(c.qp, "solve_constraints", lambda d, *rows: _unsolved(d, grasp("cqp", 0)))
     out = step(c, CONTACT_INPUTS, 0.3)
     assert out["unsolved"][0] == 1.0 and out["saturated"][0] == 0.0
     for s in ("l", "r"):
