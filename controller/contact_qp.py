@@ -70,7 +70,7 @@ import casadi as ca
 import numpy as np
 
 from .observer import ramp_lag
-from .qp import make_solver
+from .qp import DAQPSolver, make_solver
 
 
 def reserve_margin(mass: float, rate: float, lag: float, delay: float,
@@ -334,11 +334,15 @@ class ContactQP:
         return [self.p.backend] + ([fb] if fb and fb != self.p.backend else [])
 
     @staticmethod
-    def _first_solved(solvers, *args):
-        """Result of the first solver that reports an optimum (else the last result)."""
+    def _first_solved(solvers, args, stacked=None, new_H=True):
+        """Result of the first solver that reports an optimum (else the last result);
+        DAQP solvers take the ``stacked`` rows (A, lo, hi) when they are given."""
         first = None
         for s in solvers:
-            res = s.solve(*args)
+            if stacked is not None and isinstance(s, DAQPSolver):
+                res = s.solve_stacked(args[0], args[1], *stacked, new_H=new_H)
+            else:
+                res = s.solve(*args)
             if res.solved:
                 if first is not None:
                     res.status = f"{res.status} (fallback after {first})"
@@ -359,11 +363,15 @@ class ContactQP:
         C, lo, hi = grasp_constraints(grasp, self.p)
         return self.solve_constraints(d, G, C, lo, hi)
 
-    def solve_constraints(self, d, G, C, lo, hi) -> ContactResult:
+    def solve_constraints(self, d, G, C, lo, hi, stacked=None) -> ContactResult:
         """The two phases (module docstring) for a demand d whose checks have passed and a
         grasp given by its rows: G (:func:`grasp_matrix`) and C, lo, hi
-        (:func:`grasp_constraints`, or the same rows from :func:`grasp_constraints_sx`)."""
-        res = self._first_solved(self._exact, self._H1, self._zeros, G, d, C, lo, hi)
+        (:func:`grasp_constraints`, or the same rows from :func:`grasp_constraints_sx`).
+        ``stacked``, optional: the same rows as DAQP takes them (finite bounds, C order),
+        (A1, lo1, hi1) = [G; C] with d as the bounds of G, then (A2, lo2, hi2) = C."""
+        s1, s2 = (None, None) if stacked is None else (stacked[:3], stacked[3:])
+        res = self._first_solved(self._exact, (self._H1, self._zeros, G, d, C, lo, hi), s1,
+                                 False)
         if res.solved:
             ach = G @ res.x
             r = float(np.linalg.norm(ach - d))
@@ -371,7 +379,8 @@ class ContactQP:
                 return ContactResult(res.x.reshape(-1, 3), ach, False, r, res.objective,
                                      res.status, True)
         H = self._H2 if self._G is not None else self._ls_hessian(G)
-        res = self._first_solved(self._ls, H, -2.0 * G.T @ d, None, None, C, lo, hi)
+        res = self._first_solved(self._ls, (H, -2.0 * G.T @ d, None, None, C, lo, hi), s2,
+                                 self._G is None)
         ach = G @ res.x
         return ContactResult(res.x.reshape(-1, 3), ach, True, float(np.linalg.norm(ach - d)),
                              res.objective, res.status, res.solved)

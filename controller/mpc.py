@@ -305,7 +305,6 @@ class MPC:
         self._qp = BufferedFunction(compiled(build_condensed_qp(self.p)))
         self._params = qp_parameters(self.p)
         self._solver = make_solver(self.p.backend, 3 * N, 0, 3 * N, True)
-        self._stacked = isinstance(self._solver, DAQPSolver)
         self._eye = np.eye(3)
         self.reset()
 
@@ -347,7 +346,7 @@ class MPC:
 
     def _solve_qp(self, qp: dict):
         """One solve of a condensed QP; DAQP takes the stacked bounds when they are given."""
-        if self._stacked and "lo" in qp:
+        if "lo" in qp and isinstance(self._solver, DAQPSolver):
             return self._solver.solve_stacked(qp["H"], qp["g"], np.ascontiguousarray(qp["C"]),
                                               qp["lo"], qp["hi"])
         return self._solver.solve(qp["H"], qp["g"], None, None, qp["C"], qp["l"], qp["u"],

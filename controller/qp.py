@@ -117,10 +117,10 @@ class DAQPSolver:
         return self.solve_stacked(H, np.ascontiguousarray(g, float), self._A, self._lo,
                                   self._hi)
 
-    def solve_stacked(self, H, g, A, lo, hi) -> QPResult:
+    def solve_stacked(self, H, g, A, lo, hi, new_H: bool = True) -> QPResult:
         """Solve with the rows already stacked (class docstring): A (rows x n, C order), lo
-        and hi finite (box rows first); ``H=None`` keeps the previous solve's Hessian (the
-        model's factorization of it too)."""
+        and hi finite (box rows first). ``new_H=False`` says H is the previous solve's: the
+        model keeps its factorization (H is then read at the set-up only)."""
         m = self._model
         if m is None:
             m = daqp.Model()
@@ -130,7 +130,7 @@ class DAQPSolver:
             if flag < 0:
                 raise RuntimeError(f"DAQP set-up failed (exit flag {flag})")
             self._model = m
-        elif H is None:
+        elif not new_H:
             m.update(f=g, A=A, bupper=hi, blower=lo, sense=self._sense)
         else:
             m.update(H=np.ascontiguousarray(H, float), f=g, A=A, bupper=hi, blower=lo,

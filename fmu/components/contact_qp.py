@@ -82,19 +82,20 @@ class ContactQPComponent(Component):
         self.qp = self._qp()
 
     def grasp_rows(self):
-        """G, C, lo, hi and the read-out W of the grasp at the inputs (grasp_function;
-        views of buffers, valid until the next call)."""
+        """G, C, lo, hi, the read-out W and the rows stacked for DAQP of the grasp at the
+        inputs (grasp_function; views of buffers, valid until the next call)."""
         inp = self.inputs
-        G, C, lo, hi, W, bad = self._grasp(inp["f_body"], inp["box_pose"], inp["q_l"],
-                                           inp["q_r"], self._geometry, self._friction)
+        G, C, lo, hi, W, bad, A1t, lo1, hi1, A2t, lo2, hi2 = self._grasp(
+            inp["f_body"], inp["box_pose"], inp["q_l"], inp["q_r"], self._geometry,
+            self._friction)
         if bad[0] != 0.0:  # a non-finite input or no unit quaternion: say which
             check_pose("contact_qp", inp["box_pose"])
             raise ValueError("contact_qp: non-finite value in f_body, q_l or q_r")
-        return G, C, lo, hi, W
+        return G, C, lo, hi, W, (A1t.T, lo1, hi1, A2t.T, lo2, hi2)
 
     def do_step(self, t: float, h: float) -> None:
-        G, C, lo, hi, W = self.grasp_rows()
-        res = self.qp.solve_constraints(self.inputs["f_body"], G, C, lo, hi)
+        G, C, lo, hi, W, stacked = self.grasp_rows()
+        res = self.qp.solve_constraints(self.inputs["f_body"], G, C, lo, hi, stacked)
         if res.solved:
             w = W @ res.forces.reshape(-1)  # a new array: the outputs are never written again
             self._out = {"saturated": np.array([float(res.saturated)]), "unsolved": np.zeros(1),

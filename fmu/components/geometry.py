@@ -16,6 +16,7 @@ from controller.contact_qp import (
     sensor_wrench,
 )
 from controller.kinematics import gen3_urdf_path, load_chain
+from controller.qp import DAQPSolver
 from controller.spatial import quat_to_matrix
 
 DEFAULT_BASES = {"l": (0.0, 0.40, 0.10), "r": (0.0, -0.40, 0.10)}
@@ -175,9 +176,23 @@ def grasp_function(reserve: bool, moment_rows: bool) -> ca.Function:
     points = ca.vertcat(pads[0][0], pads[1][0])
     t_o, t_t, normals = (ca.vertcat(pads[0][1][k], pads[1][1][k]) for k in range(3))
     C, lo, hi = grasp_constraints_sx(normals, t_o, t_t, fr, reserve)
+    G = grasp_matrix_sx(points, moment_rows)
     W = ca.diagcat(*[_readout_sx(corners, T_bs) for corners, _, T_bs in pads])
     bad = pose_checks_sx(box_pose, [f_body, q_l, q_r])
+    stacked = [ca.vertcat(G, C).T, _finite_sx(ca.vertcat(f_body, lo)),
+               _finite_sx(ca.vertcat(f_body, hi)), C.T, _finite_sx(lo), _finite_sx(hi)]
     return dense_function("contact_grasp", [f_body, box_pose, q_l, q_r, geo, fr],
-                          [grasp_matrix_sx(points, moment_rows), C, lo, hi, W, bad],
+                          [G, C, lo, hi, W, bad, *stacked],
                           ["f_body", "box_pose", "q_l", "q_r", "geometry", "friction"],
-                          ["G", "C", "lo", "hi", "W", "bad"])
+                          ["G", "C", "lo", "hi", "W", "bad", *STACKED])
+
+
+#: outputs of :func:`grasp_function` in the layout DAQP takes (controller.qp.DAQPSolver):
+#: A1' ([G; C] transposed, i.e. A1 in C order), its bounds with the demand for G's rows,
+#: then A2' = C' and its bounds; infinite bounds as +-1e20
+STACKED = ("A1t", "lo1", "hi1", "A2t", "lo2", "hi2")
+
+
+def _finite_sx(v):
+    """v with infinities replaced by +-DAQPSolver.BIG (casadi)."""
+    return ca.fmin(ca.fmax(v, -DAQPSolver.BIG), DAQPSolver.BIG)

@@ -94,8 +94,8 @@ def recorded_rows(monkeypatch, c, g):
     real = c.grasp_rows
 
     def rows():
-        G, _, _, _, W = real()
-        return (G, *grasp_constraints(g, c.qp.p), W)
+        G, _, _, _, W, _ = real()
+        return (G, *grasp_constraints(g, c.qp.p), W, None)
 
     monkeypatch.setattr(c, "grasp_rows", rows)
 
