@@ -10,9 +10,11 @@ which the friction constraints bind, so both free and constrained problems are t
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import sys
 import time
+from pathlib import Path
 
 import _path  # noqa: F401  (must come first: keeps this folder from shadowing packages)
 import numpy as np
@@ -101,11 +103,93 @@ def bench_fast_loops(n: int = 5000) -> dict:
     return {"neso_us": stats(t_neso), "admittance_us": stats(t_adm)}
 
 
+# -- MPC and contact-QP components before/after (issue #14) ---------------------------------
+
+#: the commit whose components are the "before" of bench_components (before issue #14)
+BEFORE = "881c454"
+COMPONENT_INPUTS = Path(__file__).resolve().parent.parent / "tests/controller/data/components_a.npz"
+
+
+def _recorded_inputs(kind: str) -> list[dict]:
+    """Experiment A's inputs of one component, step by step (tools/record_component_inputs)."""
+    data = np.load(COMPONENT_INPUTS)
+    names = [k[len(kind) + 1:] for k in data.files
+             if k.startswith(f"{kind}_") and not k.startswith(f"{kind}_out_")]
+    steps = len(data[f"{kind}_{names[0]}"])
+    return [{n: data[f"{kind}_{n}"][i] for n in names} for i in range(steps)]
+
+
+def _previous_module(commit: str, module: str):
+    """``module`` as it was at ``commit`` (bench/_previous.py, loaded from its file: this
+    folder is off sys.path)."""
+    spec = importlib.util.spec_from_file_location("_previous",
+                                                  Path(__file__).with_name("_previous.py"))
+    prev = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(prev)
+    return prev.load(commit, module)
+
+
+def _full_call(c, inputs: dict, t: float) -> float:
+    """Wall time of set_inputs + do_step + get_outputs (one 100 ms step), s."""
+    t0 = time.perf_counter()
+    c.set_inputs(inputs)
+    c.do_step(t, 0.1)
+    c.get_outputs()
+    return time.perf_counter() - t0
+
+
+def bench_components(before: str = BEFORE, repeats: int = 5) -> dict:
+    """Full-call medians (us) of the MPC and contact-QP components of commit ``before`` and
+    of this tree on experiment A's recorded inputs, alternated call by call in this process."""
+    from fmu.components import BUILTIN
+
+    out = {}
+    for kind, module, cls in (("mpc", "mpc", "MPCComponent"),
+                              ("contact_qp", "contact_qp", "ContactQPComponent")):
+        make = {"before": getattr(_previous_module(before, f"fmu.components.{module}"), cls),
+                "after": BUILTIN[kind]}
+        times = {k: [] for k in make}
+        for _ in range(repeats):
+            comps = {k: make[k]() for k in make}
+            for c in comps.values():
+                c.setup({})
+                c.initialize()
+            for i, inputs in enumerate(_recorded_inputs(kind)):
+                for k, c in comps.items():
+                    times[k].append(_full_call(c, inputs, 0.1 * i))
+        out[kind] = {k: stats(v) for k, v in times.items()}
+    return out
+
+
+def print_components(res: dict, before: str = BEFORE) -> None:
+    """The table of :func:`bench_components` and the sum against the 100 us target."""
+    import fmu
+
+    print(f"MPC and contact-QP components, full call (set_inputs + do_step + get_outputs) on "
+          f"experiment A's recorded inputs; before = {before}, after = the tree at "
+          f"{Path(fmu.__file__).parent.parent} (PYTHONPATH picks it), alternated call by "
+          "call. Median (p99) in us.")
+    print(f"{'component':<16}{'before':>16}{'after':>16}{'ratio':>8}")
+    for kind, r in res.items():
+        b, a = r["before"], r["after"]
+        print(f"{kind:<16}{b['median']:>9.1f} ({b['p99']:.0f}){a['median']:>9.1f} "
+              f"({a['p99']:.0f}){b['median'] / a['median']:>7.1f}x")
+    tb = sum(r["before"]["median"] for r in res.values())
+    ta = sum(r["after"]["median"] for r in res.values())
+    print(f"{'sum of medians':<16}{tb:>16.1f}{ta:>16.1f}{tb / ta:>7.1f}x   target <= 100 us: "
+          f"{'met' if ta <= 100 else 'not met'}")
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="print one JSON object only")
     ap.add_argument("--empc-every", type=int, default=4, help="time EMPC on every k-th instance")
+    ap.add_argument("--components", action="store_true",
+                    help="only the MPC and contact-QP components, before and after issue #14")
     args = ap.parse_args(argv)
+    if args.components:
+        print_components(bench_components())
+        return
     instances = log_instances()
     d_mpc, d_qp = MPCParams().backend, ContactQPParams().backend
     main_res = bench(d_mpc, d_qp, instances, args.empc_every)
