@@ -30,7 +30,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .contact_qp import ContactQPParams, Grasp, constraint_rows, grasp_constraints, grasp_matrix
+from .contact_qp import (
+    ContactQPParams,
+    Grasp,
+    constraint_rows,
+    grasp_constraints,
+)
 from .mpc import MPC, MPCParams
 from .qp import make_solver
 
@@ -61,6 +66,10 @@ class EMPC:
         self.n_rows = 3 * self.N + 3 * self.N + constraint_rows(self.cp) * n_contacts * self.N
         self._solver = make_solver(backend or self.mpc.p.backend, self.nv, 0, self.n_rows, False,
                                    max_iter=500)
+        G = np.tile(np.eye(3), (1, n_contacts))  # grasp_matrix's force rows: any grasp's
+        self._Gbar = np.kron(np.eye(self.N), G)
+        self._reg = self.reg * np.eye(self.nv)
+        self._G = G
 
     @property
     def size(self) -> dict:
@@ -75,7 +84,7 @@ class EMPC:
         qp = self.stacked(self.mpc.condensed(x0, xref, f_e, R_wb, u_prev), grasp)
         res = self._solver.solve(qp["H"], qp["g"], None, None, qp["C"], qp["l"], qp["u"])
         F = res.x.reshape(self.N, self.n, 3)
-        u0 = grasp_matrix(grasp) @ res.x[:3 * self.n]
+        u0 = self._G @ res.x[:3 * self.n]
         if res.solved:  # as in MPC.solve: u_prev stays the last solved (applied) input
             self.mpc.u_prev = u0
         return EMPCResult(u0, F[0].copy(), F, res.solved, res.status)
@@ -83,10 +92,9 @@ class EMPC:
     def stacked(self, mpc_qp: dict, grasp: Grasp) -> dict:
         """The EMPC QP (module docstring) from the MPC's condensed QP (``MPC.condensed``) and
         a grasp: H, g and the rows C with bounds l, u (velocity rows, input box, pyramids)."""
-        G = grasp_matrix(grasp)
-        Gbar = np.kron(np.eye(self.N), G)
+        Gbar = self._Gbar
         Cp, lp, up = grasp_constraints(grasp, self.cp)
-        return {"H": Gbar.T @ mpc_qp["H"] @ Gbar + self.reg * np.eye(self.nv),
+        return {"H": Gbar.T @ mpc_qp["H"] @ Gbar + self._reg,
                 "g": Gbar.T @ mpc_qp["g"],
                 "C": np.vstack([mpc_qp["C"] @ Gbar, Gbar, np.kron(np.eye(self.N), Cp)]),
                 "l": np.concatenate([mpc_qp["l"], mpc_qp["lb"], np.tile(lp, self.N)]),
