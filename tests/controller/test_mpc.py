@@ -7,7 +7,8 @@ from hypothesis import strategies as st
 
 from controller.box_model import BoxParams, linearize
 from controller.closed_loop import LoopConfig, run_closed_loop
-from controller.mpc import MPC, MPCParams
+from controller.codegen import library_name
+from controller.mpc import MPC, MPCParams, build_condensed_qp
 from controller.reference import Ramp
 from controller.spatial import rot_axis
 
@@ -18,7 +19,8 @@ FREE = MPCParams(model="free_mass")
 def condensed_by_stacking(p: MPCParams, x0, xref, fe, R, u_prev):
     """Independent construction: stack the casadi linearization of box_model (eq. 9-10)."""
     N = p.horizon
-    lm = linearize(x0, np.zeros(3), R, np.zeros(3), BoxParams(mass=p.mass), p.ts)
+    lm = linearize(x0, np.zeros(3), R, np.zeros(3), BoxParams(mass=p.mass, gravity=p.gravity),
+                   p.ts)
     A, B = lm.A, lm.B
     c = lm.c + lm.E @ fe
     Phi, Gam, w = [], [], []
@@ -65,6 +67,32 @@ def test_condensed_qp_equals_stacked_linearization(s):
     H, g = condensed_by_stacking(prm, x0, xref, np.asarray(fe), R, u_prev)
     np.testing.assert_allclose(qp["H"], H, atol=1e-9)
     np.testing.assert_allclose(qp["g"], g, atol=1e-9)
+
+
+def test_one_qp_function_serves_other_parameter_values():
+    """Weights, mass, Ts and gravity are inputs of the generated QP: the same library, and
+    the QP it gives for other values is the stacked linearization's (H, g, and the velocity
+    rows of eq. 16 under the free-mass model: the velocity rows of the stacked Gamma)."""
+    prm = MPCParams(model="free_mass", mass=0.5, ts=0.05, q=(1.0, 2.0, 3.0, 0.5, 0.7, 0.9),
+                    r=(0.01, 0.02, 0.03), p=(0.001, 0.002, 0.003), gravity=(0.1, -0.2, -9.7))
+    assert library_name(build_condensed_qp(prm)) == library_name(build_condensed_qp(FREE))
+    R = rot_axis((0.2, 0.3, 1.0), 0.3)
+    x0 = np.array([0.1, 0.2, 0.3, 0.05, -0.02, 0.1])
+    xref = REF.preview(1.3, prm.horizon, prm.ts, R)
+    u_prev = np.array([0.1, -0.2, 2.5])
+    fe = np.array([0.3, -0.1, 0.2])
+    qp = MPC(prm).condensed(x0, xref, fe, R, u_prev)
+    H, g = condensed_by_stacking(prm, x0, xref, fe, R, u_prev)
+    np.testing.assert_allclose(qp["H"], H, atol=1e-9)
+    np.testing.assert_allclose(qp["g"], g, atol=1e-9)
+    lm = linearize(x0, np.zeros(3), R, np.zeros(3), BoxParams(mass=prm.mass), prm.ts)
+    N = prm.horizon
+    Gam, Gk = [], np.zeros((6, 3 * N))
+    for i in range(N):
+        Gk = lm.A @ Gk
+        Gk[:, 3 * i:3 * i + 3] = lm.B
+        Gam.append(Gk[3:].copy())
+    np.testing.assert_allclose(qp["C"], np.vstack(Gam), atol=1e-12)
 
 
 def test_unconstrained_optimum_equals_kkt_solve():
