@@ -46,8 +46,17 @@ Weights (Table I, garbled in the text: Q is printed with 11 values, R and P with
 3-dimensional input): Q = diag(4, 4, 4.5, 2, 2, 2) takes the first six values (position,
 velocity), R = 0.002 I3 and P = 0.0002 I3 keep the paper's magnitudes. All are parameters.
 
-The condensed QP (3N variables, 3N rows, a box on u) is generated once with casadi and
-evaluated through ``Function.buffer()``; it is solved with DAQP by default, or ProxQP dense
+The condensed QP (3N variables, 3N rows, a box on u) is generated once per structure
+(horizon, model, input-weight form) with casadi, the other parameters (weights, bounds,
+mass, Ts, gravity, B_t) being an input (``params``, :data:`QP_PARAMS`), compiled to C
+(controller.codegen: one library for any values) and evaluated through ``Function.buffer()``.
+The same call gives the unconstrained minimizer -H^-1 g (a Cholesky factorization in the
+generated code) and whether it meets every row and bound; when it does, it is the QP's
+optimum (H is positive definite: the KKT conditions hold with no active constraint) and
+the DAQP backend takes it without calling the solver (status ``UNCONSTRAINED_OPTIMUM``;
+all of experiment A's steps, ~20 us less a step). Otherwise it is solved with DAQP (one
+kept ``daqp.Model``, controller.qp), or ProxQP dense (which solves every step)
+(box constraints on; ``backend="proxsuite"``), which stays as the second backend the tests
 (box constraints on; ``backend="proxsuite"``), which stays as the second backend the tests
 cross-check against. DAQP is the default since issue 12: under the free-mass model, after the
 box drops, the speed exceeds v_max, the velocity rows are relaxed to what a_max can reach
@@ -76,9 +85,11 @@ import numpy as np
 from .box_model import GRAVITY
 from .casadi_call import BufferedFunction, dense_function
 from .codegen import compiled
-from .qp import DAQPSolver, make_solver
+from .qp import DAQPSolver, QPResult, make_solver
 
 MODELS = ("admittance", "free_mass")
+#: status of a step whose unconstrained minimizer is feasible (no solver called)
+FREE_OPTIMUM = "UNCONSTRAINED_OPTIMUM"
 
 
 @dataclass(frozen=True)
@@ -260,11 +271,27 @@ def _admittance_constraints(N: int, k: dict, ins, H, gvec, a, v0, vref) -> ca.Fu
     return _function(ins, H, gvec, C, -dv - free, dv - free, lb, ub)
 
 
+#: outputs of the QP function (condensed_qp_function)
+QP_OUTPUTS = ("H", "g", "C", "l", "u", "lb", "ub", "lo", "hi", "x_free", "free_obj",
+              "free_ok")
+
+
 def _function(ins, H, g, C, lo, hi, lb, ub) -> ca.Function:
     return dense_function("mpc_qp", ins, [H, g, C, lo, hi, lb, ub, ca.vertcat(lb, lo),
-                                          ca.vertcat(ub, hi)],
-                          ["x0", "xref", "u_prev", "fe", "R", "params"],
-                          ["H", "g", "C", "l", "u", "lb", "ub", "lo", "hi"])
+                                          ca.vertcat(ub, hi), *_free_optimum(H, g, C, lo, hi,
+                                                                              lb, ub)],
+                          ["x0", "xref", "u_prev", "fe", "R", "params"], list(QP_OUTPUTS))
+
+
+def _free_optimum(H, g, C, lo, hi, lb, ub):
+    """The unconstrained minimizer x = -H^-1 g (Cholesky H = R'R), its objective
+    1/2 x'Hx + g'x = 1/2 g'x, and 1 when x meets every row and bound (then, H being
+    positive definite, it is the QP's optimum: the KKT conditions hold with no active set)."""
+    R = ca.chol(H)
+    x = -ca.solve(R, ca.solve(R.T, g))
+    r = ca.mtimes(C, x)
+    ok = ca.mmin(ca.vertcat(x - lb, ub - x, r - lo, hi - r)) >= 0
+    return x, 0.5 * ca.dot(g, x), ok
 
 
 @dataclass
@@ -340,13 +367,16 @@ class MPC:
     def condensed(self, x0, xref, f_e=(0.0, 0.0, 0.0), R_wb=None, u_prev=None) -> dict:
         """The condensed QP of eq. 11-17 as views of internal buffers (valid until next call);
         ``lo``, ``hi``: the box and row bounds stacked as DAQP takes them."""
-        H, g, C, lo, hi, lb, ub, blo, bhi = self._evaluate(x0, xref, f_e, R_wb, u_prev)
-        return {"H": H, "g": g, "C": C, "l": lo, "u": hi, "lb": lb, "ub": ub, "lo": blo,
-                "hi": bhi}
+        return dict(zip(QP_OUTPUTS, self._evaluate(x0, xref, f_e, R_wb, u_prev), strict=True))
 
     def _solve_qp(self, qp: dict):
-        """One solve of a condensed QP; DAQP takes the stacked bounds when they are given."""
+        """One solve of a condensed QP. With DAQP, the unconstrained minimizer when it is
+        feasible (``free_ok``: the closed-form optimum, module docstring), else DAQP with the
+        stacked bounds when they are given; ProxQP solves every QP."""
         if "lo" in qp and isinstance(self._solver, DAQPSolver):
+            if qp["free_ok"][0] == 1.0:
+                return QPResult(qp["x_free"].copy(), float(qp["free_obj"][0]), True,
+                                FREE_OPTIMUM, 0)
             return self._solver.solve_stacked(qp["H"], qp["g"], np.ascontiguousarray(qp["C"]),
                                               qp["lo"], qp["hi"])
         return self._solver.solve(qp["H"], qp["g"], None, None, qp["C"], qp["l"], qp["u"],

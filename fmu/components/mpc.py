@@ -14,13 +14,11 @@ import numpy as np
 
 from controller.casadi_call import BufferedFunction, dense_function
 from controller.codegen import compiled
-from controller.mpc import MPC, MPCParams, condensed_qp_function, qp_parameters
+from controller.mpc import MPC, QP_OUTPUTS, MPCParams, condensed_qp_function, qp_parameters
 
 from ..component import Component, Variable, as_law_kwargs, law_parameters
 from .geometry import check_pose, pose_checks_sx, quat_matrix_sx
 from .reference import HORIZON
-
-QP_OUTPUTS = ("H", "g", "C", "l", "u", "lb", "ub", "lo", "hi")
 
 
 class MPCComponent(Component):

@@ -79,6 +79,30 @@ def test_the_mpc_answers_are_the_optimum_of_each_qp():
     assert max(v for v, _ in worst) <= VIOLATION and max(s for _, s in worst) <= 1e-12
 
 
+@pytest.mark.parametrize("model", ["admittance", "free_mass"])
+def test_constrained_mpc_steps_are_solved_by_daqp_and_agree_with_proxqp(model):
+    """With 0.8 m/s more velocity in the estimate the rate rows (or the velocity bounds)
+    bind: those steps go to DAQP, the others take the unconstrained minimizer; ProxQP, which
+    solves every step, publishes the same f_body, and each answer meets the KKT conditions."""
+    inputs, _ = recorded("mpc")
+    pushed = [{**x, "x_est": x["x_est"] + [0.0, 0.0, 0.0, 0.8, 0.0, 0.0]}
+              for x in inputs[::6]]
+    c, statuses = component("mpc", {"model": model}), set()
+    prox = replay(component("mpc", {"model": model, "backend": "proxsuite"}), pushed)
+    for i, (x, p) in enumerate(zip(pushed, prox, strict=True)):
+        c.set_inputs(x)
+        qp = {k: np.array(v) for k, v in c.condensed().items()}
+        state = c.mpc.get_state()
+        res = c.mpc.solve_condensed(qp)
+        c.mpc.set_state(state)
+        c.do_step(0.1 * i, 0.1)
+        statuses.add(res.status)
+        assert violation(qp, res.plan.ravel()) <= VIOLATION
+        assert stationarity(qp, res.plan.ravel()) <= 1e-12
+        np.testing.assert_allclose(c.get_outputs()["f_body"], p["f_body"], rtol=0, atol=1e-6)
+    assert "DAQP_EXIT_1" in statuses
+
+
 @pytest.mark.parametrize("kind, names, tol", [
     ("mpc", ("f_body",), 1e-6),
     ("contact_qp", ("wrench_des_l", "wrench_des_r"), 1e-6),
