@@ -54,6 +54,14 @@ ProxQP does not converge on demands very close to zero (|f_c| below ~1e-5 N), wh
 lower normal-force bounds of both pads are active with zero multipliers (strict
 complementarity fails). When the primary backend reports neither an optimum nor primal
 infeasibility, the phase is solved again by the ``fallback`` backend and ``status`` says so.
+Each phase keeps its own DAQP model (controller.qp: set up once, its factorization of the
+constant Hessian kept; ~25 us a solve since issue 14).
+
+The rows can come from a grasp (:meth:`ContactQP.solve`: numpy, :func:`grasp_constraints`)
+or already built (:meth:`ContactQP.solve_constraints`): the contact-QP component generates
+them with the read-out of eq. 21 from the pose and joint positions in one compiled casadi
+call (the ``*_sx`` functions here and fmu.components.geometry.grasp_function), with mu,
+mu_qp, the force bounds and the reserve as inputs.
 
 G holds the force rows of the grasp matrix (sum of the contact forces, in {b}); with
 ``moment_rows=True`` it adds the moment rows (sum of r_i x f_i about the box origin), and the

@@ -3,6 +3,11 @@
 A step whose QP is not solved (neither phase returned an optimum; a saturated least-squares
 optimum is solved) publishes no new command: the desired wrenches keep the values of the
 last solved step (before any, their initial zeros), ``unsolved`` is 1 and ``saturated`` 0.
+
+A step is one compiled call (geometry.grasp_function: the grasp rows, the same rows stacked
+as DAQP takes them, and the read-out W of both desired readings), the law's two phases
+(controller.contact_qp.ContactQP.solve_constraints) and W f. The outputs of a step are new
+arrays, never written afterwards.
 """
 
 from __future__ import annotations

@@ -3,6 +3,11 @@
 A step whose QP is not solved publishes no new command: ``f_body`` keeps the value of the
 last solved step (before any, its initial value, gravity compensation), ``solved`` is 0 and
 ``unsolved`` 1 (issue 12: ProxQP's "primal infeasible" answers were published as commands).
+
+A step is one compiled call (:func:`measured_qp_function`: the box orientation, the
+preview's velocities in {b}, the condensed QP and its unconstrained minimizer, the input
+checks) and the law's solve (controller.mpc.MPC.solve_condensed). The outputs of a step are
+new arrays, never written afterwards.
 """
 
 from __future__ import annotations
