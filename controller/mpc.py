@@ -329,7 +329,7 @@ class MPC:
     def __init__(self, params: MPCParams | None = None):
         self.p = params or MPCParams()
         N = self.p.horizon
-        self._qp = BufferedFunction(compiled(build_condensed_qp(self.p)))
+        self._qp = None  # the compiled QP function, loaded (or built) at the first use
         self._params = qp_parameters(self.p)
         self._solver = make_solver(self.p.backend, 3 * N, 0, 3 * N, True)
         self._eye = np.eye(3)
@@ -362,6 +362,8 @@ class MPC:
                              f"{f_e.shape}, {R.shape}, {up.shape}")
         if not _finite(x0, xref.ravel(), f_e, R.ravel(), up):
             raise ValueError("mpc: non-finite value in x0, xref, f_e, R or u_prev")
+        if self._qp is None:
+            self._qp = BufferedFunction(compiled(build_condensed_qp(self.p)))
         return self._qp(x0, xref.T, up, f_e, R, self._params)
 
     def condensed(self, x0, xref, f_e=(0.0, 0.0, 0.0), R_wb=None, u_prev=None) -> dict:
