@@ -305,6 +305,11 @@ def sensor_wrench(forces, points_s, R_sb) -> np.ndarray:
     return np.concatenate([f_s.sum(axis=0), np.cross(points_s, f_s).sum(axis=0)])
 
 
+def _norm(v) -> float:
+    """||v||, as np.linalg.norm computes it for a vector (sqrt(v.v)) without its overhead."""
+    return math.sqrt(v @ v)
+
+
 @dataclass
 class ContactResult:
     """Contact forces (n, 3) in {b}, what they produce, and whether the demand was met."""
@@ -382,7 +387,7 @@ class ContactQP:
                                  False)
         if res.solved:
             ach = G @ res.x
-            r = float(np.linalg.norm(ach - d))
+            r = _norm(ach - d)
             if r <= self.p.tolerance:
                 return ContactResult(res.x.reshape(-1, 3), ach, False, r, res.objective,
                                      res.status, True)
@@ -390,7 +395,7 @@ class ContactQP:
         res = self._first_solved(self._ls, (H, -2.0 * G.T @ d, None, None, C, lo, hi), s2,
                                  self._G is None)
         ach = G @ res.x
-        return ContactResult(res.x.reshape(-1, 3), ach, True, float(np.linalg.norm(ach - d)),
+        return ContactResult(res.x.reshape(-1, 3), ach, True, _norm(ach - d),
                              res.objective, res.status, res.solved)
 
     def _ls_hessian(self, G) -> np.ndarray:
