@@ -124,7 +124,7 @@ def _before():
 before = _before()
 
 
-def bench_components(passes: int = 4) -> dict:
+def bench_fast_components(passes: int = 4) -> dict:
     """Full-call medians of the three 1 kHz components, before and after (module docstring)."""
     from fmu.components.admittance import AdmittanceComponent
     from fmu.components.observer import ObserverComponent
@@ -163,7 +163,7 @@ def bench_components(passes: int = 4) -> dict:
             for name, (b, a) in times.items()}
 
 
-def print_components(res: dict) -> None:
+def print_fast_components(res: dict) -> None:
     print(f"\n1 kHz components, full call (set_inputs + do_step + get_outputs) on experiment "
           f"A's inputs, before ({before.BEFORE}) and after alternated call by call; "
           "median (p99) in us:")
@@ -178,21 +178,100 @@ def print_components(res: dict) -> None:
           f"   target <= {COMPONENTS_TARGET_US:.0f}")
 
 
+# -- MPC and contact-QP components before/after (issue #14) ---------------------------------
+
+#: the commit whose components are the "before" of bench_qp_components (before issue #14)
+BEFORE = "881c454"
+COMPONENT_INPUTS = Path(__file__).resolve().parent.parent / "tests/controller/data/components_a.npz"
+
+
+def _recorded_inputs(kind: str) -> list[dict]:
+    """Experiment A's inputs of one component, step by step (tools/record_component_inputs)."""
+    data = np.load(COMPONENT_INPUTS)
+    names = [k[len(kind) + 1:] for k in data.files
+             if k.startswith(f"{kind}_") and not k.startswith(f"{kind}_out_")]
+    steps = len(data[f"{kind}_{names[0]}"])
+    return [{n: data[f"{kind}_{n}"][i] for n in names} for i in range(steps)]
+
+
+def _previous_module(commit: str, module: str):
+    """``module`` as it was at ``commit`` (bench/_previous.py, loaded from its file: this
+    folder is off sys.path)."""
+    spec = importlib.util.spec_from_file_location("_previous",
+                                                  Path(__file__).with_name("_previous.py"))
+    prev = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(prev)
+    return prev.load(commit, module)
+
+
+def _full_call(c, inputs: dict, t: float) -> float:
+    """Wall time of set_inputs + do_step + get_outputs (one 100 ms step), s."""
+    t0 = time.perf_counter()
+    c.set_inputs(inputs)
+    c.do_step(t, 0.1)
+    c.get_outputs()
+    return time.perf_counter() - t0
+
+
+def bench_qp_components(before: str = BEFORE, repeats: int = 5) -> dict:
+    """Full-call medians (us) of the MPC and contact-QP components of commit ``before`` and
+    of this tree on experiment A's recorded inputs, alternated call by call in this process."""
+    from fmu.components import BUILTIN
+
+    out = {}
+    for kind, module, cls in (("mpc", "mpc", "MPCComponent"),
+                              ("contact_qp", "contact_qp", "ContactQPComponent")):
+        make = {"before": getattr(_previous_module(before, f"fmu.components.{module}"), cls),
+                "after": BUILTIN[kind]}
+        times = {k: [] for k in make}
+        for _ in range(repeats):
+            comps = {k: make[k]() for k in make}
+            for c in comps.values():
+                c.setup({})
+                c.initialize()
+            for i, inputs in enumerate(_recorded_inputs(kind)):
+                for k, c in comps.items():
+                    times[k].append(_full_call(c, inputs, 0.1 * i))
+        out[kind] = {k: stats(v) for k, v in times.items()}
+    return out
+
+
+def print_qp_components(res: dict, before: str = BEFORE) -> None:
+    """The table of :func:`bench_qp_components` and the sum against the 100 us target."""
+    import fmu
+
+    print(f"MPC and contact-QP components, full call (set_inputs + do_step + get_outputs) on "
+          f"experiment A's recorded inputs; before = {before}, after = the tree at "
+          f"{Path(fmu.__file__).parent.parent} (PYTHONPATH picks it), alternated call by "
+          "call. Median (p99) in us.")
+    print(f"{'component':<16}{'before':>16}{'after':>16}{'ratio':>8}")
+    for kind, r in res.items():
+        b, a = r["before"], r["after"]
+        print(f"{kind:<16}{b['median']:>9.1f} ({b['p99']:.0f}){a['median']:>9.1f} "
+              f"({a['p99']:.0f}){b['median'] / a['median']:>7.1f}x")
+    tb = sum(r["before"]["median"] for r in res.values())
+    ta = sum(r["after"]["median"] for r in res.values())
+    print(f"{'sum of medians':<16}{tb:>16.1f}{ta:>16.1f}{tb / ta:>7.1f}x   target <= 100 us: "
+          f"{'met' if ta <= 100 else 'not met'}")
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="print one JSON object only")
     ap.add_argument("--empc-every", type=int, default=4, help="time EMPC on every k-th instance")
     ap.add_argument("--components", action="store_true",
-                    help="time the 1 kHz components only (before and after)")
+                    help="only the components, before and after issue #14 (the 1 kHz "
+                    "ones, then the MPC and the contact QP)")
     args = ap.parse_args(argv)
     if args.components:
-        print_components(bench_components())
+        print_fast_components(bench_fast_components())
+        print_qp_components(bench_qp_components())
         return
     instances = log_instances()
     d_mpc, d_qp = MPCParams().backend, ContactQPParams().backend
     main_res = bench(d_mpc, d_qp, instances, args.empc_every)
     fast = bench_fast_loops()
-    components = bench_components()
+    components = {"1khz": bench_fast_components(), "qp": bench_qp_components()}
     out = {**{k: main_res[k] for k in ("mpc_us", "contact_qp_us", "mpc_plus_qp_us",
                                         "empc_us")},
            **fast, "empc_qp_size": main_res["empc_qp_size"],
@@ -219,7 +298,8 @@ def main(argv=None) -> None:
     print(f"{'admittance_us (2 arms)':<24}{out['admittance_us']['median']:>10.1f} "
           f"({out['admittance_us']['p99']:.0f})")
     print(f"{'neso + admittance':<24}{fl:>10.1f}{'':>38}{'100':>13}")
-    print_components(components)
+    print_fast_components(components["1khz"])
+    print_qp_components(components["qp"])
     paper = PAPER_MS["empc"] / PAPER_MS["mpc_plus_qp"]
     print(f"\nEMPC QP: {out['empc_qp_size']['variables']} variables, "
           f"{out['empc_qp_size']['constraints']} constraints.")

@@ -54,6 +54,14 @@ ProxQP does not converge on demands very close to zero (|f_c| below ~1e-5 N), wh
 lower normal-force bounds of both pads are active with zero multipliers (strict
 complementarity fails). When the primary backend reports neither an optimum nor primal
 infeasibility, the phase is solved again by the ``fallback`` backend and ``status`` says so.
+Each phase keeps its own DAQP model (controller.qp: set up once, its factorization of the
+constant Hessian kept; ~25 us a solve since issue 14).
+
+The rows can come from a grasp (:meth:`ContactQP.solve`: numpy, :func:`grasp_constraints`)
+or already built (:meth:`ContactQP.solve_constraints`): the contact-QP component generates
+them with the read-out of eq. 21 from the pose and joint positions in one compiled casadi
+call (the ``*_sx`` functions here and fmu.components.geometry.grasp_function), with mu,
+mu_qp, the force bounds and the reserve as inputs.
 
 G holds the force rows of the grasp matrix (sum of the contact forces, in {b}); with
 ``moment_rows=True`` it adds the moment rows (sum of r_i x f_i about the box origin), and the
@@ -66,10 +74,11 @@ import functools
 import math
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 
 from .observer import ramp_lag
-from .qp import make_solver
+from .qp import DAQPSolver, make_solver
 
 
 def reserve_margin(mass: float, rate: float, lag: float, delay: float,
@@ -245,6 +254,44 @@ def _pyramid_layout(n: int, f_lower: float, f_upper: float):
     return flat, lo, hi
 
 
+def friction_pyramid_sx(normals, tangents_o, tangents_t, mu, f_lower, f_upper, facets=5):
+    """Rows C and bounds l, u of eq. 18 as casadi expressions, in the layout of
+    :func:`friction_pyramid` (normals, tangents: n x 3); ``facets=4`` leaves out the
+    normal-force rows (and their bounds)."""
+    n = normals.size1()
+    zero = ca.SX.zeros(1, 3)
+    blocks, lo, hi = [], [], []
+    for i in range(n):
+        nr, o, t = normals[i, :], tangents_o[i, :], tangents_t[i, :]
+        rows = [mu * nr - o, mu * nr + o, mu * nr - t, mu * nr + t, nr + zero][:facets]
+        blocks.append(ca.vertcat(*rows))
+        lo += [ca.SX(0)] * 4 + [f_lower] * (facets - 4)
+        hi += [ca.SX(ca.inf)] * 4 + [f_upper] * (facets - 4)
+    return ca.diagcat(*blocks), ca.vertcat(*lo), ca.vertcat(*hi)
+
+
+def grasp_constraints_sx(normals, tangents_o, tangents_t, prm, reserve: bool):
+    """:func:`grasp_constraints` as casadi expressions; ``prm`` = (mu, mu_qp, f_lower,
+    f_upper, reserve R), the reserve rows (R / n on every facet of the physical pyramid)
+    present when ``reserve`` is true."""
+    mu, mu_qp, f_lower, f_upper, r = (prm[i] for i in range(5))
+    C, lo, hi = friction_pyramid_sx(normals, tangents_o, tangents_t, mu_qp, f_lower, f_upper)
+    if not reserve:
+        return C, lo, hi
+    n = normals.size1()
+    C2, lo2, hi2 = friction_pyramid_sx(normals, tangents_o, tangents_t, mu, 0, 0, facets=4)
+    return ca.vertcat(C, C2), ca.vertcat(lo, lo2 + r / n), ca.vertcat(hi, hi2)
+
+
+def grasp_matrix_sx(points, moment_rows: bool):
+    """:func:`grasp_matrix` of contact points (n x 3) as a casadi expression."""
+    n = points.size1()
+    F = ca.repmat(ca.SX.eye(3), 1, n)
+    if not moment_rows:
+        return F
+    return ca.vertcat(F, ca.horzcat(*[ca.skew(points[i, :].T) for i in range(n)]))
+
+
 def sensor_wrench(forces, points_s, R_sb) -> np.ndarray:
     """Equivalent wrench in the sensor frame of one pad's contact forces (transport paper, eq. 21).
 
@@ -256,6 +303,11 @@ def sensor_wrench(forces, points_s, R_sb) -> np.ndarray:
     """
     f_s = np.asarray(forces, float) @ np.asarray(R_sb, float).T
     return np.concatenate([f_s.sum(axis=0), np.cross(points_s, f_s).sum(axis=0)])
+
+
+def _norm(v) -> float:
+    """||v||, as np.linalg.norm computes it for a vector (sqrt(v.v)) without its overhead."""
+    return math.sqrt(v @ v)
 
 
 @dataclass
@@ -286,6 +338,8 @@ class ContactQP:
         self._eye = np.eye(nv)
         self._zeros = np.zeros(nv)
         self._G = None if self.p.moment_rows else np.tile(np.eye(3), (1, n_contacts))
+        self._H1 = 2.0 * self._eye
+        self._H2 = None if self._G is None else self._ls_hessian(self._G)
 
     @property
     def _backends(self):
@@ -293,11 +347,15 @@ class ContactQP:
         return [self.p.backend] + ([fb] if fb and fb != self.p.backend else [])
 
     @staticmethod
-    def _first_solved(solvers, *args):
-        """Result of the first solver that reports an optimum (else the last result)."""
+    def _first_solved(solvers, args, stacked=None, new_H=True):
+        """Result of the first solver that reports an optimum (else the last result);
+        DAQP solvers take the ``stacked`` rows (A, lo, hi) when they are given."""
         first = None
         for s in solvers:
-            res = s.solve(*args)
+            if stacked is not None and isinstance(s, DAQPSolver):
+                res = s.solve_stacked(args[0], args[1], *stacked, new_H=new_H)
+            else:
+                res = s.solve(*args)
             if res.solved:
                 if first is not None:
                     res.status = f"{res.status} (fallback after {first})"
@@ -316,16 +374,30 @@ class ContactQP:
             raise ValueError(f"contact_qp: grasp has {grasp.n} contacts, solver built for {self.n}")
         G = self._G if self._G is not None else grasp_matrix(grasp, True)
         C, lo, hi = grasp_constraints(grasp, self.p)
-        res = self._first_solved(self._exact, 2.0 * self._eye, self._zeros, G, d, C, lo, hi)
+        return self.solve_constraints(d, G, C, lo, hi)
+
+    def solve_constraints(self, d, G, C, lo, hi, stacked=None) -> ContactResult:
+        """The two phases (module docstring) for a demand d whose checks have passed and a
+        grasp given by its rows: G (:func:`grasp_matrix`) and C, lo, hi
+        (:func:`grasp_constraints`, or the same rows from :func:`grasp_constraints_sx`).
+        ``stacked``, optional: the same rows as DAQP takes them (finite bounds, C order),
+        (A1, lo1, hi1) = [G; C] with d as the bounds of G, then (A2, lo2, hi2) = C."""
+        s1, s2 = (None, None) if stacked is None else (stacked[:3], stacked[3:])
+        res = self._first_solved(self._exact, (self._H1, self._zeros, G, d, C, lo, hi), s1,
+                                 False)
         if res.solved:
             ach = G @ res.x
-            r = float(np.linalg.norm(ach - d))
+            r = _norm(ach - d)
             if r <= self.p.tolerance:
                 return ContactResult(res.x.reshape(-1, 3), ach, False, r, res.objective,
                                      res.status, True)
-        eps = self.p.ls_regularization
-        H = 2.0 * (G.T @ G + eps * self._eye)
-        res = self._first_solved(self._ls, H, -2.0 * G.T @ d, None, None, C, lo, hi)
+        H = self._H2 if self._G is not None else self._ls_hessian(G)
+        res = self._first_solved(self._ls, (H, -2.0 * G.T @ d, None, None, C, lo, hi), s2,
+                                 self._G is None)
         ach = G @ res.x
-        return ContactResult(res.x.reshape(-1, 3), ach, True, float(np.linalg.norm(ach - d)),
+        return ContactResult(res.x.reshape(-1, 3), ach, True, _norm(ach - d),
                              res.objective, res.status, res.solved)
+
+    def _ls_hessian(self, G) -> np.ndarray:
+        """Phase 2's Hessian 2 (G'G + eps I) (eq. 19 with the regularization)."""
+        return 2.0 * (G.T @ G + self.p.ls_regularization * self._eye)
