@@ -20,7 +20,7 @@ $(STAMP): pyproject.toml
 # Every law's casadi step functions generated to C and compiled into build/casadi (kept
 # while their sources are unchanged; without a C compiler the laws run interpreted).
 laws: $(STAMP)
-	$(BIN)/python -m controller.build_laws
+	$(BIN)/python -m fmu.components.build_laws
 
 # FMI 2 and FMI 3 FMUs of every component in build/fmus/; an FMU whose bundled sources
 # match the tree is kept, so this is quick when nothing changed.
