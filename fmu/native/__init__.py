@@ -10,11 +10,14 @@ steps when |h - n P| <= 1 ns and n >= 1 (any other h is an error),
 
     (x_{k+1}, y_{k+1}) = step(x_k, u, p),   k = 0 .. n-1,   u and p held over the step,
 
-and afterwards the outputs are y_n, the time t + h. x_0 is ``initial_state``; before the
-first step y holds the outputs' declared starts (zeros unless declared). Fixed parameters
-are set before ``exitInitializationMode``, tunable ones (and inputs) at any time before
-``terminate``; a value takes effect at the next step. A step that fails (a non-finite
-result of the Function) changes nothing.
+and afterwards the outputs are y_n, the time t + h. A law may read the time (role
+``("time", "time")``): t + (k + 1) P at its k-th step. A law without a period (a memoryless
+function of time and inputs) takes any h > 0 as one evaluation at t + h, and is evaluated
+at ``exitInitializationMode`` too, so its outputs hold y(t_start) from then on. x_0 is
+``initial_state``; before the first step y holds the outputs' declared starts (zeros unless
+declared). Fixed parameters are set before ``exitInitializationMode``, tunable ones (and
+inputs) at any time before ``terminate``; a value takes effect at the next step. A step
+that fails (a non-finite result of the Function) changes nothing.
 
 Errors. Every refused call (a value reference that names no variable of that type, a
 non-finite real, a string not among its choices, a step that is no multiple of P, a call

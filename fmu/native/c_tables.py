@@ -59,17 +59,22 @@ def _wiring(law: NativeLaw) -> tuple[list[str], list[str], list[str], list[str],
     """(bind lines, convert lines, scatter lines, output names, cvt size, out size)."""
     f, offsets = law.step, state_offsets(law)
     bind, convert, scatter, names = [], [], [], []
-    k = 0
+    k, times = 0, []
     for i, n in enumerate(f.name_in()):
         kind, target = law.roles[n]
         if kind == "state":
             bind.append(f"    arg[{i}] = x + {offsets[target]};  /* {n}: state {target} */")
+        elif kind == "time":
+            times.append(i)
         else:
             b, cv = _param_arg(law, i, target, k, "cvt")
             bind.append(b)
             if cv:
                 convert.append(cv)
                 k += 1
+    for i in times:  # the time's slot is the last of cvt (core.c writes it: DUET_TIME_CVT)
+        bind.append(f"    arg[{i}] = cvt + {k};  /* {f.name_in(i)}: the time */")
+    k += bool(times)
     o = 0
     for j, n in enumerate(f.name_out()):
         if n not in law.outputs:
@@ -132,9 +137,14 @@ def model_header(law: NativeLaw, version: int) -> str:
     x0 = initial_state(law)
     f = law.step
     bind, convert, scatter, names, ncvt, nout = _wiring(law)
-    period = (f"#define DUET_PERIOD_STORE {first_store(law, law.period)}\n"
-              "#define DUET_PERIOD_CONST 0.0") if isinstance(law.period, str) else \
-        f"#define DUET_PERIOD_STORE -1\n#define DUET_PERIOD_CONST {_num(law.period)}"
+    if law.period is None:
+        period = "#define DUET_PERIOD_STORE -1\n#define DUET_PERIOD_CONST 0.0"
+    elif isinstance(law.period, str):
+        period = (f"#define DUET_PERIOD_STORE {first_store(law, law.period)}\n"
+                  "#define DUET_PERIOD_CONST 0.0")
+    else:
+        period = f"#define DUET_PERIOD_STORE -1\n#define DUET_PERIOD_CONST {_num(law.period)}"
+    timed = any(kind == "time" for kind, _ in law.roles.values())
     nnz_in = [str(f.sparsity_in(i).numel()) for i in range(f.n_in())]
     nnz_out = [str(f.sparsity_out(i).numel()) for i in range(f.n_out())]
     lines = [
@@ -152,6 +162,8 @@ def model_header(law: NativeLaw, version: int) -> str:
         f"#define DUET_N_OUT {f.n_out()}",
         f"#define DUET_TIME_VR {len(sc) if version == 3 else -1}",
         period,
+        f"#define DUET_HAS_PERIOD {int(law.period is not None)}",
+        f"#define DUET_TIME_CVT {ncvt - 1 if timed else -1}",
         *_check_lines(law),
         _array("long long", "DUET_NNZ_IN", nnz_in),
         _array("long long", "DUET_NNZ_OUT", nnz_out),

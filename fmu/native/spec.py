@@ -6,7 +6,9 @@ One call of ``step`` is one period P of the law::
 
 ``roles`` says what feeds each input of ``step`` (by the Function's input names):
 ``("state", s)`` the law's memory ``s``, ``("input", v)`` the FMI input variable ``v``,
-``("parameter", v)`` the FMI parameter ``v``. ``outputs`` says where each output of ``step``
+``("parameter", v)`` the FMI parameter ``v``, ``("time", "time")`` the FMU's time at the
+end of the evaluation (t + (k + 1) P for the k-th internal step of ``doStep(t, h)``; t + h
+when the law has no period). ``outputs`` says where each output of ``step``
 goes: ``("state", s)`` the next value of ``s``, ``("output", v)`` the FMI output ``v``; an
 output of ``step`` not listed there is computed and discarded. Every state is read by
 exactly one input and written by exactly one output; every FMI output is written by one.
@@ -17,7 +19,11 @@ Integer and boolean parameters reach ``step`` as reals (0.0 / 1.0 for booleans);
 parameter ``v`` reaches it as the real code ``k`` of its value ``choices[v][k]`` (0-based).
 
 ``period`` is either a number of seconds (the law's period baked into ``step``) or the name
-of a real, fixed (non-tunable) parameter holding it. ``initial_state`` gives each state's
+of a real, fixed (non-tunable) parameter holding it, or None: a law without a period is a
+memoryless function of the time and its inputs (no states), evaluated once per ``doStep``
+of any h > 0 and once at ``exitInitializationMode`` (at the start time), so its outputs
+hold y(t) from the start on; its default experiment step is :data:`DEFAULT_STEP`.
+``initial_state`` gives each state's
 values at the start (its size defines the state's size). ``variables`` are the
 :class:`fmu.component.Variable` declarations of the matching Python component: the FMI
 names, units, descriptions, start values and tunability come from them.
@@ -40,7 +46,9 @@ import numpy as np
 
 from ..component import Variable
 
-ROLES_IN = ("state", "input", "parameter")
+ROLES_IN = ("state", "input", "parameter", "time")
+#: the default experiment step of a law without a period, s
+DEFAULT_STEP = 1e-3
 ROLES_OUT = ("state", "output")
 
 
@@ -52,7 +60,7 @@ class NativeLaw:
     step: ca.Function
     roles: Mapping[str, tuple[str, str]]
     outputs: Mapping[str, tuple[str, str]]
-    period: float | str
+    period: float | str | None
     initial_state: Mapping[str, tuple[float, ...]]
     variables: tuple[Variable, ...]
     choices: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
@@ -75,7 +83,10 @@ class NativeLaw:
         return {s: int(np.asarray(v, float).size) for s, v in self.initial_state.items()}
 
     def period_value(self) -> float:
-        """The period at the start (the number, or the period parameter's start)."""
+        """The period at the start (the number, the period parameter's start, or
+        DEFAULT_STEP for a law without one)."""
+        if self.period is None:
+            return DEFAULT_STEP
         if isinstance(self.period, str):
             return float(self.variable(self.period).start_value()[0])
         return float(self.period)
@@ -90,6 +101,10 @@ def _numel(sp: ca.Sparsity) -> int:
 
 
 def _size_of(law: NativeLaw, kind: str, name: str, causality: str | None) -> int:
+    if kind == "time":
+        if name != "time":
+            _fail(law, f"the time role is ('time', 'time'), got ('time', {name!r})")
+        return 1
     if kind == "state":
         sizes = law.state_sizes()
         if name not in sizes:
@@ -111,7 +126,7 @@ def _check_io(law: NativeLaw, f: ca.Function) -> None:
         kind, target = law.roles[n]
         if kind not in ROLES_IN:
             _fail(law, f"role of {n!r} must be one of {ROLES_IN}, got {kind!r}")
-        size = _size_of(law, kind, target, None if kind == "state" else kind)
+        size = _size_of(law, kind, target, None if kind in ("state", "time") else kind)
         if _numel(f.sparsity_in(i)) != size:
             _fail(law, f"step input {n!r} has {_numel(f.sparsity_in(i))} entries, "
                        f"{kind} {target!r} has {size}")
@@ -168,6 +183,11 @@ def _check_variables(law: NativeLaw) -> None:
 
 
 def _check_period(law: NativeLaw) -> None:
+    if law.period is None:
+        if law.initial_state:
+            _fail(law, "a law without a period must have no states (it is a function of "
+                       "the time and its inputs)")
+        return
     if isinstance(law.period, str):
         v = law.variable(law.period)
         if v.causality != "parameter" or v.type != "real" or v.size != 1 or v.tunable:

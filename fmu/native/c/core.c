@@ -265,14 +265,19 @@ static double period(const duet_instance *c) {
 #endif
 }
 
+static int law_step(duet_instance *c, double time);
+
 int duet_exit_init(duet_instance *c) {
     double p = period(c);
     if (c->failed) return duet_fail(c, "exitInitializationMode after a failure");
     if (c->v.mode != DUET_INIT)
         return duet_fail(c, "exitInitializationMode in %s (only in initialization mode)",
                          MODE_NAMES[c->v.mode]);
-    if (!(isfinite(p) && p > 0)) return duet_fail(c, "the period must be positive, got %g s", p);
+    if (DUET_HAS_PERIOD && !(isfinite(p) && p > 0))
+        return duet_fail(c, "the period must be positive, got %g s", p);
     if (check_parameters(c) != DUET_OK) return DUET_ERROR;
+    /* a law without a period (a function of time, no states) holds y(t_start) from here */
+    if (!DUET_HAS_PERIOD && law_step(c, c->v.time) != DUET_OK) return DUET_ERROR;
     c->v.mode = DUET_STEP;
     return DUET_OK;
 }
@@ -284,9 +289,15 @@ int duet_terminate(duet_instance *c) {
     return DUET_OK;
 }
 
-static int law_step(duet_instance *c) {
+/* one evaluation of the law at the FMU time ``time`` (its time input, when it has one) */
+static int law_step(duet_instance *c, double time) {
     int bad;
     duet_convert(c->cvt, c->v.n);
+#if DUET_TIME_CVT >= 0
+    c->cvt[DUET_TIME_CVT] = time;
+#else
+    (void)time;
+#endif
     if (fn_eval(c, &c->law) != DUET_OK) return DUET_ERROR;
     bad = duet_scatter(c->out, c->v.r, c->v.x);
     if (bad >= 0) return duet_fail(c, "the step gave a non-finite %s", DUET_OUT_NAMES[bad]);
@@ -305,14 +316,18 @@ int duet_do_step(duet_instance *c, double t, double h, double *t_end) {
     if (!(isfinite(h) && h > 0))
         return duet_fail(c, "communication step must be positive, got h = %.17g s", h);
     if (!isfinite(t)) return duet_fail(c, "communication point %g is not finite", t);
-    k = floor(h / p + 0.5);
-    if (k < 1 || fabs(h - k * p) > 1e-9)
-        return duet_fail(c, "communication step h = %.17g s is not a whole multiple of the "
-                            "period %.17g s (within 1 ns)", h, p);
+    if (DUET_HAS_PERIOD) {
+        k = floor(h / p + 0.5);
+        if (k < 1 || fabs(h - k * p) > 1e-9)
+            return duet_fail(c, "communication step h = %.17g s is not a whole multiple of "
+                                "the period %.17g s (within 1 ns)", h, p);
+    } else {
+        k = 1, p = h;  /* no period: one evaluation at t + h */
+    }
     if (c->tuned && check_parameters(c) != DUET_OK) return DUET_ERROR;
     saved = c->v;
     for (i = 0; i < (long long)k; i++) {
-        if (law_step(c) != DUET_OK) {
+        if (law_step(c, i + 1 == (long long)k ? t + h : t + (double)(i + 1) * p) != DUET_OK) {
             c->v = saved;  /* a failed step changes nothing */
             return DUET_ERROR;
         }
