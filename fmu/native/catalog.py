@@ -19,7 +19,11 @@ DEFAULT_OUT = {2: _ROOT / "build" / "fmus" / "native-fmi2",
                3: _ROOT / "build" / "fmus" / "native-fmi3"}
 
 #: kind -> "module:function" returning its NativeLaw
-LAWS: dict[str, str] = {}
+LAWS: dict[str, str] = {
+    "reference": "fmu.native.laws:reference_law",
+    "observer": "fmu.native.laws:observer_law",
+    "admittance": "fmu.native.laws:admittance_law",
+}
 
 
 def native_law(kind: str) -> NativeLaw:
