@@ -3,7 +3,9 @@ C host without Python and through fmpy, FMI 2 and FMI 3, beside the law's casadi
 called from Python (controller.casadi_call.BufferedFunction) with the same inputs.
 
 Laws: the toy integrator, one arm's admittance step (7-DoF kinematics) and a qrqp QP
-(tests/fmu/native/laws.py). ``python bench/native_fmu.py [--calls N]``.
+(tests/fmu/native/laws.py); Duet's reference, observer and admittance (fmu.native.laws),
+beside their in-process component's do_step + reading every output.
+``python bench/native_fmu.py [--calls N] [--laws toy,arm,...]``.
 """
 
 from __future__ import annotations
@@ -24,8 +26,11 @@ import numpy as np  # noqa: E402
 from fmpy import read_model_description  # noqa: E402
 
 from controller.casadi_call import BufferedFunction  # noqa: E402
+from fmu.components import BUILTIN  # noqa: E402
+from fmu.importer.adapter import FMUComponent  # noqa: E402
 from fmu.native import build_native_fmu  # noqa: E402
 from fmu.native.build import HEADERS, compiler  # noqa: E402
+from fmu.native.catalog import native_law  # noqa: E402
 from tests.fmu.fmi_host import Host  # noqa: E402
 from tests.fmu.native.laws import arm_law, qp_law, toy_law  # noqa: E402
 from tests.fmu.native.reference import parameter_values  # noqa: E402
@@ -67,9 +72,10 @@ def casadi_us(law, calls: int) -> float:
     f = BufferedFunction(law.step)
     known = {**parameter_values(law), **{s: np.asarray(x, float)
                                          for s, x in law.initial_state.items()},
-             **{v.name: v.start_value() for v in law.variables if v.causality == "input"}}
+             **{v.name: v.start_value() for v in law.variables if v.causality == "input"},
+             "time": np.zeros(1)}
     names = law.step.name_in()
-    args = [known[law.roles[n][1]] for n in names]
+    args = [np.reshape(known[law.roles[n][1]], f.input(n).shape, order="F") for n in names]
     back = [(names.index(next(n for n, r in law.roles.items() if r == ("state", s))),
              law.step.name_out().index(o)) for o, (kind, s) in law.outputs.items()
             if kind == "state"]
@@ -83,20 +89,50 @@ def casadi_us(law, calls: int) -> float:
     return float(np.median(times) * 1e6)
 
 
+def component_us(kind: str, law, calls: int, fmu: Path | None = None) -> float:
+    """Median wall time (us) of the in-process component's do_step and a read of each
+    output, on the start inputs (the reference's preview included, as the FMU makes it);
+    with ``fmu``, the same through the FMU adapter (fmu.importer.adapter, what a run uses)."""
+    c = BUILTIN[kind]() if fmu is None else FMUComponent(fmu, kind)
+    c.setup({})
+    c.initialize()
+    names = [v.name for v in c.variables if v.causality == "output"]
+    h, t, times = law.period_value(), 0.0, np.empty(calls)
+    for k in range(calls):
+        t0 = time.perf_counter()
+        c.do_step(t, h)
+        out = c.get_outputs()
+        for n in names:
+            out[n]
+        times[k] = time.perf_counter() - t0
+        t += h
+    c.terminate()
+    return float(np.median(times) * 1e6)
+
+
+TEST_LAWS = {"toy": toy_law, "arm": arm_law, "qrqp": lambda: qp_law("qrqp")}
+DUET_LAWS = ("reference", "observer", "admittance")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--calls", type=int, default=20000, help="calls per measurement")
+    ap.add_argument("--laws", default=",".join([*TEST_LAWS, *DUET_LAWS]),
+                    help="comma-separated laws to measure")
     args = ap.parse_args()
-    laws = {"toy": toy_law(), "arm": arm_law(), "qrqp": qp_law("qrqp")}
+    laws = {k: TEST_LAWS[k]() if k in TEST_LAWS else native_law(k)
+            for k in args.laws.split(",")}
     print(f"per call (set inputs + doStep + get outputs) on the start values, {args.calls} "
           "calls; C host: best mean of 3 runs, fmpy and casadi (one step from Python, state fed "
-          "back): median")
-    print(f"{'law':6} {'FMI':>3} {'C host us':>10} {'fmpy us':>9} {'fmpy / C':>9} "
-          f"{'casadi us':>10}")
+          "back), the in-process component and the FMU adapter: median")
+    print(f"{'law':10} {'FMI':>3} {'C host us':>10} {'fmpy us':>9} {'fmpy / C':>9} "
+          f"{'casadi us':>10} {'component us':>13} {'adapter us':>11}")
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         for name, law in laws.items():
             base = casadi_us(law, args.calls)
+            comp = f"{component_us(name, law, args.calls):13.2f}" if name in DUET_LAWS \
+                else f"{'-':>13}"
             for v in (2, 3):
                 fmu = build_native_fmu(law, v, tmp / f"fmi{v}")
                 P = law.period_value()
@@ -109,8 +145,10 @@ def main() -> None:
                                           bench=args.calls)["bench_ns"]) / 1e3
                            for _ in range(3))
                 py_us = fmpy_us(fmu, law, args.calls)
-                print(f"{name:6} {v:>3} {c_us:10.3f} {py_us:9.2f} {py_us / c_us:9.1f} "
-                      f"{base:10.2f}")
+                adapter = f"{component_us(name, law, args.calls, fmu):11.2f}" \
+                    if name in DUET_LAWS else f"{'-':>11}"
+                print(f"{name:10} {v:>3} {c_us:10.3f} {py_us:9.2f} {py_us / c_us:9.1f} "
+                      f"{base:10.2f} {comp} {adapter}")
 
 
 if __name__ == "__main__":
