@@ -1,8 +1,9 @@
 """The native reference, observer and admittance FMUs (fmu.native.laws) as drop-in
 replacements: built by ``duet build-fmus --native``, each replayed on experiment A's
-recorded inputs through the FMU adapter against its in-process component (1e-9 relative
-plus 1e-12 absolute on every output, FMI 2 and 3), valid, Python-free, simulated by fmpy,
-their state saved and restored, and their refusals Errors with a message."""
+recorded inputs through the FMU adapter and in the C host against its in-process component
+(1e-9 relative plus 1e-12 absolute on every output, FMI 2 and 3; observed: bit-equal),
+valid, Python-free, simulated by fmpy, their state saved and restored, and their refusals
+Errors with a message."""
 
 from __future__ import annotations
 
@@ -20,10 +21,12 @@ from fmu.components.admittance import AdmittanceComponent
 from fmu.components.observer import ObserverComponent
 from fmu.components.reference import ReferenceComponent
 from fmu.importer.adapter import FMUComponent
+from fmu.native.catalog import native_law
 from orchestrator.cli import main
 
 from ..fmi_host import Host
 from ..test_compiled_components import DATA, REF_PARAMS, inputs_of
+from .test_c_host import run_host
 
 KINDS = ("reference", "observer", "admittance")
 CLASSES = {"reference": ReferenceComponent, "observer": ObserverComponent,
@@ -198,3 +201,26 @@ def test_the_component_s_parameter_checks_refuse_initialization(duet_fmus, kind,
         host.set({"B[1]": 5000.0})
         _refused(host, host.step, 1e-3, 1e-3, says="B dt / M >= 2")
     host.free()
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("kind", KINDS)
+def test_the_c_host_steps_as_the_component_does(duet_fmus, c_host, tmp_path, kind, version):
+    """No Python in the process: host.c on the recorded inputs (every 5th), 1 ms steps."""
+    law = native_law(kind)
+    steps = range(0, len(DATA["t"]), 5)
+    inputs = [{v.name: v.start_value() for v in law.variables if v.causality == "input"}
+              | inputs_of(kind, i) for i in steps]
+    rep = run_host(c_host[version], duet_fmus[kind, version], law, tmp_path, inputs, 1e-3,
+                   1.5e-3)
+    comp = CLASSES[kind]()
+    comp.setup({})
+    comp.initialize()
+    names = [v.name for v in law.variables if v.causality == "output"]
+    for k, u in enumerate(inputs):
+        comp.set_inputs(u)
+        comp.do_step(k * 1e-3, 1e-3)
+        out = comp.get_outputs()
+        np.testing.assert_allclose(rep["y"][k], np.concatenate([out[n] for n in names]),
+                                   rtol=1e-9, atol=1e-12, err_msg=f"{kind}, step {k}")
+    assert rep["state"] == "same" and rep["serialized"].startswith("same")
