@@ -15,6 +15,12 @@
    with the in-process ones, bit for bit.
 2. The closed-loop tick: experiment A all in-process against all FMI 2 FMUs (and FMI 3 with
    ``--fmi3``), runs alternated, wall time per 1 ms tick.
+3. Native FMUs (``--native DIR``, default build/fmus/native-fmi2, from ``duet build-fmus
+   --native``): each one's call against its Python FMU's, both through the adapter,
+   alternated call by call (``native_call_us``, ``native_per_python``), and experiment A
+   with the native controller and the in-process plant against all in-process, the two
+   masters alternated tick by tick (``native_closed_loop_per_inprocess``). The C host's
+   own call times: ``bench/native_fmu.py``.
 
 ``python bench/fmu.py [--json] [--record S] [--seconds S] [--repeat N] [--fmus DIR2]
 [--fmi3 DIR3]`` (FMUs from ``duet build-fmus``). ``--json`` prints one JSON object and
@@ -186,6 +192,73 @@ def closed_loop(seconds: float, dirs: dict, repeat: int) -> dict:
     return {k: float(np.median(w)) / ticks * 1e6 for k, w in walls.items()}
 
 
+def native_vs_python(kind: str, rec: dict, python_fmu: Path, native_fmu: Path) -> dict:
+    """Per-call times (us) of a component's Python FMU and its native FMU, both through the
+    adapter, alternated call by call on the recorded inputs; outputs compared."""
+    sides = (FMUComponent(python_fmu, kind), FMUComponent(native_fmu, f"native_{kind}"))
+    for c in sides:
+        c.setup(rec["params"])
+        c.initialize()
+    times = np.empty((len(rec["calls"]), 2))
+    worst = 0.0
+    for k, (t, h, inputs) in enumerate(rec["calls"]):
+        outs = [None, None]
+        for j in range(2):
+            i = (k + j) % 2
+            times[k, i], outs[i] = one_call(sides[i], t, h, inputs)
+        worst = max([worst] + [float(np.max(np.abs(outs[0][n] - outs[1][n]), initial=0.0))
+                               for n in outs[0]])
+    for c in sides:
+        c.terminate()
+    med = np.median(times, axis=0) * 1e6
+    return {"python": float(med[0]), "native": float(med[1]), "max_difference": worst}
+
+
+def native_closed_loop(seconds: float, native_dir: Path) -> dict:
+    """Experiment A in-process and with the native controller (plant in-process), the two
+    masters alternated tick by tick: median tick (us) of each."""
+    from orchestrator.run import build_master
+
+    masters = []
+    for d in (None, native_dir):
+        cfg = load(CONFIG, overrides=[f"simulation.stop_time={seconds}"], fmu_dir=d)
+        m = build_master(cfg)
+        m.initialize()
+        masters.append(m)
+    n = round(seconds / 1e-3)
+    ticks = np.empty((n, 2))
+    for k in range(n):
+        for j, m in enumerate(masters):
+            t0 = time.perf_counter()
+            m.step_tick()
+            ticks[k, j] = time.perf_counter() - t0
+    held = [bool(m.visible("plant", "dropped")[0] == 0) for m in masters]
+    for m in masters:
+        m.terminate()
+    med = np.median(ticks, axis=0) * 1e6
+    return {"inprocess_tick_us": float(med[0]), "native_tick_us": float(med[1]),
+            "held": held}
+
+
+def native_figures(args, rec: dict) -> dict:
+    """The native FMUs' figures (issue 15): call times against the Python FMUs and the
+    closed loop with the native controller."""
+    kinds = [k for k in KINDS if (args.native / f"{k}.fmu").exists()]
+    if not kinds:
+        return {}
+    rows = {k: native_vs_python(k, rec[k], args.fmus / f"{k}.fmu", args.native / f"{k}.fmu")
+            for k in kinds}
+    loop = native_closed_loop(args.seconds, args.native)
+    return {
+        "native_call_us": {k: r["native"] for k, r in rows.items()},
+        "python_fmu_call_us": {k: r["python"] for k, r in rows.items()},
+        "native_per_python": {k: r["native"] / r["python"] for k, r in rows.items()},
+        "native_max_difference": {k: r["max_difference"] for k, r in rows.items()},
+        "native_closed_loop": loop,
+        "native_closed_loop_per_inprocess": loop["native_tick_us"] / loop["inprocess_tick_us"],
+    }
+
+
 def figures(args) -> dict:
     """Every figure of the benchmark (module docstring)."""
     dirs = {"FMI 2": args.fmus, **({"FMI 3": args.fmi3} if args.fmi3 else {})}
@@ -213,6 +286,7 @@ def figures(args) -> dict:
         "identical_outputs": {k: r["identical"] for k, r in rows.items()},
         "closed_loop_tick_us": tick,
         "closed_loop_tick_ratio": {v: tick[v] / tick["in-process"] for v in dirs},
+        **native_figures(args, rec),
     }
 
 
@@ -236,6 +310,18 @@ def table(f: dict, args) -> None:
     base = f["closed_loop_tick_us"]["in-process"]
     for k, v in f["closed_loop_tick_us"].items():
         print(f"{k:<12}{v:>9.0f}{v / base:>8.2f}x")
+    if "native_call_us" in f:
+        print("\nnative FMUs (C, FMI 2) against the Python FMUs, both through the adapter, "
+              "alternated call by call (us, medians)")
+        print(f"{'component':<12}{'Python FMU':>11}{'native':>9}{'ratio':>8}{'max diff':>10}")
+        for k, v in f["native_call_us"].items():
+            print(f"{k:<12}{f['python_fmu_call_us'][k]:>11.1f}{v:>9.1f}"
+                  f"{f['native_per_python'][k]:>8.2f}{f['native_max_difference'][k]:>10.1e}")
+        loop = f["native_closed_loop"]
+        print(f"experiment A, native controller + in-process plant against all in-process, "
+              f"alternated tick by tick: {loop['native_tick_us']:.0f} / "
+              f"{loop['inprocess_tick_us']:.0f} us = "
+              f"{f['native_closed_loop_per_inprocess']:.2f}x (target <= 1.2)")
 
 
 def main() -> None:
@@ -249,6 +335,8 @@ def main() -> None:
     ap.add_argument("--fmus", type=Path, default=ROOT / "build/fmus/fmi2",
                     help="folder of the FMI 2 FMUs")
     ap.add_argument("--fmi3", type=Path, help="folder of FMI 3 FMUs for the closed loop too")
+    ap.add_argument("--native", type=Path, default=ROOT / "build/fmus/native-fmi2",
+                    help="folder of the native FMI 2 FMUs (duet build-fmus --native)")
     args = ap.parse_args()
     if args.json:
         with contextlib.redirect_stdout(sys.stderr):
