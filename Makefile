@@ -24,8 +24,9 @@ laws: $(STAMP)
 
 # FMI 2 and FMI 3 FMUs of every component in build/fmus/; an FMU whose bundled sources
 # match the tree is kept, so this is quick when nothing changed.
-fmus: $(STAMP)
+fmus: laws
 	$(BIN)/duet build-fmus
+	$(BIN)/duet build-fmus --native
 
 # Main job: experiment A in mode mpc_neso_ac on the DART plant, results in runs/.
 run: laws fmus
