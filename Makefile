@@ -22,7 +22,8 @@ $(STAMP): pyproject.toml
 laws: $(STAMP)
 	$(BIN)/python -m fmu.components.build_laws
 
-# FMI 2 and FMI 3 FMUs of every component in build/fmus/; an FMU whose bundled sources
+# FMI 2 and FMI 3 FMUs of every component in build/fmus/, and the native (C) FMUs of the
+# controller's laws in build/fmus/native-fmi2|3/; an FMU whose bundled sources
 # match the tree is kept, so this is quick when nothing changed.
 fmus: laws
 	$(BIN)/duet build-fmus
