@@ -19,7 +19,9 @@ DEFAULT_OUT = {2: _ROOT / "build" / "fmus" / "native-fmi2",
                3: _ROOT / "build" / "fmus" / "native-fmi3"}
 
 #: kind -> "module:function" returning its NativeLaw
-LAWS: dict[str, str] = {}
+LAWS: dict[str, str] = {
+    "mpc": "fmu.native.qp_laws:mpc_law",
+}
 
 
 def native_law(kind: str) -> NativeLaw:
