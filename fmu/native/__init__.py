@@ -6,7 +6,8 @@
 
 Semantics of the FMU (``c/core.c``), as equations: with x the law's state, u the inputs, p
 the parameters, y the outputs and P the period, ``doStep(t, h)`` takes n = h / P internal
-steps when |h - n P| <= 1 ns and n >= 1 (any other h is an error),
+steps when |h - n P| <= 1 ns and n >= 1 (any other h is an error; a law without a period,
+``period=None``, takes any h > 0 as n = 1),
 
     (x_{k+1}, y_{k+1}) = step(x_k, u, p),   k = 0 .. n-1,   u and p held over the step,
 

@@ -134,7 +134,8 @@ def model_header(law: NativeLaw, version: int) -> str:
     bind, convert, scatter, names, ncvt, nout = _wiring(law)
     period = (f"#define DUET_PERIOD_STORE {first_store(law, law.period)}\n"
               "#define DUET_PERIOD_CONST 0.0") if isinstance(law.period, str) else \
-        f"#define DUET_PERIOD_STORE -1\n#define DUET_PERIOD_CONST {_num(law.period)}"
+        f"#define DUET_PERIOD_STORE -1\n#define DUET_PERIOD_CONST {_num(law.period or 0.0)}"
+    period += f"\n#define DUET_ANY_STEP {int(law.period is None)}"
     nnz_in = [str(f.sparsity_in(i).numel()) for i in range(f.n_in())]
     nnz_out = [str(f.sparsity_out(i).numel()) for i in range(f.n_out())]
     lines = [

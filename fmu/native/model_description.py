@@ -39,7 +39,8 @@ def _common(root: Element, law: NativeLaw, unit_names: set[str]) -> None:
     _units(root, unit_names)
     cats = SubElement(root, "LogCategories")
     SubElement(cats, "Category", name="logStatusError", description="errors")
-    SubElement(root, "DefaultExperiment", startTime="0.0", stepSize=repr(law.period_value()))
+    step = {} if law.period is None else {"stepSize": repr(law.period_value())}
+    SubElement(root, "DefaultExperiment", startTime="0.0", **step)
 
 
 def _description(law: NativeLaw) -> str:

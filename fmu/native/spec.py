@@ -16,9 +16,11 @@ nonzeros in casadi's order), and its number of entries is the size of what it ma
 Integer and boolean parameters reach ``step`` as reals (0.0 / 1.0 for booleans); a string
 parameter ``v`` reaches it as the real code ``k`` of its value ``choices[v][k]`` (0-based).
 
-``period`` is either a number of seconds (the law's period baked into ``step``) or the name
-of a real, fixed (non-tunable) parameter holding it. ``initial_state`` gives each state's
-values at the start (its size defines the state's size). ``variables`` are the
+``period`` is either a number of seconds (the law's period baked into ``step``), the name
+of a real, fixed (non-tunable) parameter holding it, or None for a law without one (a map
+of its inputs, like the contact QP): any h > 0 is then one call of ``step``.
+``initial_state`` gives each state's values at the start (its size defines the state's
+size). ``variables`` are the
 :class:`fmu.component.Variable` declarations of the matching Python component: the FMI
 names, units, descriptions, start values and tunability come from them.
 
@@ -52,7 +54,7 @@ class NativeLaw:
     step: ca.Function
     roles: Mapping[str, tuple[str, str]]
     outputs: Mapping[str, tuple[str, str]]
-    period: float | str
+    period: float | str | None
     initial_state: Mapping[str, tuple[float, ...]]
     variables: tuple[Variable, ...]
     choices: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
@@ -74,8 +76,10 @@ class NativeLaw:
         """Size of each state, in the order of ``initial_state``."""
         return {s: int(np.asarray(v, float).size) for s, v in self.initial_state.items()}
 
-    def period_value(self) -> float:
-        """The period at the start (the number, or the period parameter's start)."""
+    def period_value(self) -> float | None:
+        """The period at the start (the number, or the period parameter's start; None)."""
+        if self.period is None:
+            return None
         if isinstance(self.period, str):
             return float(self.variable(self.period).start_value()[0])
         return float(self.period)
@@ -168,6 +172,8 @@ def _check_variables(law: NativeLaw) -> None:
 
 
 def _check_period(law: NativeLaw) -> None:
+    if law.period is None:
+        return
     if isinstance(law.period, str):
         v = law.variable(law.period)
         if v.causality != "parameter" or v.type != "real" or v.size != 1 or v.tunable:

@@ -271,7 +271,8 @@ int duet_exit_init(duet_instance *c) {
     if (c->v.mode != DUET_INIT)
         return duet_fail(c, "exitInitializationMode in %s (only in initialization mode)",
                          MODE_NAMES[c->v.mode]);
-    if (!(isfinite(p) && p > 0)) return duet_fail(c, "the period must be positive, got %g s", p);
+    if (!DUET_ANY_STEP && !(isfinite(p) && p > 0))
+        return duet_fail(c, "the period must be positive, got %g s", p);
     if (check_parameters(c) != DUET_OK) return DUET_ERROR;
     c->v.mode = DUET_STEP;
     return DUET_OK;
@@ -305,8 +306,8 @@ int duet_do_step(duet_instance *c, double t, double h, double *t_end) {
     if (!(isfinite(h) && h > 0))
         return duet_fail(c, "communication step must be positive, got h = %.17g s", h);
     if (!isfinite(t)) return duet_fail(c, "communication point %g is not finite", t);
-    k = floor(h / p + 0.5);
-    if (k < 1 || fabs(h - k * p) > 1e-9)
+    k = DUET_ANY_STEP ? 1.0 : floor(h / p + 0.5);  /* no period: any h is one call */
+    if (!DUET_ANY_STEP && (k < 1 || fabs(h - k * p) > 1e-9))
         return duet_fail(c, "communication step h = %.17g s is not a whole multiple of the "
                             "period %.17g s (within 1 ns)", h, p);
     if (c->tuned && check_parameters(c) != DUET_OK) return DUET_ERROR;
