@@ -21,6 +21,7 @@ DEFAULT_OUT = {2: _ROOT / "build" / "fmus" / "native-fmi2",
 #: kind -> "module:function" returning its NativeLaw
 LAWS: dict[str, str] = {
     "mpc": "fmu.native.qp_laws:mpc_law",
+    "contact_qp": "fmu.native.qp_laws:contact_qp_law",
 }
 
 

@@ -26,6 +26,10 @@ import casadi as ca
 import numpy as np
 
 from controller.mpc import MODELS, QP_OUTPUTS, QP_PARAMS
+from controller.observer import ramp_lag
+from controller.qp import DAQPSolver
+from fmu.components.contact_qp import ContactQPComponent
+from fmu.components.geometry import STACKED, ArmModels, geometry_parameters, grasp_function
 from fmu.components.mpc import MPCComponent, measured_qp_function
 from fmu.components.reference import HORIZON
 
@@ -34,8 +38,10 @@ from .spec import NativeLaw
 #: DAQP's options, as controller.qp.DAQPSolver sets them
 DAQP_OPTS = {"error_on_fail": False,
              "daqp": {"primal_tol": 1e-10, "dual_tol": 1e-10, "eps_prox": 0.0}}
-#: relative tolerance of the KKT check (:func:`kkt_ok`)
-KKT_TOL = 1e-9
+#: relative tolerances of the KKT check (:func:`kkt_ok`): rows and complementarity, then
+#: stationarity (the contact QP's phase 2, whose Hessian has eps = 1e-6 in it, meets its rows
+#: to 2e-8 N with multipliers of 140: what DAQP reports as optimal)
+KKT_TOL = (1e-6, 1e-9)
 ABOUT = ("reference", "zero")
 
 
@@ -49,19 +55,20 @@ def _scale(v):
     return 1 + ca.fabs(v)
 
 
-def kkt_ok(H, g, A, lba, uba, lbx, ubx, x, lam_x, lam_a, tol: float = KKT_TOL):
-    """1 when x, lam solve the QP min 1/2 x'Hx + g'x, lba <= A x <= uba, lbx <= x <= ubx:
-    violation <= tol (1 + |.|), |H x + g + lam_x + A' lam_a| <= tol (1 + |g| + |H x|) and
-    lam+ (upper slack) + lam- (lower slack) <= tol (1 + |lam|)(1 + |row|) per row."""
+def kkt_ok(H, g, A, lba, uba, lbx, ubx, x, lam_x, lam_a, tol: tuple = KKT_TOL):
+    """1 when x, lam solve the QP min 1/2 x'Hx + g'x, lba <= A x <= uba, lbx <= x <= ubx,
+    with (tp, td) = tol: violation <= tp (1 + |.|), lam+ (upper slack) + lam- (lower slack)
+    <= tp (1 + |lam|)(1 + |.|) per row, |H x + g + lam_x + A' lam_a| <= td (1 + |g| + |Hx|)."""
+    tp, td = tol
     r = ca.mtimes(A, x)
     vals, lam = ca.vertcat(x, r), ca.vertcat(lam_x, lam_a)
     lo, hi = ca.vertcat(lbx, lba), ca.vertcat(ubx, uba)
-    viol = ca.fmax(lo - vals, vals - hi) - tol * _scale(vals)
+    viol = ca.fmax(lo - vals, vals - hi) - tp * _scale(vals)
     Hx = ca.mtimes(H, x)
     stat = ca.fabs(Hx + g + lam_x + ca.mtimes(A.T, lam_a))
-    stat = stat - tol * (1 + ca.mmax(ca.fabs(g)) + ca.mmax(ca.fabs(Hx)))
+    stat = stat - td * (1 + ca.mmax(ca.fabs(g)) + ca.mmax(ca.fabs(Hx)))
     comp = ca.fmax(lam, 0) * (hi - vals) + ca.fmax(-lam, 0) * (vals - lo)
-    comp = comp - tol * _scale(lam) * _scale(vals)
+    comp = comp - tp * _scale(lam) * _scale(vals)
     return ca.mmax(ca.vertcat(viol, stat, comp)) <= 0
 
 
@@ -115,18 +122,6 @@ def mpc_step(N: int = HORIZON) -> ca.Function:
                        names, ["u_prev_next", "fresh_next", "f_body", "solved", "unsolved"])
 
 
-def _mpc_variables():
-    """MPCComponent.variables; ``backend`` with the one choice the native FMU implements."""
-    out = []
-    for v in MPCComponent.variables:
-        if v.name == "backend":
-            v = type(v)(v.name, v.causality, v.size, v.unit,
-                        "QP solver: 'daqp' (the native FMU has DAQP only)", start="daqp",
-                        type="string")
-        out.append(v)
-    return tuple(out)
-
-
 def _mpc_check() -> ca.Function:
     """MPCParams' rules: ts, mass, v_max, a_max, B_t positive; r positive; q, p >= 0."""
     V = MPCComponent.variables
@@ -141,7 +136,7 @@ def _mpc_check() -> ca.Function:
 def mpc_law() -> NativeLaw:
     """The NativeLaw of the MPC component (kind ``mpc``; period: its parameter ts)."""
     f = mpc_step()
-    variables = _mpc_variables()
+    variables = _with_backend(MPCComponent.variables)
     roles = {n: ("parameter", n) for n in f.name_in()}
     roles.update({n: ("input", n) for n in ("x_est", "f_e", "box_pose", "preview")})
     roles.update({"u_prev": ("state", "u_prev"), "fresh": ("state", "fresh")})
@@ -159,6 +154,129 @@ def mpc_law() -> NativeLaw:
         check_messages=tuple(f"mpc {n} must be positive" for n in (
             "ts", "mass", "v_max", "a_max", "coupling_damping", "weight r"))
         + ("mpc weights q and p must be non-negative",))
+
+
+def _reserve_rule(s: dict) -> tuple:
+    """ContactQPParams' derived values: lag = observer_lag or the NESO's ramp lag; R = r
+    (lag + delay) when reserve < 0; margin = m g / (m g + r (lag + delay)) when it is 0."""
+    lag = ca.if_else(s["observer_lag"] == 0, ramp_lag(), s["observer_lag"])
+    need = s["disturbance_rate"] * (lag + s["command_delay"])
+    load = s["mass"] * 9.81
+    reserve = ca.if_else(s["reserve"] < 0, need, s["reserve"])
+    margin = ca.if_else(s["margin"] == 0, load / (load + need), s["margin"])
+    return reserve, margin
+
+
+RULE_NAMES = ("mu", "disturbance_rate", "observer_lag", "command_delay", "mass", "reserve",
+              "margin", "f_lower", "f_upper", "moment_rows")
+
+
+def _contact_check() -> ca.Function:
+    """ContactQPParams' rules (mu, mass > 0; rates, lag, delay >= 0; margin in (0, 1];
+    0 <= f_lower < f_upper), a positive reserve and no moment rows (module docstring)."""
+    s = {n: _sym(ContactQPComponent.variables, n) for n in RULE_NAMES}
+    reserve, margin = _reserve_rule(s)
+    rules = [s["mu"] > 0, s["disturbance_rate"] >= 0, s["observer_lag"] >= 0,
+             s["command_delay"] >= 0, s["mass"] > 0, reserve > 0,
+             ca.logic_and(margin > 0, margin <= 1),
+             ca.logic_and(s["f_lower"] >= 0, s["f_lower"] < s["f_upper"]),
+             s["moment_rows"] == 0]
+    return ca.Function("contact_qp_native_check", list(s.values()), rules, list(s),
+                       [f"rule_{i}" for i in range(len(rules))])
+
+
+CONTACT_MESSAGES = (
+    "contact_qp mu must be positive", "contact_qp disturbance_rate must be >= 0",
+    "contact_qp observer_lag must be >= 0", "contact_qp command_delay must be >= 0",
+    "contact_qp mass must be positive",
+    "the native contact_qp needs a positive reserve (reserve > 0, or < 0 with the reserve "
+    "rule's disturbance_rate > 0)", "contact_qp margin must be in (0, 1] (0: the rule's)",
+    "contact_qp needs 0 <= f_lower < f_upper",
+    "contact_qp: moment_rows needs a 6-value demand; this component's f_body has 3")
+
+
+def _phases(g: dict, d, eps, tol):
+    """Phase 1, min ||f||^2 with G f = d and eq. 18 (exact when solved and ||G f - d|| <=
+    tol); else phase 2, min ||G f - d||^2 + eps ||f||^2 with eq. 18 (controller.contact_qp):
+    (forces, solved, saturated)."""
+    n = g["G"].size2()
+    big = DAQPSolver.BIG * ca.DM.ones(n)
+    x1, ok1 = _solve(daqp_solver("contact_daqp_exact", n, g["A1t"].size2()), 2 * ca.DM.eye(n),
+                     ca.DM.zeros(n), g["A1t"].T, g["lo1"], g["hi1"], -big, big)
+    exact = ca.logic_and(ok1, ca.norm_2(ca.mtimes(g["G"], x1) - d) <= tol)
+    H2 = 2 * (ca.mtimes(g["G"].T, g["G"]) + eps * ca.DM.eye(n))
+    x2, ok2 = _solve(daqp_solver("contact_daqp_ls", n, g["A2t"].size2()), H2,
+                     -2 * ca.mtimes(g["G"].T, d), g["A2t"].T, g["lo2"], g["hi2"], -big, big)
+    r = ca.if_else(exact, ca.vertcat(x1, 1, 0), ca.vertcat(x2, ok2, ok2), True)
+    return r[:n], r[n], r[n + 1]
+
+
+def contact_step() -> ca.Function:
+    """One contact-QP evaluation (fmu.components.contact_qp): the grasp rows and read-out W
+    (grasp_function), the two phases, and the desired readings W f when solved, else the
+    last solved ones (the state ``last``, 12)."""
+    V = ContactQPComponent.variables
+    names = ("f_body", "box_pose", "q_l", "q_r", "pad_size", *RULE_NAMES[:-1], "mu",
+             "ls_regularization", "tolerance")
+    s = {n: _sym(V, n) for n in dict.fromkeys(names)}
+    last = ca.MX.sym("last", 12)
+    reserve, margin = _reserve_rule(s)
+    geo = ca.vertcat(s["pad_size"], geometry_parameters(ArmModels(), (0.0, 0.0))[2:])
+    friction = ca.vertcat(s["mu"], margin * s["mu"], s["f_lower"], s["f_upper"], reserve)
+    out = grasp_function(True, False)(s["f_body"], s["box_pose"], s["q_l"], s["q_r"], geo,
+                                      friction)
+    g = dict(zip(["G", "C", "lo", "hi", "W", "bad", *STACKED], out, strict=True))
+    forces, solved, saturated = _phases(g, s["f_body"], s["ls_regularization"], s["tolerance"])
+    w = _nan_if(g["bad"], ca.if_else(solved, ca.mtimes(g["W"], forces), last))
+    s["last"] = last
+    return ca.Function("contact_qp_native_step", list(s.values()),
+                       [w, w[:6], w[6:], saturated, 1 - solved], list(s),
+                       ["last_next", "wrench_des_l", "wrench_des_r", "saturated", "unsolved"])
+
+
+def _with_backend(variables) -> tuple:
+    """``variables`` with ``backend`` restricted to the one choice the native FMU has."""
+    out = []
+    for v in variables:
+        if v.name == "backend":
+            v = type(v)(v.name, v.causality, v.size, v.unit,
+                        "QP solver: 'daqp' (the native FMU has DAQP only)", start="daqp",
+                        type="string")
+        out.append(v)
+    return tuple(out)
+
+
+#: joint positions of the arms holding the box (experiment A's first recorded step)
+Q_HOLD = {"q_l": (0.0126, 1.0079, 0.0077, 2.3121, 1.5883, 1.5674, 1.3924),
+          "q_r": (-0.0807, 1.0078, -0.1296, 2.306, -1.7377, 1.4892, -1.3873)}
+
+
+def _contact_variables() -> tuple:
+    """ContactQPComponent.variables with holding joint starts and backend 'daqp' only."""
+    out = []
+    for v in _with_backend(ContactQPComponent.variables):
+        if v.name in Q_HOLD:
+            v = type(v)(v.name, v.causality, v.size, v.unit, v.description, start=Q_HOLD[v.name])
+        out.append(v)
+    return out
+
+
+def contact_qp_law() -> NativeLaw:
+    """The NativeLaw of the contact-QP component (kind ``contact_qp``; no period: any step
+    is one evaluation of its inputs)."""
+    f = contact_step()
+    roles = {n: ("parameter", n) for n in f.name_in()}
+    roles.update({n: ("input", n) for n in ("f_body", "box_pose", "q_l", "q_r")})
+    roles["last"] = ("state", "last")
+    return NativeLaw(
+        name="contact_qp", step=f, roles=roles,
+        outputs={"last_next": ("state", "last"), "wrench_des_l": ("output", "wrench_des_l"),
+                 "wrench_des_r": ("output", "wrench_des_r"),
+                 "saturated": ("output", "saturated"), "unsolved": ("output", "unsolved")},
+        period=None, initial_state={"last": (0.0,) * 12}, variables=tuple(_contact_variables()),
+        choices={"backend": ("daqp",)},
+        description="contact forces in the friction cones (eq. 18-21), DAQP in generated C",
+        check=_contact_check(), check_messages=CONTACT_MESSAGES)
 
 
 def start_values(law: NativeLaw) -> dict[str, np.ndarray]:
