@@ -3,10 +3,13 @@
 The law's casadi Function becomes ``law.c``/``law.h`` (casadi's code generator), the tables
 ``model.h`` (:mod:`.c_tables`); with the project's ``c/core.c`` and ``c/fmi2.c`` or
 ``c/fmi3.c`` and the standard FMI headers that fmpy ships they compile into one shared
-library that needs only libc and libm. The GUID (FMI 2) or instantiation token (FMI 3) is a
-hash of all those sources, the compiler flags and the model description, so equal content
-gives an equal token, and the archive is written reproducibly (sorted entries, fixed
-timestamps and modes): the same law and toolchain give the same bytes.
+library that needs only libc and libm. A conic in the law returns its solver's answer even
+when the solver reports no optimum (as casadi's virtual machine does with
+error_on_fail=False; casadi's generated code would fail the call): the law judges the
+answer itself. The GUID (FMI 2) or instantiation token (FMI 3) is a hash of all those
+sources, the compiler flags and the model description, so equal content gives an equal
+token, and the archive is written reproducibly (sorted entries, fixed timestamps and
+modes): the same law and toolchain give the same bytes.
 """
 
 from __future__ import annotations
@@ -57,6 +60,20 @@ def token_of(parts: list[bytes]) -> str:
     return f"{{{d[:8]}-{d[8:12]}-{d[12:16]}-{d[16:20]}-{d[20:32]}}}"
 
 
+#: what casadi 3.8's generated conic does when its solver reports no optimum, whatever the
+#: conic's error_on_fail says: return -1 (the whole step would fail)
+CONIC_FAILURE = "  if (!d_qp.success) {\n    return -1;\n  }\n"
+
+
+def _tolerate_conic_failures(path: Path) -> None:
+    """Drop :data:`CONIC_FAILURE` from generated code: a conic returns the solver's last
+    answer, as casadi's virtual machine does with error_on_fail=False, and the law decides
+    from that answer whether it solved (fmu.native.qp_laws.kkt_ok)."""
+    text = path.read_text()
+    if CONIC_FAILURE in text:
+        path.write_text(text.replace(CONIC_FAILURE, ""))
+
+
 def _sources(law: NativeLaw, version: int, work: Path) -> tuple[list[str], str]:
     """Write the C sources into ``work``; (their file names, the model description)."""
     cg = ca.CodeGenerator("law.c", {"with_header": True, "with_export": False,
@@ -65,6 +82,7 @@ def _sources(law: NativeLaw, version: int, work: Path) -> tuple[list[str], str]:
     if law.check is not None:
         cg.add(law.check)
     cg.generate(str(work) + os.sep)
+    _tolerate_conic_failures(work / "law.c")
     for name in ("core.c", "core.h", f"fmi{version}.c"):
         shutil.copyfile(C_DIR / name, work / name)
     header = model_header(law, version)

@@ -56,7 +56,7 @@ def _scale(v):
 
 
 def kkt_ok(H, g, A, lba, uba, lbx, ubx, x, lam_x, lam_a, tol: tuple = KKT_TOL):
-    """1 when x, lam solve the QP min 1/2 x'Hx + g'x, lba <= A x <= uba, lbx <= x <= ubx,
+    """1 when x, lam (finite) solve the QP min 1/2 x'Hx + g'x, lba <= A x <= uba, lbx <= x <= ubx,
     with (tp, td) = tol: violation <= tp (1 + |.|), lam+ (upper slack) + lam- (lower slack)
     <= tp (1 + |lam|)(1 + |.|) per row, |H x + g + lam_x + A' lam_a| <= td (1 + |g| + |Hx|)."""
     tp, td = tol
@@ -69,7 +69,8 @@ def kkt_ok(H, g, A, lba, uba, lbx, ubx, x, lam_x, lam_a, tol: tuple = KKT_TOL):
     stat = stat - td * (1 + ca.mmax(ca.fabs(g)) + ca.mmax(ca.fabs(Hx)))
     comp = ca.fmax(lam, 0) * (hi - vals) + ca.fmax(-lam, 0) * (vals - lo)
     comp = comp - tp * _scale(lam) * _scale(vals)
-    return ca.mmax(ca.vertcat(viol, stat, comp)) <= 0
+    finite = ca.dot(ca.vertcat(x, lam), ca.vertcat(x, lam)) < ca.inf  # false for NaN
+    return ca.logic_and(finite, ca.mmax(ca.vertcat(viol, stat, comp)) <= 0)
 
 
 def _solve(solver, H, g, A, lba, uba, lbx, ubx):
