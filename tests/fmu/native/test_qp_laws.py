@@ -1,0 +1,196 @@
+"""Native FMUs of the MPC and the contact QP (fmu.native.qp_laws), FMI 2 and 3: on experiment
+A's recorded inputs (and with the MPC's constraints binding, the contact QP's demand out of
+reach) a C host without Python publishes what the in-process components (DAQP backend)
+publish, to 1e-6 N with the same flags; fmpy validates them, simulates them on their start
+values, restores their states; the binaries need no Python; a law without a period takes any
+step as one evaluation; the parameter rules and a bad pose are refused with Error."""
+
+import subprocess
+import zipfile
+
+import fmpy
+import numpy as np
+import pytest
+from fmpy.fmi1 import FMICallException
+from fmpy.validation import validate_fmu
+
+from fmu.native import build_native_fmu
+from fmu.native.qp_laws import contact_qp_law, mpc_law
+
+from ..fmi_host import Host
+from ..test_qp_components_replay import component, recorded, replay, stacked
+from .test_c_host import run_host
+
+ERROR = 3
+PUSH = np.array([0.0, 0.0, 0.0, 0.8, 0.0, 0.0])  # the replay test's push on the estimate
+OUTS = {"mpc": ("f_body", "solved", "unsolved"),
+        "contact_qp": ("wrench_des_l", "wrench_des_r", "saturated", "unsolved")}
+
+
+@pytest.fixture(scope="module")
+def qp_laws():
+    return {"mpc": mpc_law(), "contact_qp": contact_qp_law()}
+
+
+@pytest.fixture(scope="module")
+def qp_fmus(tmp_path_factory, qp_laws):
+    """{(kind, FMI version): path of the built FMU}."""
+    root = tmp_path_factory.mktemp("native_qp")
+    return {(k, v): build_native_fmu(law, v, root / f"fmi{v}")
+            for k, law in qp_laws.items() for v in (2, 3)}
+
+
+def cases(kind: str) -> dict[str, list[dict]]:
+    """Recorded inputs, and the same with the constraints binding (MPC: 0.8 m/s more in the
+    estimate) or the demand out of reach (contact QP: 20 times the vertical force)."""
+    inputs, _ = recorded(kind)
+    if kind == "mpc":
+        return {"recorded": inputs,
+                "binding": [{**x, "x_est": x["x_est"] + PUSH} for x in inputs[::3]]}
+    return {"recorded": inputs,
+            "saturated": [{**x, "f_body": x["f_body"] * [1.0, 1.0, 20.0]} for x in inputs[::6]]}
+
+
+def expected(kind: str, inputs) -> np.ndarray:
+    """The component's outputs (DAQP backend) per step, as the FMU's output scalars."""
+    outs = replay(component(kind), inputs)
+    return np.hstack([stacked(outs, n).reshape(len(outs), -1) for n in OUTS[kind]])
+
+
+def _constrained_mpc_steps(inputs) -> int:
+    c, n = component("mpc"), 0
+    for i, x in enumerate(inputs):
+        c.set_inputs(x)
+        n += c.condensed()["free_ok"][0] == 0.0
+        c.do_step(0.1 * i, 0.1)
+    return n
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("kind", ["mpc", "contact_qp"])
+def test_c_host_publishes_what_the_component_does(qp_fmus, qp_laws, c_host, tmp_path, kind,
+                                                  version):
+    flags = {"mpc": 2, "contact_qp": 2}[kind]
+    for case, inputs in cases(kind).items():
+        rep = run_host(c_host[version], qp_fmus[kind, version], qp_laws[kind],
+                       tmp_path / case, inputs, 0.1, -1.0)
+        got, want = np.array(rep["y"]), expected(kind, inputs)
+        np.testing.assert_allclose(got[:, :-flags], want[:, :-flags], rtol=0, atol=1e-6)
+        np.testing.assert_array_equal(got[:, -flags:], want[:, -flags:])
+        assert rep["state"] == "same" and rep["serialized"].startswith("same")
+        assert np.all(got[:, -1] == 0)  # every step solved
+    if kind == "mpc":
+        assert _constrained_mpc_steps(cases("mpc")["binding"]) > 0  # DAQP did run
+    else:
+        assert np.all(got[:, -2] == 1)  # the out-of-reach demands are saturated
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("kind", ["mpc", "contact_qp"])
+def test_fmpy_validates_and_simulates_the_start_values(qp_fmus, kind, version):
+    path = str(qp_fmus[kind, version])
+    assert validate_fmu(path) == []
+    r = fmpy.simulate_fmu(path, stop_time=0.5, output_interval=0.1)
+    assert r["time"][-1] == pytest.approx(0.5)
+    if kind == "mpc":  # at rest on the reference: the hold force, solved
+        assert np.allclose([r[f"f_body[{i}]"][-1] for i in (1, 2, 3)], [0, 0, 0.28 * 9.81],
+                           atol=0.5)
+        assert r["solved"][-1] == 1
+    else:  # the start demand (the box's weight) met by the holding grasp
+        assert r["unsolved"][-1] == 0 and r["saturated"][-1] == 0
+        assert abs(r["wrench_des_l[1]"][-1]) + abs(r["wrench_des_r[1]"][-1]) > 0
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("kind", ["mpc", "contact_qp"])
+def test_binary_needs_no_python(qp_fmus, kind, version, tmp_path):
+    with zipfile.ZipFile(qp_fmus[kind, version]) as z:
+        z.extractall(tmp_path)
+    so = next(tmp_path.glob("binaries/*/*.so"))
+    ldd = subprocess.run(["ldd", str(so)], capture_output=True, text=True, check=True).stdout
+    assert "python" not in ldd.lower() and "casadi" not in ldd.lower()
+    undefined = subprocess.run(["nm", "-D", "--undefined-only", str(so)], capture_output=True,
+                               text=True, check=True).stdout
+    assert "Py" not in undefined and "casadi" not in undefined
+
+
+def _steps(host, kind, inputs, h):
+    """One step of h per input; the outputs after each."""
+    law_outs = [n for n in host.vr if n.split("[")[0] in OUTS[kind]]
+    out = []
+    for i, x in enumerate(inputs):
+        host.set({f"{n}[{j + 1}]": v for n, val in x.items() for j, v in enumerate(val)})
+        host.step(h * i, h)
+        out.append(host.get(law_outs))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("kind", ["mpc", "contact_qp"])
+def test_fmpy_state_round_trip_repeats_the_steps(qp_fmus, kind, version):
+    inputs = cases(kind)["recorded"]
+    host = Host(qp_fmus[kind, version])
+    host.initialize()
+    _steps(host, kind, inputs[:40], 0.1)
+    state = host.get_state()
+    data = host.serialize(state)
+    first = _steps(host, kind, inputs[40:60], 0.1)
+    host.set_state(state)
+    again = _steps(host, kind, inputs[40:60], 0.1)
+    host.set_state(host.deserialize(data))
+    third = _steps(host, kind, inputs[40:60], 0.1)
+    assert np.array_equal(first, again) and np.array_equal(first, third)
+    host.free()
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_a_law_without_a_period_takes_any_step_as_one_evaluation(qp_fmus, qp_laws, version):
+    """contact_qp has period=None: steps of 0.1 s, 0.037 s and 2.5 s give the same outputs,
+    and the description names no step size."""
+    law = qp_laws["contact_qp"]
+    assert law.period is None and law.period_value() is None
+    inputs = cases("contact_qp")["recorded"][::20]
+    runs = []
+    for h in (0.1, 0.037, 2.5):
+        host = Host(qp_fmus["contact_qp", version])
+        host.initialize()
+        runs.append(_steps(host, "contact_qp", inputs, h))
+        host.free()
+    assert np.array_equal(runs[0], runs[1]) and np.array_equal(runs[0], runs[2])
+    md = fmpy.read_model_description(str(qp_fmus["contact_qp", version]))
+    assert md.defaultExperiment.stepSize is None
+
+
+def _refused_init(path, says, **params):
+    host = Host(path)
+    host.enter_initialization()
+    host.set(params)
+    host.log.clear()
+    with pytest.raises(FMICallException) as e:
+        host.fmu.exitInitializationMode()
+    assert e.value.status == ERROR and says in host.messages(), host.log
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_parameter_rules_are_refused_with_their_message(qp_fmus, version):
+    _refused_init(qp_fmus["contact_qp", version], "needs a positive reserve", reserve=0.0)
+    _refused_init(qp_fmus["contact_qp", version], "0 <= f_lower < f_upper", f_lower=20.0)
+    _refused_init(qp_fmus["mpc", version], "mpc mass must be positive", mass=0.0)
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("kind", ["mpc", "contact_qp"])
+def test_a_pose_that_is_no_unit_quaternion_is_an_error(qp_fmus, kind, version):
+    """The component raises ValueError; the FMU refuses the step (its outputs would be NaN)
+    and keeps its outputs."""
+    host = Host(qp_fmus[kind, version])
+    host.initialize()
+    x = cases(kind)["recorded"][0]
+    before = _steps(host, kind, [x], 0.1)
+    host.set({f"box_pose[{i + 1}]": v for i, v in enumerate([0.3, 0, 0.3, 1.1, 0, 0, 0])})
+    host.log.clear()
+    with pytest.raises(FMICallException) as e:
+        host.step(0.1, 0.1)
+    assert e.value.status == ERROR and "non-finite" in host.messages()
+    names = [n for n in host.vr if n.split("[")[0] in OUTS[kind]]
+    assert np.array_equal(host.get(names), before[0])
