@@ -112,9 +112,8 @@ def mpc_step(N: int = HORIZON) -> ca.Function:
         index, ins["x_est"], fe, ins["box_pose"], ins["preview"], u_last, params), strict=True))
     x, ok = _solve(daqp_solver("mpc_daqp", 3 * N, 3 * N), qp["H"], qp["g"], qp["C"], qp["l"],
                    qp["u"], qp["lb"], qp["ub"])
-    free = qp["free_ok"]
-    U = ca.if_else(free, qp["x_free"], x, True)
-    solved = ca.logic_or(free, ok)
+    r = ca.if_else(qp["free_ok"], ca.vertcat(qp["x_free"], 1), ca.vertcat(x, ok), True)
+    U, solved = r[:3 * N], r[3 * N]  # DAQP (and its check) only when -H^-1 g is infeasible
     f_body = _nan_if(qp["bad"], ca.if_else(solved, U[:3], u_last))
     symbols = {**ins, "u_prev": u_prev, "fresh": fresh}
     names = list(symbols)
