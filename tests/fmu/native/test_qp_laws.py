@@ -194,3 +194,38 @@ def test_a_pose_that_is_no_unit_quaternion_is_an_error(qp_fmus, kind, version):
     assert e.value.status == ERROR and "non-finite" in host.messages()
     names = [n for n in host.vr if n.split("[")[0] in OUTS[kind]]
     assert np.array_equal(host.get(names), before[0])
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_an_unsolved_contact_qp_keeps_the_last_solved_wrenches(qp_fmus, version):
+    """f_upper tuned to 0.5 N leaves no force that keeps the reserve (both phases
+    infeasible): unsolved, not saturated, the last solved wrenches kept, as the component
+    does; tuned back, it solves again."""
+    inputs = cases("contact_qp")["recorded"][:15]
+    c, want = component("contact_qp"), []
+    host = Host(qp_fmus["contact_qp", version])
+    host.initialize()
+    got = []
+    for i, x in enumerate(inputs):
+        if i in (5, 10):
+            f_upper = 0.5 if i == 5 else 15.0
+            c.tune({"f_upper": f_upper})
+            host.set({"f_upper": f_upper})
+        want.append(np.hstack([np.ravel(o) for o in replay(c, [x])[0].values()]))
+        got.append(_steps(host, "contact_qp", [x], 0.1)[0])
+    host.free()
+    names = list(c.get_outputs())
+    assert names == ["saturated", "unsolved", "wrench_des_l", "wrench_des_r"]
+    want = np.array(want)[:, [*range(2, 14), 0, 1]]  # in the FMU's order
+    got = np.array(got)
+    np.testing.assert_allclose(got[:, :12], want[:, :12], rtol=0, atol=1e-6)
+    np.testing.assert_array_equal(got[:, 12:], want[:, 12:])
+    assert list(got[:, 13]) == [0] * 5 + [1] * 5 + [0] * 5
+    assert np.array_equal(got[5:10, :12], np.tile(got[4, :12], (5, 1)))
+
+
+def test_the_catalog_names_both_kinds():
+    from fmu.native.catalog import LAWS, native_law
+
+    for kind in ("mpc", "contact_qp"):
+        assert kind in LAWS and native_law(kind).name == kind
