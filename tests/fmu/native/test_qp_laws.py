@@ -70,11 +70,14 @@ def _constrained_mpc_steps(inputs) -> int:
 @pytest.mark.parametrize("kind", ["mpc", "contact_qp"])
 def test_c_host_publishes_what_the_component_does(qp_fmus, qp_laws, c_host, tmp_path, kind,
                                                   version):
-    flags = {"mpc": 2, "contact_qp": 2}[kind]
+    flags = 2  # solved/unsolved, saturated/unsolved
     for case, inputs in cases(kind).items():
         rep = run_host(c_host[version], qp_fmus[kind, version], qp_laws[kind],
                        tmp_path / case, inputs, 0.1, -1.0)
         got, want = np.array(rep["y"]), expected(kind, inputs)
+        # seen: 0 / 1.3e-13 N (MPC), 1.1e-9 N (contact, recorded), 8.5e-7 N (saturated: the
+        # DAQP casadi 3.8.2 bundles leaves phase 2's rows violated by up to 3e-8 N where
+        # daqp 0.11 in Python meets them to 1e-15, on a Hessian of condition 8e6)
         np.testing.assert_allclose(got[:, :-flags], want[:, :-flags], rtol=0, atol=1e-6)
         np.testing.assert_array_equal(got[:, -flags:], want[:, -flags:])
         assert rep["state"] == "same" and rep["serialized"].startswith("same")
