@@ -232,3 +232,17 @@ def test_the_catalog_names_both_kinds():
 
     for kind in ("mpc", "contact_qp"):
         assert kind in LAWS and native_law(kind).name == kind
+
+
+@pytest.mark.parametrize("kind", ["mpc", "contact_qp"])
+def test_the_variables_are_the_components(qp_laws, kind):
+    """Names, causalities, sizes, units, types and tunability of the component's variables
+    (a drop-in replacement); backend keeps its start 'daqp', its only choice here."""
+    from fmu.components import BUILTIN
+
+    def key(v):
+        return (v.name, v.causality, v.size, v.unit, v.type, v.tunable)
+
+    assert [key(v) for v in qp_laws[kind].variables] == [key(v) for v in BUILTIN[kind].variables]
+    assert qp_laws[kind].choices["backend"] == ("daqp",)
+    assert qp_laws[kind].variable("backend").start == "daqp"
