@@ -122,6 +122,13 @@ def mpc_step(N: int = HORIZON) -> ca.Function:
                        names, ["u_prev_next", "fresh_next", "f_body", "solved", "unsolved"])
 
 
+def _solved_at_start(v):
+    """``solved`` with start 1: the component's output before its first step."""
+    if v.name != "solved":
+        return v
+    return type(v)(v.name, v.causality, v.size, v.unit, v.description, start=1.0)
+
+
 def _mpc_check() -> ca.Function:
     """MPCParams' rules: ts, mass, v_max, a_max, B_t positive; r positive; q, p >= 0."""
     V = MPCComponent.variables
@@ -136,7 +143,7 @@ def _mpc_check() -> ca.Function:
 def mpc_law() -> NativeLaw:
     """The NativeLaw of the MPC component (kind ``mpc``; period: its parameter ts)."""
     f = mpc_step()
-    variables = _with_backend(MPCComponent.variables)
+    variables = tuple(_solved_at_start(v) for v in _with_backend(MPCComponent.variables))
     roles = {n: ("parameter", n) for n in f.name_in()}
     roles.update({n: ("input", n) for n in ("x_est", "f_e", "box_pose", "preview")})
     roles.update({"u_prev": ("state", "u_prev"), "fresh": ("state", "fresh")})

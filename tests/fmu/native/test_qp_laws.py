@@ -246,3 +246,7 @@ def test_the_variables_are_the_components(qp_laws, kind):
     assert [key(v) for v in qp_laws[kind].variables] == [key(v) for v in BUILTIN[kind].variables]
     assert qp_laws[kind].choices["backend"] == ("daqp",)
     assert qp_laws[kind].variable("backend").start == "daqp"
+    c = component(kind)  # the outputs before the first step are the component's
+    for v in qp_laws[kind].variables:
+        if v.causality == "output":
+            np.testing.assert_array_equal(v.start_value(), np.ravel(c.get_outputs()[v.name]))
