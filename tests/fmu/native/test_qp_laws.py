@@ -250,3 +250,32 @@ def test_the_variables_are_the_components(qp_laws, kind):
     for v in qp_laws[kind].variables:
         if v.causality == "output":
             np.testing.assert_array_equal(v.start_value(), np.ravel(c.get_outputs()[v.name]))
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_experiment_a_runs_the_same_with_the_native_fmus(qp_fmus, tmp_path, version):
+    """Closed loop, the first 1.5 s of experiment A: the native mpc and contact_qp FMUs in
+    place of the components (duet run --fmus) give the in-process signals (seen: 1.1e-9 N
+    on the wrenches and pad forces; the flags equal)."""
+    import pyarrow.parquet as pq
+
+    from orchestrator.config import load
+    from orchestrator.run import run
+
+    def signals(out):
+        t = pq.read_table(out / "signals.parquet")
+        return {c: t[c].to_numpy() for c in t.column_names}
+
+    cfg = "configs/experiment_a.toml"
+    stop = ["simulation.stop_time=1.5"]
+    run(load(cfg, overrides=stop), tmp_path / "inproc", progress=False)
+    native = load(cfg, overrides=stop, fmu_dir=qp_fmus["mpc", version].parent)
+    assert {n for n, c in native.data["components"].items() if "fmu" in c} == {
+        "mpc", "contact_qp"}
+    summary = run(native, tmp_path / "native", progress=False)
+    want, got = signals(tmp_path / "inproc"), signals(tmp_path / "native")
+    assert list(got) == list(want) and summary["held"]
+    for name, x in want.items():
+        np.testing.assert_allclose(got[name], x, rtol=0, atol=1e-6, err_msg=name)
+        if name.endswith(("solved", "unsolved", "saturated")):
+            np.testing.assert_array_equal(got[name], x, err_msg=name)
