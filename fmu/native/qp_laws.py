@@ -17,7 +17,10 @@ input makes the outputs NaN, so the FMU refuses the step (the component raises V
 What differs from the components (the parameters that select it have one choice): the
 backend is DAQP only (``backend`` = 'daqp'); the contact QP has no ProxQP fallback (DAQP
 solves every recorded step), and needs a positive friction reserve (its row count is fixed
-at 9 a contact) and no moment rows (the component refuses those too).
+at 9 a contact) and no moment rows (the component refuses those too). Before its first step
+an FMU's outputs are the declared starts, the component's initial outputs at the default
+mass: with another ``mass`` the MPC component starts f_body at -m g, the FMU at the start
+(its first step takes -m g as u_prev, as the component does).
 """
 
 from __future__ import annotations
