@@ -279,3 +279,19 @@ def test_experiment_a_runs_the_same_with_the_native_fmus(qp_fmus, tmp_path, vers
         np.testing.assert_allclose(got[name], x, rtol=0, atol=1e-6, err_msg=name)
         if name.endswith(("solved", "unsolved", "saturated")):
             np.testing.assert_array_equal(got[name], x, err_msg=name)
+
+
+@pytest.mark.parametrize("params", [{"model": "free_mass"}, {"input_weight_about": "zero"},
+                                    {"model": "free_mass", "input_weight_about": "zero",
+                                     "mass": 0.5}])
+def test_every_mpc_choice_is_the_components(qp_laws, params):
+    """The step Function (casadi's VM; the FMU runs it in C) with the other prediction model
+    and input-weight form, constraints binding: the component's f_body (1e-6 N), flags."""
+    from . import reference
+
+    inputs = cases("mpc")["binding"]
+    outs = replay(component("mpc", params), inputs)
+    want = np.hstack([stacked(outs, n).reshape(len(outs), -1) for n in OUTS["mpc"]])
+    got = np.array(reference.run(qp_laws["mpc"], inputs, params=params))
+    np.testing.assert_allclose(got[:, :3], want[:, :3], rtol=0, atol=1e-6)
+    np.testing.assert_array_equal(got[:, 3:], want[:, 3:])
