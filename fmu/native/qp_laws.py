@@ -25,6 +25,8 @@ mass: with another ``mass`` the MPC component starts f_body at -m g, the FMU at 
 
 from __future__ import annotations
 
+import functools
+
 import casadi as ca
 import numpy as np
 
@@ -76,10 +78,26 @@ def kkt_ok(H, g, A, lba, uba, lbx, ubx, x, lam_x, lam_a, tol: tuple = KKT_TOL):
     return ca.logic_and(finite, ca.mmax(ca.vertcat(viol, stat, comp)) <= 0)
 
 
+@functools.lru_cache(maxsize=8)
+def kkt_function(n: int, m: int) -> ca.Function:
+    """:func:`kkt_ok` for dense QPs of n variables and m rows as one SX Function (straight
+    C code: as MX operations it took ~15 us of the contact QP's step)."""
+    H, A = ca.SX.sym("H", n, n), ca.SX.sym("A", m, n)
+    vn = [ca.SX.sym(k, n) for k in ("g", "lbx", "ubx", "x", "lam_x")]
+    vm = [ca.SX.sym(k, m) for k in ("lba", "uba", "lam_a")]
+    g, lbx, ubx, x, lam_x = vn
+    lba, uba, lam_a = vm
+    ins = [H, g, A, lba, uba, lbx, ubx, x, lam_x, lam_a]
+    return ca.Function(f"kkt_{n}_{m}", ins,
+                       [kkt_ok(H, g, A, lba, uba, lbx, ubx, x, lam_x, lam_a)])
+
+
 def _solve(solver, H, g, A, lba, uba, lbx, ubx):
     """(x, ok) of one solve (:func:`kkt_ok` on its answer)."""
     s = solver(h=H, g=g, a=A, lba=lba, uba=uba, lbx=lbx, ubx=ubx)
-    return s["x"], kkt_ok(H, g, A, lba, uba, lbx, ubx, s["x"], s["lam_x"], s["lam_a"])
+    check = kkt_function(A.size2(), A.size1())
+    return s["x"], check(ca.densify(H), g, A, lba, uba, lbx, ubx, s["x"], s["lam_x"],
+                         s["lam_a"])
 
 
 def _sym(variables, name: str) -> ca.MX:
@@ -90,6 +108,16 @@ def _sym(variables, name: str) -> ca.MX:
 def _nan_if(bad, x):
     """x, or NaN where ``bad`` (the FMU then refuses the step)."""
     return ca.if_else(bad, ca.DM.nan(x.numel()), x)
+
+
+def switch(name: str, cond, args: list, when_true, when_false):
+    """when_true(*args) if cond else when_false(*args), one vector each, only the branch
+    taken evaluated (MX if_else with short_circuit would re-evaluate, inside its branches,
+    everything the branches depend on from the step's inputs)."""
+    syms = [ca.MX.sym(f"{name}_{i}", a.sparsity()) for i, a in enumerate(args)]
+    f_true = ca.Function(f"{name}_true", syms, [when_true(*syms)])
+    f_false = ca.Function(f"{name}_false", syms, [when_false(*syms)])
+    return ca.Function.if_else(name, f_true, f_false)(cond, *args)
 
 
 def mpc_qp_select(N: int) -> ca.Function:
@@ -113,9 +141,11 @@ def mpc_step(N: int = HORIZON) -> ca.Function:
     index = 2 * ins["model"] + ins["input_weight_about"]
     qp = dict(zip([*QP_OUTPUTS, "bad"], mpc_qp_select(N)(
         index, ins["x_est"], fe, ins["box_pose"], ins["preview"], u_last, params), strict=True))
-    x, ok = _solve(daqp_solver("mpc_daqp", 3 * N, 3 * N), qp["H"], qp["g"], qp["C"], qp["l"],
-                   qp["u"], qp["lb"], qp["ub"])
-    r = ca.if_else(qp["free_ok"], ca.vertcat(qp["x_free"], 1), ca.vertcat(x, ok), True)
+    solver = daqp_solver("mpc_daqp", 3 * N, 3 * N)
+    r = switch("mpc_solve", qp["free_ok"],
+               [qp[k] for k in ("x_free", "H", "g", "C", "l", "u", "lb", "ub")],
+               lambda x_free, *_: ca.vertcat(x_free, 1),
+               lambda _, *data: ca.vertcat(*_solve(solver, *data)))
     U, solved = r[:3 * N], r[3 * N]  # DAQP (and its check) only when -H^-1 g is infeasible
     f_body = _nan_if(qp["bad"], ca.if_else(solved, U[:3], u_last))
     symbols = {**ins, "u_prev": u_prev, "fresh": fresh}
@@ -214,10 +244,15 @@ def _phases(g: dict, d, eps, tol):
     x1, ok1 = _solve(daqp_solver("contact_daqp_exact", n, g["A1t"].size2()), 2 * ca.DM.eye(n),
                      ca.DM.zeros(n), g["A1t"].T, g["lo1"], g["hi1"], -big, big)
     exact = ca.logic_and(ok1, ca.norm_2(ca.mtimes(g["G"], x1) - d) <= tol)
-    H2 = 2 * (ca.mtimes(g["G"].T, g["G"]) + eps * ca.DM.eye(n))
-    x2, ok2 = _solve(daqp_solver("contact_daqp_ls", n, g["A2t"].size2()), H2,
-                     -2 * ca.mtimes(g["G"].T, d), g["A2t"].T, g["lo2"], g["hi2"], -big, big)
-    r = ca.if_else(exact, ca.vertcat(x1, 1, 0), ca.vertcat(x2, ok2, ok2), True)
+    solver = daqp_solver("contact_daqp_ls", n, g["A2t"].size2())
+
+    def least_squares(x1, G, d, eps, A2t, lo2, hi2):
+        H2 = 2 * (ca.mtimes(G.T, G) + eps * ca.DM.eye(n))
+        x2, ok2 = _solve(solver, H2, -2 * ca.mtimes(G.T, d), A2t.T, lo2, hi2, -big, big)
+        return ca.vertcat(x2, ok2, ok2)
+
+    r = switch("contact_phase", exact, [x1, g["G"], d, eps, g["A2t"], g["lo2"], g["hi2"]],
+               lambda x1, *_: ca.vertcat(x1, 1, 0), least_squares)
     return r[:n], r[n], r[n + 1]
 
 
