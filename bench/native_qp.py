@@ -7,6 +7,12 @@ m/s more in the estimate (its constraints bind: DAQP runs) and the contact QP wi
 the vertical demand (phase 1 infeasible, phase 2 solved). fmpy and component: median over
 the case's steps (5 passes); C host: the case's step k repeated (best of 3 runs of N calls).
 ``PYTHONPATH=. python bench/native_qp.py [--calls N]``.
+
+Seen (2 cores shared with another job, so +-30 %): MPC C host 4.5 us (closed form; 16 us
+the component), 22-34 us when DAQP runs (36-72 us); contact QP 25-41 us (28-39 us),
+saturated 72-89 us (110-133 us); fmpy adds 20-40 us. The generated DAQP sets its workspace
+up at every call, where the components keep a DAQP model (and the contact QP's phase-1
+factorization).
 """
 
 from __future__ import annotations
