@@ -23,6 +23,8 @@ LAWS: dict[str, str] = {
     "reference": "fmu.native.laws:reference_law",
     "observer": "fmu.native.laws:observer_law",
     "admittance": "fmu.native.laws:admittance_law",
+    "mpc": "fmu.native.qp_laws:mpc_law",
+    "contact_qp": "fmu.native.qp_laws:contact_qp_law",
 }
 
 
