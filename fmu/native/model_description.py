@@ -46,6 +46,17 @@ def _description(law: NativeLaw) -> str:
     return law.description or f"{law.name}: a Duet law as a native co-simulation FMU"
 
 
+def _attributes(s) -> dict:
+    """The attributes a scalar has in both FMI versions' descriptions."""
+    attrs = {"name": s.name, "valueReference": str(s.vr), "description": s.description,
+             "causality": s.causality,
+             "variability": s.variability if s.type == "real" or s.causality == "parameter"
+             else "discrete"}
+    if s.causality == "output":
+        attrs["initial"] = "calculated"
+    return attrs
+
+
 def fmi2(law: NativeLaw) -> Element:
     """The FMI 2.0 model description."""
     sc = scalars(law)
@@ -62,12 +73,7 @@ def fmi2(law: NativeLaw) -> Element:
     _common(root, law, {s.unit for s in sc if s.unit})
     mv = SubElement(root, "ModelVariables")
     for s in sc:
-        attrs = {"name": s.name, "valueReference": str(s.vr), "description": s.description,
-                 "causality": s.causality,
-                 "variability": s.variability if s.type == "real" or s.causality == "parameter"
-                 else "discrete"}
-        if s.causality == "output":
-            attrs["initial"] = "calculated"
+        attrs = _attributes(s)
         el = SubElement(SubElement(mv, "ScalarVariable", attrs), _TYPES2[s.type])
         if s.unit:
             el.set("unit", s.unit)
@@ -96,12 +102,7 @@ def fmi3(law: NativeLaw) -> Element:
     _common(root, law, {s.unit for s in sc if s.unit} | {"s"})
     mv = SubElement(root, "ModelVariables")
     for s in sc:
-        attrs = {"name": s.name, "valueReference": str(s.vr), "description": s.description,
-                 "causality": s.causality,
-                 "variability": s.variability if s.type == "real" or s.causality == "parameter"
-                 else "discrete"}
-        if s.causality == "output":
-            attrs["initial"] = "calculated"
+        attrs = _attributes(s)
         if s.unit:
             attrs["unit"] = s.unit
         el = SubElement(mv, _TYPES3[s.type], attrs)
