@@ -163,6 +163,7 @@ def model_header(law: NativeLaw, version: int) -> str:
         f"#define DUET_TIME_VR {len(sc) if version == 3 else -1}",
         period,
         f"#define DUET_HAS_PERIOD {int(law.period is not None)}",
+        f"#define DUET_STATELESS {int(not law.initial_state)}",
         f"#define DUET_TIME_CVT {ncvt - 1 if timed else -1}",
         *_check_lines(law),
         _array("long long", "DUET_NNZ_IN", nnz_in),

@@ -20,9 +20,10 @@ parameter ``v`` reaches it as the real code ``k`` of its value ``choices[v][k]``
 
 ``period`` is either a number of seconds (the law's period baked into ``step``) or the name
 of a real, fixed (non-tunable) parameter holding it, or None: a law without a period is a
-memoryless function of the time and its inputs (no states), evaluated once per ``doStep``
-of any h > 0 and once at ``exitInitializationMode`` (at the start time), so its outputs
-hold y(t) from the start on; its default experiment step is :data:`DEFAULT_STEP`.
+function of the time and its inputs, evaluated once per ``doStep`` of any h > 0; one
+without states also once at ``exitInitializationMode`` (at the start time), so its outputs
+hold y(t) from the start on; one with states (the contact QP's last solved forces) keeps its
+outputs' starts until its first step. Its default experiment step is :data:`DEFAULT_STEP`.
 ``initial_state`` gives each state's
 values at the start (its size defines the state's size). ``variables`` are the
 :class:`fmu.component.Variable` declarations of the matching Python component: the FMI
@@ -184,9 +185,6 @@ def _check_variables(law: NativeLaw) -> None:
 
 def _check_period(law: NativeLaw) -> None:
     if law.period is None:
-        if law.initial_state:
-            _fail(law, "a law without a period must have no states (it is a function of "
-                       "the time and its inputs)")
         return
     if isinstance(law.period, str):
         v = law.variable(law.period)

@@ -276,8 +276,9 @@ int duet_exit_init(duet_instance *c) {
     if (DUET_HAS_PERIOD && !(isfinite(p) && p > 0))
         return duet_fail(c, "the period must be positive, got %g s", p);
     if (check_parameters(c) != DUET_OK) return DUET_ERROR;
-    /* a law without a period (a function of time, no states) holds y(t_start) from here */
-    if (!DUET_HAS_PERIOD && law_step(c, c->v.time) != DUET_OK) return DUET_ERROR;
+    /* a law without a period nor states (a function of time) holds y(t_start) from here */
+    if (!DUET_HAS_PERIOD && DUET_STATELESS && law_step(c, c->v.time) != DUET_OK)
+        return DUET_ERROR;
     c->v.mode = DUET_STEP;
     return DUET_OK;
 }
