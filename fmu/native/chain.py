@@ -1,0 +1,243 @@
+"""A native chain: the members' NativeLaws composed into one, in Duet's Gauss-Seidel order.
+
+What :mod:`fmu.components.chain` does in Python for the case the controller needs (the
+``[simulation] order`` of members without latency), as one casadi step Function stepped at
+the base step h0 with an internal tick counter n (a state, 0 at the start):
+
+* member m (period P_m = p_m h0) is due when n mod p_m = 0; a due member steps once over
+  [n h0, (n + p_m) h0] (its time role reads (n + p_m) h0), a member not due keeps its state
+  and holds its outputs (casadi's short-circuit ``if_else``: its step is not evaluated);
+* a member input fed by a member earlier in the order reads that member's outputs of this
+  tick, one fed by a later member its outputs before this tick (what Duet's master shows);
+* the chain's outputs after the step are every member's latest outputs, so the outside sees
+  them from the next base tick on, as Duet's master shows a Gauss-Seidel member's outputs.
+
+Variables are named as the Python chain FMU names them (``KIND.NAME``, same units, starts
+and descriptions), so an exported system connects to either the same way; the chain's own
+settings (base step, periods, connections) are baked into the law, not parameters. A member
+period given by a parameter (the MPC's ``ts``) must equal the member's period in the chain
+(a check rule). Refused (ValueError): a latency or next-tick visibility, a member kind
+without a native law, a period that is no whole multiple of h0.
+"""
+
+from __future__ import annotations
+
+import re
+
+import casadi as ca
+import numpy as np
+
+from fmu.component import Variable
+from fmu.components.chain import chain_kind
+
+from .catalog import LAWS, native_law
+from .spec import NativeLaw
+
+#: tolerance on a member's period parameter against its period in the chain, s
+PERIOD_TOL = 1e-9
+
+
+def _c(text: str) -> str:
+    """A casadi-side name for ``text`` (a C identifier)."""
+    return re.sub(r"\W", "_", text)
+
+
+def _ticks(kind: str, seconds: float, h0: float) -> int:
+    k = round(float(seconds) / h0)
+    if k < 1 or abs(k * h0 - float(seconds)) > 1e-12:
+        raise ValueError(f"native chain: period of {kind} {seconds!r} s is not a whole "
+                         f"multiple of the base step {h0!r} s")
+    return k
+
+
+def member_laws(kinds) -> list[NativeLaw]:
+    """The native law of each member kind (ValueError naming those without one)."""
+    missing = [k for k in kinds if k not in LAWS]
+    if missing:
+        raise ValueError(f"native chain: no native law of {', '.join(missing)} (native laws: "
+                         f"{', '.join(LAWS)})")
+    return [native_law(k) for k in kinds]
+
+
+def _prefixed(kind: str, v: Variable) -> Variable:
+    return Variable(f"{kind}.{v.name}", v.causality, v.size, v.unit, f"{kind}: {v.description}",
+                    start=v.start, type=v.type, units=v.units, tunable=v.tunable)
+
+
+class _Builder:
+    """The symbols, states and wiring of a native chain while it is composed."""
+
+    def __init__(self, h0: float):
+        self.h0 = h0
+        self.n = ca.MX.sym("n")
+        self.inputs = {"n": self.n}  # casadi name -> symbol
+        self.roles = {"n": ("state", "n")}
+        self.outputs: dict[str, tuple[str, str]] = {"n_next": ("state", "n")}
+        self.results: list[ca.MX] = [self.n + 1]
+        self.out_names = ["n_next"]
+        self.initial = {"n": (0.0,)}
+        self.variables: list[Variable] = []
+        self.choices: dict[str, tuple] = {}
+        self.current: dict[str, dict[str, ca.MX]] = {}  # kind -> its outputs now
+
+    def symbol(self, name: str, size: int, role: tuple[str, str]) -> ca.MX:
+        """A new input of the chain's step."""
+        key = _c(name)
+        self.inputs[key] = ca.MX.sym(key, size)
+        self.roles[key] = role
+        return self.inputs[key]
+
+    def result(self, name: str, expr: ca.MX, target: tuple[str, str]) -> None:
+        """A new output of the chain's step."""
+        key = _c(name) + "_next"
+        self.results.append(expr)
+        self.out_names.append(key)
+        self.outputs[key] = target
+
+
+def _declare(b: _Builder, kind: str, law: NativeLaw) -> dict[str, ca.MX]:
+    """The member's variables in the chain; symbols of its inputs, parameters, states and
+    held outputs (by the member's names; held outputs as ``out:NAME``)."""
+    syms = {}
+    for v in law.variables:
+        b.variables.append(_prefixed(kind, v))
+        if v.name in law.choices:
+            b.choices[f"{kind}.{v.name}"] = law.choices[v.name]
+        if v.causality in ("input", "parameter"):
+            syms[v.name] = b.symbol(f"{kind}.{v.name}", v.size, (v.causality, f"{kind}.{v.name}"))
+        elif v.causality == "output":
+            state = f"{kind}.out.{v.name}"
+            b.initial[state] = tuple(float(x) for x in v.start_value())
+            syms[f"out:{v.name}"] = b.symbol(state, v.size, ("state", state))
+    for s, x0 in law.initial_state.items():
+        b.initial[f"{kind}.{s}"] = tuple(float(x) for x in np.ravel(x0))
+        syms[f"state:{s}"] = b.symbol(f"{kind}.{s}", law.state_sizes()[s],
+                                      ("state", f"{kind}.{s}"))
+    return syms
+
+
+def _arguments(b: _Builder, kind: str, law: NativeLaw, syms: dict, fed: dict,
+               p: int) -> dict[str, ca.MX]:
+    """What feeds each input of the member's step in the chain."""
+    args = {}
+    for name, (role, target) in law.roles.items():
+        if role == "state":
+            args[name] = syms[f"state:{target}"]
+        elif role == "time":
+            args[name] = (b.n + p) * b.h0
+        elif role == "input" and target in fed:
+            src, out = fed[target]
+            args[name] = b.current[src][out]
+        else:
+            args[name] = syms[target]
+    return args
+
+
+def _targets(kind: str, law: NativeLaw) -> list[tuple[str, str]]:
+    """(step output, what it updates: ``state:S`` or ``out:NAME``) of the member."""
+    return [(n, f"{role}:{t}" if role == "state" else f"out:{t}")
+            for n, (role, t) in law.outputs.items()]
+
+
+def _member_step(b: _Builder, kind: str, law: NativeLaw, fed: dict, p: int) -> None:
+    """Compose member ``kind`` into the chain: due, it steps; not due, it holds."""
+    syms = _declare(b, kind, law)
+    args = _arguments(b, kind, law, syms, fed, p)
+    targets = _targets(kind, law)
+    held = [syms[t] for _, t in targets]
+    new = _switch(kind, law, args, [n for n, _ in targets], held, ca.fmod(b.n, p) == 0)
+    b.current[kind] = {}
+    for (_, t), expr in zip(targets, new, strict=True):
+        what, _, name = t.partition(":")
+        if what == "out":
+            b.current[kind][name] = expr
+            b.result(f"{kind}.out.{name}", expr, ("state", f"{kind}.out.{name}"))
+            b.result(f"{kind}.{name}", expr, ("output", f"{kind}.{name}"))
+        else:
+            b.result(f"{kind}.{name}", expr, ("state", f"{kind}.{name}"))
+
+
+def _switch(kind: str, law: NativeLaw, args: dict, outs: list[str], held: list,
+            due) -> list[ca.MX]:
+    """Short-circuit: the member's step when due, else the held values (not evaluated)."""
+    f = law.step
+    names = list(args)
+    local = [ca.MX.sym(_c(n), f.sparsity_in(n)) for n in names]
+    actual = [ca.reshape(args[n], f.sparsity_in(n).size1(), f.sparsity_in(n).size2())
+              for n in names]
+    extra = [ca.MX.sym(f"held{i}", h.sparsity()) for i, h in enumerate(held)]
+    res = f.call(dict(zip(names, local, strict=True)))
+    step = ca.Function(f"{kind}_step", local + extra, [ca.vec(res[n]) for n in outs])
+    keep = ca.Function(f"{kind}_keep", local + extra, extra)
+    sw = ca.Function.if_else(f"{kind}_if_due", step, keep)
+    return sw.call([due, *actual, *held])
+
+
+def _check(b: _Builder, kinds, laws, periods) -> tuple[ca.Function | None, tuple[str, ...]]:
+    """The members' check rules on the chain's parameters, and their period rules."""
+    params = {v.name: b.inputs[_c(v.name)] for v in b.variables if v.causality == "parameter"}
+    rules, messages = [], []
+    for kind, law, P in zip(kinds, laws, periods, strict=True):
+        if law.check is not None:
+            res = law.check.call({n: params[f"{kind}.{n}"] for n in law.check.name_in()})
+            rules += [res[n] for n in law.check.name_out()]
+            messages += law.check_messages
+        if isinstance(law.period, str):
+            rules.append(ca.fabs(params[f"{kind}.{law.period}"] - P) <= PERIOD_TOL)
+            messages.append(f"{kind}.{law.period} must be {P!r} s, its period in the chain")
+    if not rules:
+        return None, ()
+    names = list(params)
+    f = ca.Function("chain_native_check", [params[n] for n in names], rules, names,
+                    [f"rule{i}" for i in range(len(rules))])
+    return f, tuple(messages)
+
+
+def _check_fixed_periods(kinds, laws, periods) -> None:
+    for kind, law, P in zip(kinds, laws, periods, strict=True):
+        if isinstance(law.period, (int, float)) and abs(float(law.period) - P) > PERIOD_TOL:
+            raise ValueError(f"native chain: {kind} has the fixed period {law.period!r} s, "
+                             f"the chain gives it {P!r} s")
+
+
+def _feeds(kinds, connections) -> dict[str, dict[str, tuple[str, str]]]:
+    fed = {k: {} for k in kinds}
+    for src, out, dst, inp in connections:
+        if src not in fed or dst not in fed:
+            raise ValueError(f"native chain: connection {src}.{out} -> {dst}.{inp} names a "
+                             f"kind that is not a member ({', '.join(kinds)})")
+        if kinds.index(src) >= kinds.index(dst):
+            raise ValueError(f"native chain: {dst}.{inp} is fed by {src}, which steps after "
+                             "it (only feeds along the order are supported)")
+        fed[dst][inp] = (src, out)
+    return fed
+
+
+def native_chain_law(kinds, periods, base_step: float, connections=(),
+                     visible_after=None) -> NativeLaw:
+    """The native chain of member ``kinds`` (in order) with their ``periods`` (s), stepped at
+    ``base_step``; ``connections`` (src kind, output, dst kind, input) feed members inside."""
+    kinds, h0 = list(kinds), float(base_step)
+    if len(set(kinds)) != len(kinds) or not kinds:
+        raise ValueError(f"native chain: each member kind once, got {kinds}")
+    if visible_after is not None and any(abs(v - h0) > 1e-12 for v in visible_after):
+        raise ValueError("native chain: a member's latency or next-tick visibility (outputs "
+                         "visible later than the next base tick) is not supported")
+    laws = member_laws(kinds)
+    periods = [float(P) for P in periods]
+    _check_fixed_periods(kinds, laws, periods)
+    ticks = [_ticks(k, P, h0) for k, P in zip(kinds, periods, strict=True)]
+    fed = _feeds(kinds, connections)
+    b = _Builder(h0)
+    for kind, law, p in zip(kinds, laws, ticks, strict=True):
+        _member_step(b, kind, law, fed[kind], p)
+    name = chain_kind(kinds)
+    names = list(b.inputs)
+    step = ca.Function(f"native_chain_{'_'.join(kinds)}", [b.inputs[n] for n in names],
+                       b.results, names, b.out_names)
+    check, messages = _check(b, kinds, laws, periods)
+    return NativeLaw(name=name, step=step, roles=b.roles, outputs=b.outputs, period=h0,
+                     initial_state=b.initial, variables=tuple(b.variables), choices=b.choices,
+                     description=f"Duet's {', '.join(kinds)} stepped in this order at the "
+                                 f"base step {h0!r} s (a native chain)",
+                     check=check, check_messages=messages)
