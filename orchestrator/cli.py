@@ -105,6 +105,9 @@ def _parser() -> argparse.ArgumentParser:
     q.add_argument("--allow-lossy", action="store_true",
                    help="export even what the system cannot say (a connection delay, ...), "
                    "dropping it with a warning, instead of failing")
+    q.add_argument("--native", action="store_true",
+                   help="native FMUs (C, no Python) of the controller components and chains "
+                   "that have a native law; the plant stays a Python FMU")
     return p
 
 
@@ -238,8 +241,9 @@ def main(argv=None) -> int:
 
         try:
             written = export(cfg, args.format, args.out, allow_lossy=args.allow_lossy,
-                             warn=lambda text: print(text, file=sys.stderr))
-        except (ConfigError, FMUError) as exc:
+                             warn=lambda text: print(text, file=sys.stderr),
+                             native=args.native)
+        except (ConfigError, FMUError, RuntimeError) as exc:  # RuntimeError: no C compiler
             print(f"duet: export: {exc}", file=sys.stderr)
             return 2
         except OSError as exc:

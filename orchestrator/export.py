@@ -43,6 +43,10 @@ from fmu.components import BUILTIN
 from fmu.components.chain import chain_kind
 from fmu.export.build import BUNDLE_INFO, DEFAULT_OUT, build_fmus
 from fmu.importer.archive import JSON_PARAMETER, FMUError, model_description, split_parameters
+from fmu.native import build_native_fmu
+from fmu.native.catalog import DEFAULT_OUT as NATIVE_OUT
+from fmu.native.catalog import LAWS, native_law
+from fmu.native.chain import native_chain_law
 
 from .config import ConfigError, RunConfig, component_parameters, master_events, variables_of
 
@@ -53,10 +57,55 @@ OSP_ANNOTATION = "com.opensimulationplatform"
 _FMI_TYPE = {"real": "Real", "integer": "Integer", "boolean": "Boolean", "string": "String"}
 
 
-def _fmu_of(name: str, comp: dict, build_dir: Path) -> Path:
+def _fmu_of(name: str, comp: dict, build_dir: Path, native_dir: Path | None = None) -> Path:
     if "fmu" in comp:
         return Path(comp["fmu"])
+    if native_dir is not None and comp["kind"] in LAWS:
+        return build_native_fmu(native_law(comp["kind"]), 2, native_dir, force=False)
     return build_fmus(2, build_dir, kinds=(comp["kind"],), log=lambda *_: None)[0]
+
+
+def native_refusal(ch: Chain) -> str | None:
+    """Why chain ``ch`` cannot be a native chain FMU (None: it can)."""
+    missing = [k for k in ch.kinds if k not in LAWS]
+    if missing:
+        return (f"chain {ch.name}: {', '.join(missing)} has no native law (native laws: "
+                f"{', '.join(LAWS)})")
+    if any(v != 1 for v in ch.visible_after):
+        late = [m for m, v in zip(ch.members, ch.visible_after, strict=True) if v != 1]
+        return f"chain {ch.name}: the native chain has no latency ({', '.join(late)})"
+    return None
+
+
+def native_chains(cfg: RunConfig, chains: list[Chain], warn, allow_lossy: bool) -> set[str]:
+    """The chains that can be native chain FMUs; one that cannot is a ConfigError naming
+    why, unless ``allow_lossy`` (then a warning: it stays the Python chain FMU)."""
+    out = set()
+    for ch in chains:
+        reason = native_refusal(ch)
+        if reason is None:
+            out.add(ch.name)
+        elif not allow_lossy:
+            raise ConfigError(f"{cfg.source}: --native: {reason} (--allow-lossy exports the "
+                              "Python chain FMU instead)")
+        else:
+            warn(f"duet export: --native: {reason}; the Python chain FMU is used")
+    return out
+
+
+def _chain_fmu(cfg: RunConfig, ch: Chain, build_dir: Path, native_dir: Path | None) -> Path:
+    """The FMU of chain ``ch``: native into ``native_dir`` when given, else the Python one."""
+    if native_dir is None:
+        return build_fmus(2, build_dir, kinds=(ch.kind,), log=lambda *_: None)[0]
+    comps, base = cfg.data["components"], float(cfg.sim["base_step"])
+    kind_of = dict(zip(ch.members, ch.kinds, strict=True))
+    try:
+        law = native_chain_law(ch.kinds, [float(comps[m]["period"]) for m in ch.members],
+                               base, [(kind_of[s], o, kind_of[t], i)
+                                      for s, o, t, i in ch.internal])
+    except ValueError as exc:
+        raise ConfigError(f"{cfg.source}: --native: chain {ch.name}: {exc}") from None
+    return build_native_fmu(law, 2, native_dir, force=False)
 
 
 def parameter_values(cfg: RunConfig, comp: dict) -> list[tuple[str, str, object]]:
@@ -68,6 +117,8 @@ def parameter_values(cfg: RunConfig, comp: dict) -> list[tuple[str, str, object]
                                            component_parameters(cfg, comp), f"FMU {fmu}")
     except FMUError as exc:
         raise ConfigError(f"{cfg.source}: {exc}") from None
+    if extra and JSON_PARAMETER not in variables_of(comp):
+        raise ConfigError(f"{cfg.source}: FMU {fmu} has no parameter {', '.join(extra)}")
     if extra:
         assigned.append((variables_of(comp)[JSON_PARAMETER], [json.dumps(extra)]))
     return [(s, _FMI_TYPE[var.type], v) for var, values in assigned
@@ -314,12 +365,16 @@ def _text(v) -> str:
 
 
 def export(cfg: RunConfig, fmt: str, out: str | Path, warn=print, allow_lossy: bool = False,
-           build_dir: str | Path | None = None) -> Path:
+           build_dir: str | Path | None = None, native: bool = False) -> Path:
     """Write the system in ``fmt`` ("osp" or "ssp") into ``out``; returns the main file.
 
     What the system cannot say (see :func:`plan_chains`) is a ConfigError naming it, unless
     ``allow_lossy`` (then a warning each). FMUs Duet builds for it (the components given by
     kind, and the chains) go to ``build_dir`` (default build/fmus/fmi2), up to date ones kept.
+    ``native``: each component given by a kind with a native law is that native FMU and each
+    chain a native chain (fmu.native.chain), built into ``build_dir/native`` (default
+    build/fmus/native-fmi2); a chain that cannot be native is refused unless ``allow_lossy``
+    (then it is the Python chain, with a warning). The plant stays its Python FMU.
     """
     if fmt not in ("osp", "ssp"):
         raise ConfigError(f"--format must be osp or ssp, got {fmt!r}")
@@ -332,6 +387,10 @@ def export(cfg: RunConfig, fmt: str, out: str | Path, warn=print, allow_lossy: b
         warn(f"duet export: not expressible in {fmt}, dropped: {note}")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    native_dir, natives = None, set()
+    if native:
+        natives = native_chains(cfg, chains, warn, allow_lossy)
+        native_dir = Path(build_dir) / "native" if build_dir else NATIVE_OUT[2]
     build_dir = Path(build_dir or DEFAULT_OUT[2])
     comps = cfg.data["components"]
     base = float(cfg.sim["base_step"])
@@ -341,7 +400,7 @@ def export(cfg: RunConfig, fmt: str, out: str | Path, warn=print, allow_lossy: b
     for name, c in comps.items():
         if name in in_chain:
             continue
-        src = _fmu_of(name, c, build_dir)
+        src = _fmu_of(name, c, build_dir, native_dir)
         if model_description(src).fmiVersion != "2.0":
             raise ConfigError(f"{cfg.source}: [components.{name}] fmu {src}: {fmt.upper()}'s "
                               "master (libcosim) runs FMI 1.0 and 2.0 FMUs; give the FMI 2 "
@@ -350,13 +409,14 @@ def export(cfg: RunConfig, fmt: str, out: str | Path, warn=print, allow_lossy: b
         sims.append(Simulator(name, src, float(c["period"]), {**table, "fmu": str(src)}))
         where[name] = (name, "")
     for ch in chains:
-        src = build_fmus(2, build_dir, kinds=(ch.kind,), log=lambda *_: None)[0]
+        is_native = ch.name in natives
+        src = _chain_fmu(cfg, ch, build_dir, native_dir if is_native else None)
         kind_of = dict(zip(ch.members, ch.kinds, strict=True))
-        params = {"base_step": base,
-                  "periods": [float(comps[m]["period"]) for m in ch.members],
-                  "visible_after": [v * base for v in ch.visible_after],
-                  "connections": ";".join(f"{kind_of[s]}.{o}>{kind_of[t]}.{i}"
-                                          for s, o, t, i in ch.internal)}
+        params = {} if is_native else {
+            "base_step": base, "periods": [float(comps[m]["period"]) for m in ch.members],
+            "visible_after": [v * base for v in ch.visible_after],
+            "connections": ";".join(f"{kind_of[s]}.{o}>{kind_of[t]}.{i}"
+                                    for s, o, t, i in ch.internal)}
         for m in ch.members:
             for k, v in component_parameters(cfg, comps[m]).items():
                 params[f"{kind_of[m]}.{k}"] = v

@@ -1,0 +1,97 @@
+"""The native chain of the MPC and the contact QP (fmu.native.chain) against Duet's
+Gauss-Seidel pair as the Python chain steps it (the master's rules, shown equal to the
+master's run by the export interop tests): experiment A's recorded inputs of several 100 ms
+periods, given at 1 ms steps and changed inside a period (a member not due ignores them),
+every output within 1e-6; the FMU valid and free of Python; what it cannot do refused."""
+
+from __future__ import annotations
+
+import subprocess
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy.validation import validate_fmu
+
+from fmu.components.chain import chain_class
+from fmu.importer.adapter import FMUComponent
+from fmu.native import build_native_fmu
+from fmu.native.chain import native_chain_law
+
+from ..test_qp_components_replay import recorded
+
+KINDS = ("mpc", "contact_qp")
+FEED = [("mpc", "f_body", "contact_qp", "f_body")]
+PY_PARAMS = {"base_step": 1e-3, "periods": [0.1, 0.1], "visible_after": [1e-3, 1e-3],
+             "connections": "mpc.f_body>contact_qp.f_body"}
+
+
+@pytest.fixture(scope="module")
+def chain_fmu(tmp_path_factory):
+    law = native_chain_law(KINDS, [0.1, 0.1], 1e-3, FEED)
+    return build_native_fmu(law, 2, tmp_path_factory.mktemp("native_chain"))
+
+
+def _chain_inputs(k: int) -> dict:
+    """The recorded inputs of period k as the chain's inputs (KIND.NAME)."""
+    out = {}
+    for kind in KINDS:
+        steps, _ = recorded(kind)
+        out.update({f"{kind}.{n}": np.asarray(v, float) for n, v in steps[k].items()})
+    return out
+
+
+def _started(comp, params):
+    comp.setup(params)
+    comp.initialize()
+    return comp
+
+
+def test_the_native_chain_steps_as_the_gauss_seidel_pair(chain_fmu):
+    """Periods 10..15 (1.0-1.6 s: lift and transport), 100 ticks each, the inputs of the
+    next period from mid-period on."""
+    py = _started(chain_class(KINDS)(), PY_PARAMS)
+    nat = _started(FMUComponent(chain_fmu, "chain"), {})
+    worst = 0.0
+    for k in range(10, 16):
+        for j in range(100):
+            u = _chain_inputs(k if j < 50 else k + 1)
+            n = (k - 10) * 100 + j
+            for c in (py, nat):
+                c.set_inputs(u)
+                c.do_step(n * 1e-3, 1e-3)
+            want, got = py.get_outputs(), nat.get_outputs()
+            assert set(got) == set(want)
+            for name, v in want.items():
+                err = float(np.max(np.abs(np.asarray(got[name]) - v)))
+                worst = max(worst, err)
+                assert err <= 1e-6, (n, name, got[name], v)
+    assert worst <= 1e-6
+
+
+def test_valid_and_free_of_python(chain_fmu, tmp_path):
+    assert validate_fmu(str(chain_fmu)) == []
+    with zipfile.ZipFile(chain_fmu) as z:
+        z.extractall(tmp_path)
+    so = next(tmp_path.glob("binaries/linux64/*.so"))
+    ldd = subprocess.run(["ldd", str(so)], capture_output=True, text=True, check=True).stdout
+    nm = subprocess.run(["nm", "-D", "--undefined-only", str(so)], capture_output=True,
+                        text=True, check=True).stdout
+    assert "python" not in ldd.lower() and "Py" not in nm
+
+
+def test_a_period_parameter_off_the_chain_s_is_refused(chain_fmu):
+    with pytest.raises(Exception, match="mpc.ts must be 0.1 s"):
+        _started(FMUComponent(chain_fmu, "chain"), {"mpc.ts": 0.05})
+
+
+@pytest.mark.parametrize("args, says", [
+    ((["mpc", "plant"], [0.1, 0.001], 1e-3), "no native law of plant"),
+    ((KINDS, [0.1, 0.1], 1e-3, FEED, [1e-3, 0.02]), "latency or next-tick"),
+    ((KINDS, [0.1, 0.1005], 1e-3, FEED), "not a whole multiple"),
+    ((KINDS, [0.1, 0.1], 1e-3, [("contact_qp", "unsolved", "mpc", "x_est")]),
+     "steps after it"),
+])
+def test_what_it_cannot_do_is_refused(args, says):
+    with pytest.raises(ValueError, match=says):
+        native_chain_law(*args)
