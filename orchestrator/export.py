@@ -385,12 +385,12 @@ def export(cfg: RunConfig, fmt: str, out: str | Path, warn=print, allow_lossy: b
                           "without them)")
     for note in notes:
         warn(f"duet export: not expressible in {fmt}, dropped: {note}")
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     native_dir, natives = None, set()
     if native:
         natives = native_chains(cfg, chains, warn, allow_lossy)
         native_dir = Path(build_dir) / "native" if build_dir else NATIVE_OUT[2]
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
     build_dir = Path(build_dir or DEFAULT_OUT[2])
     comps = cfg.data["components"]
     base = float(cfg.sim["base_step"])

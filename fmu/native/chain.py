@@ -83,6 +83,8 @@ class _Builder:
     def symbol(self, name: str, size: int, role: tuple[str, str]) -> ca.MX:
         """A new input of the chain's step."""
         key = _c(name)
+        if key in self.inputs:
+            raise ValueError(f"native chain: two inputs of its step are named {key!r}")
         self.inputs[key] = ca.MX.sym(key, size)
         self.roles[key] = role
         return self.inputs[key]
@@ -90,14 +92,17 @@ class _Builder:
     def result(self, name: str, expr: ca.MX, target: tuple[str, str]) -> None:
         """A new output of the chain's step."""
         key = _c(name) + "_next"
+        if key in self.outputs:
+            raise ValueError(f"native chain: two outputs of its step are named {key!r}")
         self.results.append(expr)
         self.out_names.append(key)
         self.outputs[key] = target
 
 
 def _declare(b: _Builder, kind: str, law: NativeLaw) -> dict[str, ca.MX]:
-    """The member's variables in the chain; symbols of its inputs, parameters, states and
-    held outputs (by the member's names; held outputs as ``out:NAME``)."""
+    """The member's variables in the chain; symbols of its inputs and parameters (by name),
+    held outputs (``out:NAME``, chain state ``KIND.out.NAME``) and states (``state:S``,
+    chain state ``KIND.x.S``)."""
     syms = {}
     for v in law.variables:
         b.variables.append(_prefixed(kind, v))
@@ -110,9 +115,9 @@ def _declare(b: _Builder, kind: str, law: NativeLaw) -> dict[str, ca.MX]:
             b.initial[state] = tuple(float(x) for x in v.start_value())
             syms[f"out:{v.name}"] = b.symbol(state, v.size, ("state", state))
     for s, x0 in law.initial_state.items():
-        b.initial[f"{kind}.{s}"] = tuple(float(x) for x in np.ravel(x0))
-        syms[f"state:{s}"] = b.symbol(f"{kind}.{s}", law.state_sizes()[s],
-                                      ("state", f"{kind}.{s}"))
+        b.initial[f"{kind}.x.{s}"] = tuple(float(x) for x in np.ravel(x0))
+        syms[f"state:{s}"] = b.symbol(f"{kind}.x.{s}", law.state_sizes()[s],
+                                      ("state", f"{kind}.x.{s}"))
     return syms
 
 
@@ -154,7 +159,7 @@ def _member_step(b: _Builder, kind: str, law: NativeLaw, fed: dict, p: int) -> N
             b.result(f"{kind}.out.{name}", expr, ("state", f"{kind}.out.{name}"))
             b.result(f"{kind}.{name}", expr, ("output", f"{kind}.{name}"))
         else:
-            b.result(f"{kind}.{name}", expr, ("state", f"{kind}.{name}"))
+            b.result(f"{kind}.x.{name}", expr, ("state", f"{kind}.x.{name}"))
 
 
 def _switch(kind: str, law: NativeLaw, args: dict, outs: list[str], held: list,
