@@ -99,7 +99,7 @@ def test_a_chain_member_without_a_native_law_is_refused_or_python(cli, tmp_path,
     assert not (tmp_path / "osp").exists()
     assert cli([*args, "--allow-lossy"]) == 0
     err = capsys.readouterr().err
-    assert "empc has no native law; the Python chain FMU is used" in err
+    assert "empc has no native law" in err and "the Python chain FMU is used" in err
     with zipfile.ZipFile(tmp_path / "osp" / "empc.fmu") as z:
         assert f"resources/{BUNDLE_INFO}" in z.namelist()  # a Python FMU of Duet's
     with zipfile.ZipFile(tmp_path / "osp" / "reference.fmu") as z:

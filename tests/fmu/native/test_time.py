@@ -1,6 +1,7 @@
 """A law fed the FMU's time (role ("time", "time")): without a period it is one evaluation
 at t + h for any h > 0 and holds y(t_start) after initialization; with a period the k-th
-internal step sees t + (k + 1) P. A law without a period and with states is refused."""
+internal step sees t + (k + 1) P. A law without a period may have states (then it is not
+evaluated at initialization)."""
 
 import dataclasses
 
@@ -70,9 +71,9 @@ def test_each_internal_step_sees_its_own_time(timed, version):
     host.free()
 
 
-def test_a_law_without_period_must_have_no_state():
-    with pytest.raises(ValueError, match="without a period must have no states"):
-        dataclasses.replace(summing_law(), period=None)
+def test_a_law_without_period_may_have_states_and_needs_the_time_role_right():
+    """States without a period (the contact QP's last solved forces) are accepted."""
+    assert dataclasses.replace(summing_law(), period=None).state_sizes() == {"x": 1}
     with pytest.raises(ValueError, match=r"the time role is \('time', 'time'\)"):
         law = clock_law()
         dataclasses.replace(law, roles={**law.roles, "t": ("time", "now")})
