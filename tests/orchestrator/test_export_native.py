@@ -84,7 +84,7 @@ def test_libcosim_runs_the_native_export_like_duet(cli, build_dir, tmp_path, fmt
     np.testing.assert_array_equal(values[rows, 0], lc["time"])
     diff = {s: float(np.max(np.abs(values[rows, names.index(s)] - lc[s]))) for s in signals}
     worst = max(diff, key=diff.get)
-    assert diff[worst] <= 1e-9, (worst, diff[worst])
+    assert diff[worst] <= 1e-12, (worst, diff[worst])  # observed: 0.0 (bit for bit)
     assert lc["plant.dropped"][-1] == 0 and lc["plant.box_pos[3]"][-1] > 0.30
 
 
