@@ -9,6 +9,7 @@ the base step h0 with an internal tick counter n (a state, 0 at the start):
   and holds its outputs (casadi's short-circuit ``if_else``: its step is not evaluated);
 * a member input fed by a member earlier in the order reads that member's outputs of this
   tick, one fed by a later member its outputs before this tick (what Duet's master shows);
+  a connection from a member to itself is refused;
 * the chain's outputs after the step are every member's latest outputs, so the outside sees
   them from the next base tick on, as Duet's master shows a Gauss-Seidel member's outputs.
 
@@ -16,7 +17,8 @@ Variables are named as the Python chain FMU names them (``KIND.NAME``, same unit
 and descriptions), so an exported system connects to either the same way; the chain's own
 settings (base step, periods, connections) are baked into the law, not parameters. A member
 period given by a parameter (the MPC's ``ts``) must equal the member's period in the chain
-(a check rule). Refused (ValueError): a latency or next-tick visibility, a member kind
+(a check rule). Refused (ValueError): a latency (outputs visible later than the next base
+tick; ``visible = "next_tick"`` is the next base tick, as here), a member kind
 without a native law, a period that is no whole multiple of h0.
 """
 
@@ -79,6 +81,7 @@ class _Builder:
         self.variables: list[Variable] = []
         self.choices: dict[str, tuple] = {}
         self.current: dict[str, dict[str, ca.MX]] = {}  # kind -> its outputs now
+        self.held: dict[str, dict[str, ca.MX]] = {}  # kind -> its outputs before the tick
 
     def symbol(self, name: str, size: int, role: tuple[str, str]) -> ca.MX:
         """A new input of the chain's step."""
@@ -114,6 +117,7 @@ def _declare(b: _Builder, kind: str, law: NativeLaw) -> dict[str, ca.MX]:
             state = f"{kind}.out.{v.name}"
             b.initial[state] = tuple(float(x) for x in v.start_value())
             syms[f"out:{v.name}"] = b.symbol(state, v.size, ("state", state))
+            b.held.setdefault(kind, {})[v.name] = syms[f"out:{v.name}"]
     for s, x0 in law.initial_state.items():
         b.initial[f"{kind}.x.{s}"] = tuple(float(x) for x in np.ravel(x0))
         syms[f"state:{s}"] = b.symbol(f"{kind}.x.{s}", law.state_sizes()[s],
@@ -131,8 +135,8 @@ def _arguments(b: _Builder, kind: str, law: NativeLaw, syms: dict, fed: dict,
         elif role == "time":
             args[name] = (b.n + p) * b.h0
         elif role == "input" and target in fed:
-            src, out = fed[target]
-            args[name] = b.current[src][out]
+            src, out = fed[target]  # this tick's outputs if src stepped before, else held
+            args[name] = b.current[src][out] if src in b.current else b.held[src][out]
         else:
             args[name] = syms[target]
     return args
@@ -144,9 +148,9 @@ def _targets(kind: str, law: NativeLaw) -> list[tuple[str, str]]:
             for n, (role, t) in law.outputs.items()]
 
 
-def _member_step(b: _Builder, kind: str, law: NativeLaw, fed: dict, p: int) -> None:
+def _member_step(b: _Builder, kind: str, law: NativeLaw, syms: dict, fed: dict,
+                 p: int) -> None:
     """Compose member ``kind`` into the chain: due, it steps; not due, it holds."""
-    syms = _declare(b, kind, law)
     args = _arguments(b, kind, law, syms, fed, p)
     targets = _targets(kind, law)
     held = [syms[t] for _, t in targets]
@@ -211,9 +215,8 @@ def _feeds(kinds, connections) -> dict[str, dict[str, tuple[str, str]]]:
         if src not in fed or dst not in fed:
             raise ValueError(f"native chain: connection {src}.{out} -> {dst}.{inp} names a "
                              f"kind that is not a member ({', '.join(kinds)})")
-        if kinds.index(src) >= kinds.index(dst):
-            raise ValueError(f"native chain: {dst}.{inp} is fed by {src}, which steps after "
-                             "it (only feeds along the order are supported)")
+        if src == dst:
+            raise ValueError(f"native chain: {dst}.{inp} is fed by its own member")
         fed[dst][inp] = (src, out)
     return fed
 
@@ -226,16 +229,17 @@ def native_chain_law(kinds, periods, base_step: float, connections=(),
     if len(set(kinds)) != len(kinds) or not kinds:
         raise ValueError(f"native chain: each member kind once, got {kinds}")
     if visible_after is not None and any(abs(v - h0) > 1e-12 for v in visible_after):
-        raise ValueError("native chain: a member's latency or next-tick visibility (outputs "
-                         "visible later than the next base tick) is not supported")
+        raise ValueError("native chain: a member's latency (outputs visible later than the "
+                         "next base tick) is not supported")
     laws = member_laws(kinds)
     periods = [float(P) for P in periods]
     _check_fixed_periods(kinds, laws, periods)
     ticks = [_ticks(k, P, h0) for k, P in zip(kinds, periods, strict=True)]
     fed = _feeds(kinds, connections)
     b = _Builder(h0)
+    syms = {kind: _declare(b, kind, law) for kind, law in zip(kinds, laws, strict=True)}
     for kind, law, p in zip(kinds, laws, ticks, strict=True):
-        _member_step(b, kind, law, fed[kind], p)
+        _member_step(b, kind, law, syms[kind], fed[kind], p)
     name = chain_kind(kinds)
     names = list(b.inputs)
     step = ca.Function(f"native_chain_{'_'.join(kinds)}", [b.inputs[n] for n in names],

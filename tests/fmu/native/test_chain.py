@@ -69,6 +69,22 @@ def test_the_native_chain_steps_as_the_gauss_seidel_pair(chain_fmu):
     assert worst <= 1e-6
 
 
+def test_a_member_fed_by_a_later_one_reads_its_outputs_before_the_tick(tmp_path):
+    """The order reversed: the contact QP reads the MPC's f_body of the period before."""
+    order = KINDS[::-1]
+    law = native_chain_law(order, [0.1, 0.1], 1e-3, FEED)
+    nat = _started(FMUComponent(build_native_fmu(law, 2, tmp_path), "chain"), {})
+    py = _started(chain_class(order)(), PY_PARAMS)
+    for n in range(300):
+        u = _chain_inputs(10 + n // 100)
+        for c in (py, nat):
+            c.set_inputs(u)
+            c.do_step(n * 1e-3, 1e-3)
+        want, got = py.get_outputs(), nat.get_outputs()
+        for name, v in want.items():
+            np.testing.assert_allclose(got[name], v, rtol=0, atol=1e-6, err_msg=name)
+
+
 def test_valid_and_free_of_python(chain_fmu, tmp_path):
     assert validate_fmu(str(chain_fmu)) == []
     with zipfile.ZipFile(chain_fmu) as z:
@@ -87,10 +103,9 @@ def test_a_period_parameter_off_the_chain_s_is_refused(chain_fmu):
 
 @pytest.mark.parametrize("args, says", [
     ((["mpc", "plant"], [0.1, 0.001], 1e-3), "no native law of plant"),
-    ((KINDS, [0.1, 0.1], 1e-3, FEED, [1e-3, 0.02]), "latency or next-tick"),
+    ((KINDS, [0.1, 0.1], 1e-3, FEED, [1e-3, 0.02]), "latency"),
     ((KINDS, [0.1, 0.1005], 1e-3, FEED), "not a whole multiple"),
-    ((KINDS, [0.1, 0.1], 1e-3, [("contact_qp", "unsolved", "mpc", "x_est")]),
-     "steps after it"),
+    ((KINDS, [0.1, 0.1], 1e-3, [("mpc", "f_body", "mpc", "f_e")]), "its own member"),
 ])
 def test_what_it_cannot_do_is_refused(args, says):
     with pytest.raises(ValueError, match=says):
