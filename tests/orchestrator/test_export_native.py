@@ -104,3 +104,13 @@ def test_a_chain_member_without_a_native_law_is_refused_or_python(cli, tmp_path,
         assert f"resources/{BUNDLE_INFO}" in z.namelist()  # a Python FMU of Duet's
     with zipfile.ZipFile(tmp_path / "osp" / "reference.fmu") as z:
         assert f"resources/{BUNDLE_INFO}" not in z.namelist()  # still native
+
+
+def test_a_latency_in_the_order_is_refused_before_anything_is_built(tmp_path):
+    from orchestrator.config import ConfigError
+    from orchestrator.export import export
+
+    cfg = load(EXPERIMENT_A, overrides=["components.contact_qp.latency=0.02"])
+    with pytest.raises(ConfigError, match="native chain has no latency \\(contact_qp\\)"):
+        export(cfg, "osp", tmp_path / "osp", build_dir=tmp_path / "b", native=True)
+    assert not (tmp_path / "osp").exists() and not (tmp_path / "b").exists()

@@ -11,6 +11,7 @@ import zipfile
 
 import numpy as np
 import pytest
+from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
 from fmu.components.chain import chain_class
@@ -18,6 +19,7 @@ from fmu.importer.adapter import FMUComponent
 from fmu.native import build_native_fmu
 from fmu.native.chain import native_chain_law
 
+from ..fmi_host import Host
 from ..test_qp_components_replay import recorded
 
 KINDS = ("mpc", "contact_qp")
@@ -83,6 +85,42 @@ def test_a_member_fed_by_a_later_one_reads_its_outputs_before_the_tick(tmp_path)
         want, got = py.get_outputs(), nat.get_outputs()
         for name, v in want.items():
             np.testing.assert_allclose(got[name], v, rtol=0, atol=1e-6, err_msg=name)
+
+
+def _set_inputs(host, k: int) -> None:
+    host.set({f"{n}[{i + 1}]": float(x) for n, v in _chain_inputs(k).items()
+              for i, x in enumerate(np.ravel(v))})
+
+
+def test_a_restored_state_repeats_the_ticks_and_a_step_off_the_grid_is_an_error(chain_fmu):
+    """Saved mid-period (tick 150), the next 100 ticks repeat after a restore and after a
+    serialized round trip; h = 1.5 ms is refused as for any native FMU."""
+    host = Host(chain_fmu)
+    host.initialize()
+    outs = [v.name for v in host.md.modelVariables if v.causality == "output"]
+    for n in range(150):
+        _set_inputs(host, 10 + n // 100)
+        host.step(n * 1e-3, 1e-3)
+    saved = host.get_state()
+
+    def ticks():
+        got = []
+        for n in range(150, 250):
+            _set_inputs(host, 10 + n // 100)
+            host.step(n * 1e-3, 1e-3)
+            got.append(host.get(outs))
+        return got
+
+    first = ticks()
+    host.set_state(saved)
+    assert ticks() == first
+    host.set_state(host.deserialize(host.serialize(saved)))
+    assert ticks() == first
+    assert first[0] != first[-1]
+    with pytest.raises(FMICallException):
+        host.step(0.25, 1.5e-3)
+    assert "not a whole multiple" in host.messages()
+    host.free()
 
 
 def test_valid_and_free_of_python(chain_fmu, tmp_path):
