@@ -56,7 +56,7 @@ def _scale(v):
 
 
 def kkt_ok(H, g, A, lba, uba, lbx, ubx, x, lam_x, lam_a, tol: tuple = KKT_TOL):
-    """1 when x, lam solve the QP min 1/2 x'Hx + g'x, lba <= A x <= uba, lbx <= x <= ubx,
+    """1 when x, lam (finite) solve the QP min 1/2 x'Hx + g'x, lba <= A x <= uba, lbx <= x <= ubx,
     with (tp, td) = tol: violation <= tp (1 + |.|), lam+ (upper slack) + lam- (lower slack)
     <= tp (1 + |lam|)(1 + |.|) per row, |H x + g + lam_x + A' lam_a| <= td (1 + |g| + |Hx|)."""
     tp, td = tol
@@ -69,7 +69,8 @@ def kkt_ok(H, g, A, lba, uba, lbx, ubx, x, lam_x, lam_a, tol: tuple = KKT_TOL):
     stat = stat - td * (1 + ca.mmax(ca.fabs(g)) + ca.mmax(ca.fabs(Hx)))
     comp = ca.fmax(lam, 0) * (hi - vals) + ca.fmax(-lam, 0) * (vals - lo)
     comp = comp - tp * _scale(lam) * _scale(vals)
-    return ca.mmax(ca.vertcat(viol, stat, comp)) <= 0
+    finite = ca.dot(ca.vertcat(x, lam), ca.vertcat(x, lam)) < ca.inf  # false for NaN
+    return ca.logic_and(finite, ca.mmax(ca.vertcat(viol, stat, comp)) <= 0)
 
 
 def _solve(solver, H, g, A, lba, uba, lbx, ubx):
@@ -111,15 +112,21 @@ def mpc_step(N: int = HORIZON) -> ca.Function:
         index, ins["x_est"], fe, ins["box_pose"], ins["preview"], u_last, params), strict=True))
     x, ok = _solve(daqp_solver("mpc_daqp", 3 * N, 3 * N), qp["H"], qp["g"], qp["C"], qp["l"],
                    qp["u"], qp["lb"], qp["ub"])
-    free = qp["free_ok"]
-    U = ca.if_else(free, qp["x_free"], x, True)
-    solved = ca.logic_or(free, ok)
+    r = ca.if_else(qp["free_ok"], ca.vertcat(qp["x_free"], 1), ca.vertcat(x, ok), True)
+    U, solved = r[:3 * N], r[3 * N]  # DAQP (and its check) only when -H^-1 g is infeasible
     f_body = _nan_if(qp["bad"], ca.if_else(solved, U[:3], u_last))
     symbols = {**ins, "u_prev": u_prev, "fresh": fresh}
     names = list(symbols)
     return ca.Function("mpc_native_step", list(symbols.values()),
                        [f_body, ca.DM.zeros(1), f_body, solved, 1 - solved],
                        names, ["u_prev_next", "fresh_next", "f_body", "solved", "unsolved"])
+
+
+def _solved_at_start(v):
+    """``solved`` with start 1: the component's output before its first step."""
+    if v.name != "solved":
+        return v
+    return type(v)(v.name, v.causality, v.size, v.unit, v.description, start=1.0)
 
 
 def _mpc_check() -> ca.Function:
@@ -136,7 +143,7 @@ def _mpc_check() -> ca.Function:
 def mpc_law() -> NativeLaw:
     """The NativeLaw of the MPC component (kind ``mpc``; period: its parameter ts)."""
     f = mpc_step()
-    variables = _with_backend(MPCComponent.variables)
+    variables = tuple(_solved_at_start(v) for v in _with_backend(MPCComponent.variables))
     roles = {n: ("parameter", n) for n in f.name_in()}
     roles.update({n: ("input", n) for n in ("x_est", "f_e", "box_pose", "preview")})
     roles.update({"u_prev": ("state", "u_prev"), "fresh": ("state", "fresh")})
