@@ -16,6 +16,12 @@ master shows them. What the system still cannot say (a connection delay, a forei
 such a group, a configuration key the export does not know) makes the export fail naming
 it, unless ``allow_lossy`` (``--allow-lossy``), which drops it with a warning.
 
+Native (``--native``): every component given by a kind with a native law
+(:data:`fmu.native.catalog.LAWS`) is that native FMU, every chain a native chain
+(:mod:`fmu.native.chain`, the same variables and timing as the Python chain); the plant stays
+its Python FMU. A chain that cannot be native (a member without a native law, a latency) is
+refused naming why, unless ``allow_lossy``, which keeps the Python chain with a warning.
+
 * ``osp``: ``DIR/OspSystemStructure.xml`` (StartTime, EndTime = stop_time, fixed-step
   algorithm with base step = [simulation] base_step, each simulator's ``stepSize`` = its
   period, the base step for chains) next to ``DIR/NAME.fmu``.
@@ -102,7 +108,8 @@ def _chain_fmu(cfg: RunConfig, ch: Chain, build_dir: Path, native_dir: Path | No
     try:
         law = native_chain_law(ch.kinds, [float(comps[m]["period"]) for m in ch.members],
                                base, [(kind_of[s], o, kind_of[t], i)
-                                      for s, o, t, i in ch.internal])
+                                      for s, o, t, i in ch.internal],
+                               [v * base for v in ch.visible_after])
     except ValueError as exc:
         raise ConfigError(f"{cfg.source}: --native: chain {ch.name}: {exc}") from None
     return build_native_fmu(law, 2, native_dir, force=False)
