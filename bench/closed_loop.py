@@ -23,7 +23,10 @@ Figures (us):
   (the largest ratio over the 1 kHz components), from ``bench/fmu.py``'s functions: each
   component on experiment A's recorded inputs, in-process, as its FMU and as a trivial
   pythonfmu FMU with the same variables and an empty step, alternated call by call;
-* ``rtf_in_process``, ``rtf_all_fmu``: simulated time over the ticks' wall time.
+* ``rtf_in_process``, ``rtf_all_fmu``: simulated time over the ticks' wall time;
+* ``tick_us_alone``, ``master_us_per_tick_alone``: the in-process master run by itself
+  afterwards (as ``duet run`` runs it): alternated with the FMU master, each of its ticks
+  starts with caches the other one filled.
 
 ``python bench/closed_loop.py [--seconds S] [--fmus DIR] [--json]``: FMI 2 FMUs from DIR
 (default build/fmus/fmi2, built there when missing or out of date). ``--json`` prints one
@@ -112,6 +115,22 @@ def alternated(seconds: float, fmu_dir: Path) -> dict:
     return res
 
 
+def alone(seconds: float) -> dict:
+    """The in-process master by itself (no FMU master stepped between its ticks, as in a
+    run): its tick and its own cost per tick."""
+    m, n = _master(seconds, None)
+    ticks = np.empty(n)
+    clock = time.perf_counter
+    for k in range(n):
+        t0 = clock()
+        m.step_tick()
+        ticks[k] = clock() - t0
+    comp_total = sum(s.step_times.total for s in m.slots.values())
+    m.terminate()
+    return {"tick_us_alone": _quantiles(ticks),
+            "master_us_per_tick_alone": (ticks.sum() - comp_total) / n * 1e6}
+
+
 def with_trivial(res: dict, fmu_dir: Path, record_s: float) -> dict:
     """The per-call FMU overhead and the trivial-FMU floor from bench/fmu.py: each component
     on experiment A's recorded inputs, in-process, as its FMU and as a trivial pythonfmu FMU
@@ -150,6 +169,7 @@ def main() -> None:
         with contextlib.redirect_stdout(quiet if args.json else sys.stdout):
             build_fmus(2, args.fmus)  # kept when up to date
             res = with_trivial(alternated(args.seconds, args.fmus), args.fmus, args.record)
+            res.update(alone(args.seconds))
     except Exception as exc:  # the reason, then a non-zero exit
         print(f"bench/closed_loop.py: {exc}", file=sys.stderr)
         exit_now(1)
@@ -162,7 +182,8 @@ def main() -> None:
     print(f"tick in-process {res['tick_us']['median']:.0f} us median "
           f"(p99 {res['tick_us']['p99']:.0f}), DART world.step {w:.0f} us: "
           f"{res['tick_per_world_step']:.2f}x (target <= 3.0x, goal 2.5x)")
-    print(f"master's own cost {res['master_us_per_tick']:.1f} us per tick (target <= 20)")
+    print(f"master's own cost {res['master_us_per_tick']:.1f} us per tick alternated with the "
+          f"FMU master, {res['master_us_per_tick_alone']:.1f} us run by itself (target <= 20)")
     print(f"all-FMU tick {res['fmu_tick_us']['median']:.0f} us: "
           f"{res['fmu_per_inprocess']:.2f}x in-process (target <= 1.5x); RTF in-process "
           f"{res['rtf_in_process']:.2f}, all-FMU {res['rtf_all_fmu']:.2f}")

@@ -30,6 +30,7 @@ def test_closed_loop_json_has_every_figure():
         d["fmu_call_overhead_us"][k] / d["trivial_pythonfmu_call_us"][k] for k in fast)
     assert d["rtf_in_process"] > 0 and d["rtf_all_fmu"] > 0
     # the tick holds the components' full calls, so the master's share is what is left
-    assert d["master_us_per_tick"] > 0
+    assert d["master_us_per_tick"] > 0 and d["master_us_per_tick_alone"] > 0
+    assert d["tick_us_alone"]["median"] > 0
     # both stacks held the box, and the FMUs gave the in-process outputs bit for bit
     assert d["held"] and d["held_all_fmu"] and d["fmu_outputs_identical"]
