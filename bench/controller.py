@@ -9,7 +9,7 @@ which the friction constraints bind, so both free and constrained problems are t
 The 1 kHz components (reference, observer, admittance) are timed as the master calls them,
 set_inputs + do_step + get_outputs (the reference's preview read every 100th call, as the
 10 Hz MPC reads it), on experiment A's recorded inputs (tests/fmu/data), today's compiled
-steps alternated call by call with the components of git revision ``before.BEFORE``.
+steps alternated call by call with the components of git revision ``BEFORE``.
 """
 
 from __future__ import annotations
@@ -112,18 +112,6 @@ def bench_fast_loops(n: int = 5000) -> dict:
     return {"neso_us": stats(t_neso), "admittance_us": stats(t_adm)}
 
 
-def _before():
-    """bench/before.py (this folder is off sys.path, see _path)."""
-    spec = importlib.util.spec_from_file_location("duet_bench_before",
-                                                  Path(__file__).with_name("before.py"))
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-before = _before()
-
-
 def bench_fast_components(passes: int = 4) -> dict:
     """Full-call medians of the three 1 kHz components, before and after (module docstring)."""
     from fmu.components.admittance import AdmittanceComponent
@@ -131,7 +119,10 @@ def bench_fast_components(passes: int = 4) -> dict:
     from fmu.components.reference import ReferenceComponent
 
     data = dict(np.load(ROOT / "tests" / "fmu" / "data" / "experiment_a_inputs.npz"))
-    old = before.load()
+    old = {"reference": _previous_module(BEFORE, "fmu.components.reference").ReferenceComponent,
+           "observer": _previous_module(BEFORE, "fmu.components.observer").ObserverComponent,
+           "admittance": _previous_module(BEFORE,
+                                          "fmu.components.admittance").AdmittanceComponent}
     new = {"reference": ReferenceComponent, "observer": ObserverComponent,
            "admittance": AdmittanceComponent}
     comps = {}
@@ -165,7 +156,7 @@ def bench_fast_components(passes: int = 4) -> dict:
 
 def print_fast_components(res: dict) -> None:
     print(f"\n1 kHz components, full call (set_inputs + do_step + get_outputs) on experiment "
-          f"A's inputs, before ({before.BEFORE}) and after alternated call by call; "
+          f"A's inputs, before ({BEFORE}) and after alternated call by call; "
           "median (p99) in us:")
     print(f"{'component':<24}{'before':>16}{'after':>16}{'ratio':>9}")
     tot_b = tot_a = 0.0
