@@ -41,6 +41,7 @@ Options (per component):
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -51,6 +52,8 @@ from fmu.component import Component
 from .timing import StepTimes
 
 _clock = time.perf_counter
+_MAX_CYCLE = 10_000  # ticks: the longest cycle of due slots tabled (see Master._entries)
+_FOLD_EVERY = 1024  # ticks between folds of the buffered step times
 
 
 class ComponentError(RuntimeError):
@@ -168,6 +171,28 @@ class Master:
                 [(c.input, c.source, c.output, c.delay) for c in conns if c.delay],
                 s.delay_of_outputs())
 
+    def _entries(self) -> None:
+        """The tick loop's work, resolved once at initialize: for each tick of a cycle of
+        lcm(periods) ticks, the Jacobi and the Gauss-Seidel slots due then, each as one tuple
+        of what its full call needs (so a tick touches no slot that is not due and tests no
+        period). A cycle longer than ``_MAX_CYCLE`` ticks (periods with a huge common
+        multiple) is not tabled; every slot then tests its period each tick."""
+        def entry(plan):
+            s, plain, delayed, later = plan
+            return (s, s.name, s.component, s.period, plain, delayed, later,
+                    s.latency > 0, s.step_times.sink(), {})
+
+        jac = [entry(p) for p in self._jacobi]
+        gs = [entry(p) for p in self._gauss_seidel]
+        cycle = math.lcm(*[s.period for s in self.slots.values()] or [1])
+        if cycle <= _MAX_CYCLE:
+            self._cycle = cycle
+            self._due = [([e for e in jac if k % e[3] == 0], [e for e in gs if k % e[3] == 0])
+                         for k in range(cycle)]
+        else:
+            self._cycle = 0
+            self._all = (jac, gs)
+
     def initialize(self) -> None:
         """Initialize every component and make its initial outputs visible from tick 0."""
         self._visible: dict[str, dict] = {}
@@ -184,6 +209,8 @@ class Master:
         self._history: dict[int, dict] = {}
         self._initial = dict(self._visible)
         self._schedule: dict[int, list] = {}  # visible tick -> [(slot name, outputs)]
+        self._next: list = []  # (slot name, outputs) visible at the next tick
+        self._entries()
         self.tick = 0
 
     def _published(self, s: Slot, outs: dict) -> dict:
@@ -209,88 +236,133 @@ class Master:
         return self._history[m][src][out]
 
     def _publish_due(self, n: int) -> None:
+        """Make visible what becomes visible at tick n (in the order it was computed)."""
+        vis = self._visible
+        nxt = self._next
+        if nxt and n == self.tick:  # (the last tick's results, visible at this one)
+            for name, outs in nxt:
+                vis[name] = outs
+            nxt.clear()
         due = self._schedule.pop(n, None)
         if due:
-            for name, outs in due:  # in the order they were computed
-                self._visible[name] = outs
-
-    def _at(self, tick: int, name: str, outs: dict) -> None:
-        self._schedule.setdefault(tick, []).append((name, outs))
+            for name, outs in due:
+                vis[name] = outs
 
     def step_tick(self) -> None:
-        """Advance one base tick: publish due outputs, step the due components."""
+        """Advance one base tick: publish due outputs, step the due components.
+
+        One loop for every option (timing, strict, faults: each a flag tested per call), so
+        the path the tests take is the path a run takes."""
         n = self.tick
-        due = self._schedule.pop(n, None)
-        if due:
-            for name, outs in due:  # in the order they were computed
-                self._visible[name] = outs
-        if self._history_len > 1:
-            self._history[n] = dict(self._visible)
-            self._history.pop(n - self._history_len, None)
-        t = (n * self._h0_ns) / 1e9
         vis = self._visible
+        nxt = self._next
+        if nxt:
+            for name, outs in nxt:
+                vis[name] = outs
+            nxt.clear()
         schedule = self._schedule
+        if schedule:
+            due = schedule.pop(n, None)
+            if due:
+                for name, outs in due:
+                    vis[name] = outs
+        if self._history_len > 1:
+            self._history[n] = dict(vis)
+            self._history.pop(n - self._history_len, None)
+        if self._cycle:
+            jac, gs = self._due[n % self._cycle]
+        else:
+            jac, gs = ([e for e in group if n % e[3] == 0] for group in self._all)
+        ns = self._h0_ns
+        t = (n * ns) / 1e9
+        h1 = ((n + 1) * ns) / 1e9 - t  # = time_of(n + 1) - time_of(n)
+        clock = _clock if self.time_steps else None
+        checked = self.strict or self.faults
         # Jacobi: every due component reads the values visible at n; their new outputs
         # become visible at n + delay >= n + 1, so reading in turn is reading before any
         # writes.
-        for s, plain, delayed, later in self._jacobi:
-            if n % s.period:
-                continue
-            inputs = {i: vis[src][o] for i, src, o in plain}
-            for i, src, o, d in delayed:
-                inputs[i] = self._value(src, o, d, n)
-            outs = self._run(s, inputs, t, n)
-            at = n + later
-            if at in schedule:
-                schedule[at].append((s.name, outs))
+        for s, name, comp, p, plain, delayed, later, _late, add_time, inputs in jac:
+            for i, src, o in plain:
+                inputs[i] = vis[src][o]
+            if delayed:
+                for i, src, o, d in delayed:
+                    inputs[i] = self._value(src, o, d, n)
+            h = h1 if p == 1 else ((n + p) * ns) / 1e9 - t
+            if checked:
+                self._check_fault(s, n, t)
+            try:
+                if clock is not None:
+                    t0 = clock()
+                    comp.take_inputs(inputs)
+                    comp.do_step(t, h)
+                    outs = comp.get_outputs()
+                    add_time(clock() - t0)
+                else:
+                    comp.take_inputs(inputs)
+                    comp.do_step(t, h)
+                    outs = comp.get_outputs()
+                if checked:
+                    self._published(s, outs)
+            except Exception as exc:
+                raise ComponentError(name, "step", t, exc) from exc
+            s.calls += 1
+            s.last_outputs = outs
+            s.last_step_tick = n
+            if later == 1:
+                nxt.append((name, outs))
+            elif n + later in schedule:
+                schedule[n + later].append((name, outs))
             else:
-                schedule[at] = [(s.name, outs)]
+                schedule[n + later] = [(name, outs)]
         # Gauss-Seidel components, in the configured order, see each other at once; the
         # others see a GS component's outputs from the next tick, or after its latency.
-        fresh: dict[str, dict] = {}
-        for s, plain, delayed, _later in self._gauss_seidel:
-            if n % s.period:
-                continue
-            inputs = {i: (fresh[src] if src in fresh else vis[src])[o] for i, src, o in plain}
-            for i, src, o, d in delayed:
-                inputs[i] = self._value(src, o, d, n)
-            outs = self._run(s, inputs, t, n)
-            fresh[s.name] = outs
-            if s.latency > 0:
-                self._at(n + s.latency, s.name, outs)
-            else:
-                vis[s.name] = outs
+        if gs:
+            fresh: dict[str, dict] = {}
+            for s, name, comp, p, plain, delayed, later, late, add_time, inputs in gs:
+                for i, src, o in plain:
+                    inputs[i] = (fresh[src] if src in fresh else vis[src])[o]
+                for i, src, o, d in delayed:
+                    inputs[i] = self._value(src, o, d, n)
+                h = h1 if p == 1 else ((n + p) * ns) / 1e9 - t
+                if checked:
+                    self._check_fault(s, n, t)
+                try:
+                    if clock is not None:
+                        t0 = clock()
+                        comp.take_inputs(inputs)
+                        comp.do_step(t, h)
+                        outs = comp.get_outputs()
+                        add_time(clock() - t0)
+                    else:
+                        comp.take_inputs(inputs)
+                        comp.do_step(t, h)
+                        outs = comp.get_outputs()
+                    if checked:
+                        self._published(s, outs)
+                except Exception as exc:
+                    raise ComponentError(name, "step", t, exc) from exc
+                s.calls += 1
+                s.last_outputs = outs
+                s.last_step_tick = n
+                fresh[name] = outs
+                if late:
+                    schedule.setdefault(n + later, []).append((name, outs))
+                else:
+                    vis[name] = outs
         self.tick = n + 1
+        if not self.tick % _FOLD_EVERY:  # step times into their figures, memory bounded
+            for s in self.slots.values():
+                s.step_times.flush()
 
     def inject_fault(self, name: str, tick: int, why: str) -> None:
         """Make component ``name`` fail at its first step at or after ``tick``."""
         self.faults[name] = (tick, why)
 
-    def _run(self, s: Slot, inputs: dict, t: float, n: int) -> dict:
-        """One full call of a component: inputs, step from t over its period, outputs."""
-        comp = s.component
-        h = ((n + s.period) * self._h0_ns) / 1e9 - t  # = time_of(n + p) - time_of(n)
-        if self.faults and s.name in self.faults and n >= self.faults[s.name][0]:
-            raise ComponentError(s.name, "step", t, RuntimeError(self.faults[s.name][1]))
-        try:
-            if self.time_steps:
-                t0 = _clock()
-                comp.take_inputs(inputs)
-                comp.do_step(t, h)
-                outs = comp.get_outputs()
-                s.step_times.add(_clock() - t0)
-            else:
-                comp.take_inputs(inputs)
-                comp.do_step(t, h)
-                outs = comp.get_outputs()
-            if self.strict:
-                self._published(s, outs)
-        except Exception as exc:
-            raise ComponentError(s.name, "step", t, exc) from exc
-        s.calls += 1
-        s.last_outputs = outs
-        s.last_step_tick = n
-        return outs
+    def _check_fault(self, s: Slot, n: int, t: float) -> None:
+        """Raise the scenario's fault of ``s`` once its tick has come."""
+        fault = self.faults.get(s.name)
+        if fault is not None and n >= fault[0]:
+            raise ComponentError(s.name, "step", t, RuntimeError(fault[1]))
 
     def time_of(self, n: int) -> float:
         """Seconds at tick n, from integer nanoseconds (see the module docstring)."""
@@ -298,7 +370,7 @@ class Master:
 
     def visible(self, name: str, output: str) -> np.ndarray:
         """The value of ``name.output`` visible at the current tick (after publishing)."""
-        if self.tick in self._schedule:
+        if self._next or self.tick in self._schedule:
             self._publish_due(self.tick)
         return self._visible[name][output]
 

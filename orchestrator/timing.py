@@ -58,6 +58,16 @@ class StepTimes:
         if len(buf) >= self.BATCH:
             self._fold()
 
+    def sink(self):
+        """A callable that records one step of ``dt`` seconds more cheaply than ``add``: it
+        only buffers, so whoever calls it calls :meth:`flush` at least every ``BATCH``
+        steps (the master does every 1024 ticks) to keep the memory bounded."""
+        return self._buf.append
+
+    def flush(self) -> None:
+        """Fold the buffered steps into the figures now (reading a figure does it too)."""
+        self._fold()
+
     def _fold(self) -> None:
         """Fold the buffered steps into the figures (exactly as one by one)."""
         if not self._buf:
