@@ -1,9 +1,10 @@
-"""An earlier commit's laws and components, importable beside this tree's in one process.
+"""An earlier commit's laws, components and master, importable beside this tree's in one
+process.
 
-:func:`load` extracts ``controller/``, ``fmu/component.py`` and ``fmu/components/`` of a
-commit (``git archive``) into a temporary folder as the package ``duet_<commit>``, with the
-absolute imports of ``controller`` and ``fmu`` pointed into it, so that a benchmark can time
-the old and the new implementation call by call on the same inputs.
+:func:`load` extracts ``controller/``, ``fmu/`` and ``orchestrator/`` of a commit
+(``git archive``) into a temporary folder as the package ``duet_<commit>``, with their
+absolute imports of one another pointed into it, so that a benchmark can time the old and
+the new implementation call by call on the same inputs.
 """
 
 from __future__ import annotations
@@ -18,11 +19,12 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-_IMPORT = re.compile(r"^(\s*)(from|import) (controller|fmu)\b", re.MULTILINE)
+_IMPORT = re.compile(r"^(\s*)(from|import) (controller|fmu|orchestrator)\b", re.MULTILINE)
 
 
 def _extract(commit: str, dest: Path) -> None:
-    tar = subprocess.run(["git", "-C", str(ROOT), "archive", commit, "controller", "fmu"],
+    tar = subprocess.run(["git", "-C", str(ROOT), "archive", commit, "controller", "fmu",
+                          "orchestrator"],
                          capture_output=True, check=True).stdout
     with tarfile.open(fileobj=io.BytesIO(tar)) as t:
         t.extractall(dest, filter="data")

@@ -119,6 +119,7 @@ def alone(seconds: float) -> dict:
     """The in-process master by itself (no FMU master stepped between its ticks, as in a
     run): its tick and its own cost per tick."""
     m, n = _master(seconds, None)
+    gc.freeze()  # as orchestrator.run does for a run
     ticks = np.empty(n)
     clock = time.perf_counter
     for k in range(n):

@@ -1,22 +1,41 @@
-"""Orchestrator benchmark: the master's own cost per 1 ms tick with trivial components, and
-experiment A's real-time factor with the in-process components, in one run.
+"""Orchestrator benchmark: the master's own cost per 1 ms tick, this tree's master against an
+earlier commit's, the two alternated run by run in one process; and experiment A's real-time
+factor through ``duet run``'s code.
 
-``python bench/orchestrator.py [--seconds S]``.
+* trivial components: six components with nothing to compute, wired like the stack's loop
+  (four at 1 kHz, two at 10 Hz in Gauss-Seidel order): wall time per tick, with per-step
+  timing on (as in a run) and off;
+* the real stack: experiment A, mode ``mpc_neso_ac``, each master run by itself on a fresh
+  stack (``gc.freeze`` as a run does): the ticks' wall time minus the components' full calls
+  (set inputs + step + get outputs), per tick.
+
+Each round runs the earlier master, then this tree's (the order swapped every other round),
+so both see the machine as it is at that moment; medians over the rounds.
+
+``python bench/orchestrator.py [--against COMMIT] [--rounds R] [--seconds S]``: COMMIT is
+the baseline (default: the commit before the lean tick loop).
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
+import importlib.util
 import tempfile
 import time
+from pathlib import Path
 
 import _path  # noqa: F401  (must come first: keeps this folder from shadowing packages)
 import numpy as np
 
+import orchestrator.master as this_master
 from fmu.component import Component, Variable
 from orchestrator.config import load
-from orchestrator.master import Connection, Master, Slot
-from orchestrator.run import run
+from orchestrator.run import build_master, run
+
+ROOT = Path(__file__).resolve().parent.parent
+BEFORE = "9e9ab67"  # the master before its lean tick loop
+MODE = "mpc_neso_ac"
 
 
 class Trivial(Component):
@@ -34,40 +53,104 @@ class Trivial(Component):
         return self.y
 
 
-def master_overhead(ticks: int, timed: bool) -> float:
+def _previous(commit: str, module: str):
+    """``module`` as it was at ``commit`` (bench/_previous.py, loaded from its file: this
+    folder is off sys.path)."""
+    spec = importlib.util.spec_from_file_location("_previous",
+                                                  Path(__file__).with_name("_previous.py"))
+    prev = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(prev)
+    return prev.load(commit, module)
+
+
+def trivial_tick_us(master_module, ticks: int, timed: bool) -> float:
     """Wall time per tick (us) of 6 trivial components wired like the stack's loop."""
     names = ["plant", "reference", "observer", "mpc", "contact_qp", "admittance"]
     periods = [1, 1, 1, 100, 100, 1]
-    slots = [Slot(n, Trivial(), p) for n, p in zip(names, periods, strict=True)]
-    conns = [Connection(a, "y", b, "u") for a, b in zip(names, names[1:] + names[:1],
-                                                         strict=True)]
-    m = Master(1e-3, slots, conns, order=["mpc", "contact_qp"], time_steps=timed)
+    mm = master_module
+    slots = [mm.Slot(n, Trivial(), p) for n, p in zip(names, periods, strict=True)]
+    conns = [mm.Connection(a, "y", b, "u") for a, b in zip(names, names[1:] + names[:1],
+                                                           strict=True)]
+    m = mm.Master(1e-3, slots, conns, order=["mpc", "contact_qp"], time_steps=timed)
     m.initialize()
     t = time.perf_counter()
     m.run(ticks)
     return (time.perf_counter() - t) / ticks * 1e6
 
 
+def stack_master_us(master_module, seconds: float) -> float:
+    """Experiment A's stack under ``master_module``'s Master, run by itself: the master's own
+    cost per tick (us)."""
+    cfg = load(ROOT / "configs" / "experiment_a.toml", MODE,
+               [f"simulation.stop_time={seconds}"])
+    built = build_master(cfg)  # this tree's wiring, re-mastered by the module under test
+    m = master_module.Master(built.h0, [master_module.Slot(s.name, s.component, s.period,
+                                                           s.visible, s.latency)
+                                        for s in built.slots.values()],
+                             [master_module.Connection(c.source, c.output, c.target, c.input,
+                                                       c.delay) for c in built.connections],
+                             order=built.order)
+    m.initialize()
+    gc.freeze()
+    n = cfg.ticks(seconds)
+    ticks = np.empty(n)
+    clock = time.perf_counter
+    for k in range(n):
+        t0 = clock()
+        m.step_tick()
+        ticks[k] = clock() - t0
+    comp = sum(s.step_times.total for s in m.slots.values())
+    m.terminate()
+    gc.unfreeze()
+    return (ticks.sum() - comp) / n * 1e6
+
+
+def alternated(before, rounds: int, seconds: float) -> dict:
+    """Each figure for the earlier master and this tree's, run in turn, ``rounds`` times."""
+    figures = {"trivial_timed": lambda mm: trivial_tick_us(mm, 20_000, True),
+               "trivial_untimed": lambda mm: trivial_tick_us(mm, 20_000, False),
+               "stack": lambda mm: stack_master_us(mm, seconds)}
+    res = {k: {"before": [], "now": []} for k in figures}
+    for r in range(rounds):
+        order = (("before", before), ("now", this_master))
+        for side, mm in order if r % 2 == 0 else order[::-1]:
+            for key, f in figures.items():
+                res[key][side].append(f(mm))
+    return {k: {side: float(np.median(v)) for side, v in sides.items()}
+            for k, sides in res.items()}
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=12.0, help="experiment A's stop time")
+    ap.add_argument("--against", default=BEFORE, help="the baseline commit")
+    ap.add_argument("--rounds", type=int, default=4)
+    ap.add_argument("--seconds", type=float, default=3.0,
+                    help="simulated seconds of each real-stack run")
+    ap.add_argument("--rtf-seconds", type=float, default=12.0,
+                    help="experiment A's stop time for the real-time factor")
     args = ap.parse_args(argv)
-    untimed = master_overhead(20_000, timed=False)
-    timed = master_overhead(20_000, timed=True)
-    cfg = load("configs/experiment_a.toml", overrides=[f"simulation.stop_time={args.seconds}"])
+    before = _previous(args.against, "orchestrator.master")
+    res = alternated(before, args.rounds, args.seconds)
+    print(f"Orchestrator benchmark (1 ms base tick): this tree's master against {args.against}'s,"
+          f" alternated run by run, medians of {args.rounds} rounds (us per tick)\n")
+    print(f"{'figure':<60}{'before':>9}{'now':>9}{'now/before':>12}")
+    rows = (("trivial_untimed", "6 trivial components, untimed"),
+            ("trivial_timed", "6 trivial components, timed (as in duet run)"),
+            ("stack", f"master's own cost, experiment A {MODE} (target <= 20)"))
+    for key, label in rows:
+        b, n = res[key]["before"], res[key]["now"]
+        print(f"{label:<60}{b:>9.1f}{n:>9.1f}{n / b:>12.2f}")
+    cfg = load(ROOT / "configs" / "experiment_a.toml", MODE,
+               [f"simulation.stop_time={args.rtf_seconds}"])
     with tempfile.TemporaryDirectory() as out:
         s = run(cfg, out, progress=False)
-    comp_us = sum(c["step_us_median"] * c["calls"] for c in s["components"].values())
-    ticks = args.seconds * 1000
-    print("Orchestrator benchmark (1 ms base tick)\n")
-    print(f"master overhead per tick, 6 trivial components:     {untimed:8.1f} us")
-    print(f"  ... with per-step timing on (as in duet run):     {timed:8.1f} us")
-    print(f"experiment A, mpc_neso_ac, {args.seconds:g} s simulated:")
-    print(f"  real-time factor:                                 {s['rtf']:8.2f}")
+    comp_us = sum(c["step_us_mean"] * c["calls"] for c in s["components"].values())
+    ticks = args.rtf_seconds * 1000
     wall_us = s["wall_s"] / ticks * 1e6
-    print(f"  wall per tick:                                    {wall_us:8.1f} us")
-    print(f"  of which components (sum of median steps):        {comp_us / ticks:8.1f} us")
-    print(f"  box held: {s['held']} (dropped at {s['dropped_at']})")
+    print(f"\nexperiment A, {MODE}, {args.rtf_seconds:g} s simulated through duet run's code: "
+          f"real-time factor {s['rtf']:.2f}")
+    print(f"  wall per tick {wall_us:.1f} us, of which the components' full calls "
+          f"{comp_us / ticks:.1f} us; box held: {s['held']} (dropped at {s['dropped_at']})")
 
 
 if __name__ == "__main__":

@@ -77,7 +77,7 @@ class Connection:
     delay: int = 0
 
 
-@dataclass
+@dataclass(slots=True)
 class Slot:
     """A component as the master runs it: its integer period and visibility options."""
 

@@ -218,3 +218,75 @@ def test_stack_keeps_the_no_copy_contract(mode):
     m.run(300)
     assert all(s.calls >= 3 for s in m.slots.values())
     m.terminate()
+
+
+def _trace(periods, latencies, ticks, max_cycle=None, monkeypatch=None):
+    """Counters at ``periods`` feeding a 1-tick probe each: every counter's step ticks and
+    every probe's readings, with the master's table of due slots, or without it."""
+    import orchestrator.master as master_module
+
+    if max_cycle is not None:
+        monkeypatch.setattr(master_module, "_MAX_CYCLE", max_cycle)
+    slots, conns, counters, probes = [], [], [], []
+    for k, (p, lat) in enumerate(zip(periods, latencies, strict=True)):
+        c, q = Counter(), Probe()
+        slots += [Slot(f"c{k}", c, p, latency=lat), Slot(f"p{k}", q, 1)]
+        conns.append(Connection(f"c{k}", "count", f"p{k}", "x"))
+        counters.append(c)
+        probes.append(q)
+    m = Master(1e-3, slots, conns)
+    m.initialize()
+    m.run(ticks)
+    return [np.round(np.array(c.times) / 1e-3) for c in counters], [q.seen for q in probes]
+
+
+@settings(max_examples=40, deadline=None)
+@given(periods=st.lists(st.integers(1, 40), min_size=1, max_size=4),
+       lat=st.lists(st.integers(0, 60), min_size=4, max_size=4),
+       ticks=st.integers(1, 300))
+def test_due_slots_and_held_values_follow_the_closed_form_with_and_without_the_table(
+        periods, lat, ticks):
+    """A counter of period p steps at 0, p, 2p, ... < N, and its probe at tick n reads k =
+    the number of its steps published by n (the k-th visible at (k - 1) p + L, L the latency
+    or p); the same with the table of due slots and with every period tested each tick."""
+    lat = lat[:len(periods)]
+    with pytest.MonkeyPatch.context() as mp:
+        tabled = _trace(periods, lat, ticks)
+        untabled = _trace(periods, lat, ticks, max_cycle=0, monkeypatch=mp)
+    assert [list(x) for x in tabled[0]] == [list(x) for x in untabled[0]]
+    assert tabled[1] == untabled[1]
+    n = np.arange(ticks)
+    for p, L, times, seen in zip(periods, lat, tabled[0], tabled[1], strict=True):
+        np.testing.assert_array_equal(times, np.arange(0, ticks, p))
+        shown = L or p
+        expected = np.where(n >= shown, np.floor((n - shown) / p) + 1, 0.0)
+        np.testing.assert_array_equal(seen, expected)
+
+
+def test_periods_with_a_huge_common_multiple_run_untabled_and_exact():
+    """Periods 97, 101 and 103 ticks have a cycle of a million ticks, more than the master
+    tables: every slot then tests its period each tick, with the same exact times."""
+    a, b, c = Counter(), Counter(), Counter()
+    m = Master(1e-3, [Slot("a", a, 97), Slot("b", b, 101), Slot("c", c, 103)], [])
+    m.initialize()
+    assert m._cycle == 0  # not tabled
+    m.run(5000)
+    for comp, p in ((a, 97), (b, 101), (c, 103)):
+        np.testing.assert_array_equal(np.round(np.array(comp.times) / 1e-3),
+                                      np.arange(0, 5000, p))
+
+
+def test_a_value_visible_after_a_tick_is_the_one_the_next_tick_reads():
+    """``Master.visible`` between ticks shows what the next tick's inputs will be: the
+    1-tick slots' outputs of the tick just stepped, and a slow slot's once published."""
+    c, p = Counter(), Probe()
+    m = Master(1e-3, [Slot("fast", Counter(), 1), Slot("slow", c, 10), Slot("probe", p, 1)],
+               [Connection("slow", "count", "probe", "x")])
+    m.initialize()
+    shown = []
+    for _ in range(25):
+        m.step_tick()
+        shown.append((m.visible("fast", "count")[0], m.visible("slow", "count")[0]))
+    assert [f for f, _ in shown] == list(range(1, 26))
+    assert [s for _, s in shown] == [float((k + 1) // 10) for k in range(25)]
+    assert p.seen == [float(k // 10) for k in range(25)]
