@@ -374,6 +374,13 @@ class Master:
             self._publish_due(self.tick)
         return self._visible[name][output]
 
+    def outputs(self, name: str) -> dict:
+        """Every output of ``name`` visible at the current tick (after publishing): the
+        component's own mapping, which the caller reads and never changes."""
+        if self._next or self.tick in self._schedule:
+            self._publish_due(self.tick)
+        return self._visible[name]
+
     def run(self, ticks: int, observer=None) -> None:
         """Run ``ticks`` base ticks; ``observer(master)`` is called after each tick."""
         for _ in range(ticks):

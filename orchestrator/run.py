@@ -82,6 +82,7 @@ class Judge:
         self.t0_tick = cfg.ticks(float(ref.param("t0")))
         plant = master.slots["plant"].component
         self.outputs = {v.name for v in plant.of("output")}
+        self.reserve = "friction_reserve_l" in self.outputs
         self.observer = "observer" in master.slots
         if self.observer:
             g = float(_param(plant, "gravity", 9.81))
@@ -97,26 +98,30 @@ class Judge:
         self.dropped_at = None
 
     def tick(self, n: int) -> None:
-        m = self.m
+        """The per-tick extremes and sums, read from the plant's and the reference's outputs
+        (scalars as Python floats, in the order of the sums they enter)."""
         if self.dropped_at is not None:
             return
-        if m.visible("plant", "dropped")[0] != 0:
+        m = self.m
+        plant = m.outputs("plant")
+        if plant["dropped"][0] != 0:
             self.dropped_at = round(n * m.h0, 9)
             return
         # Slip and the cone are judged over the whole held time; tracking and the reserve
         # from t0 on (before it the box is still being squeezed and lifted).
-        for s in ("l", "r"):
-            self.max_slip = max(self.max_slip, float(m.visible("plant", f"slip_{s}")[0]))
-            self.max_cone = max(self.max_cone, -float(m.visible("plant", f"cone_margin_{s}")[0]))
+        self.max_slip = max(self.max_slip, plant["slip_l"].item(), plant["slip_r"].item())
+        self.max_cone = max(self.max_cone, -plant["cone_margin_l"].item(),
+                            -plant["cone_margin_r"].item())
         if n < self.t0_tick:
             return
-        pl = m.visible("plant", "box_pos")
-        ref = m.visible("reference", "p_ref")
-        self.sq_err += float(np.sum((pl - ref) ** 2))
+        p0, p1, p2 = plant["box_pos"].tolist()
+        r0, r1, r2 = m.outputs("reference")["p_ref"].tolist()
+        d0, d1, d2 = p0 - r0, p1 - r1, p2 - r2
+        self.sq_err += d0 * d0 + d1 * d1 + d2 * d2
         self.n += 1
-        if "friction_reserve_l" in self.outputs:
-            for s in ("l", "r"):
-                r = float(m.visible("plant", f"friction_reserve_{s}")[0])
+        if self.reserve:
+            for key in ("friction_reserve_l", "friction_reserve_r"):
+                r = plant[key].item()
                 if r < self.min_reserve:
                     self.min_reserve, self.min_reserve_at = r, round(n * m.h0, 9)
 

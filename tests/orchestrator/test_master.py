@@ -277,8 +277,9 @@ def test_periods_with_a_huge_common_multiple_run_untabled_and_exact():
 
 
 def test_a_value_visible_after_a_tick_is_the_one_the_next_tick_reads():
-    """``Master.visible`` between ticks shows what the next tick's inputs will be: the
-    1-tick slots' outputs of the tick just stepped, and a slow slot's once published."""
+    """``Master.visible`` and ``Master.outputs`` between ticks show what the next tick's
+    inputs will be: the 1-tick slots' outputs of the tick just stepped, and a slow slot's
+    once published."""
     c, p = Counter(), Probe()
     m = Master(1e-3, [Slot("fast", Counter(), 1), Slot("slow", c, 10), Slot("probe", p, 1)],
                [Connection("slow", "count", "probe", "x")])
@@ -286,7 +287,7 @@ def test_a_value_visible_after_a_tick_is_the_one_the_next_tick_reads():
     shown = []
     for _ in range(25):
         m.step_tick()
-        shown.append((m.visible("fast", "count")[0], m.visible("slow", "count")[0]))
+        shown.append((m.visible("fast", "count")[0], m.outputs("slow")["count"][0]))
     assert [f for f, _ in shown] == list(range(1, 26))
     assert [s for _, s in shown] == [float((k + 1) // 10) for k in range(25)]
     assert p.seen == [float(k // 10) for k in range(25)]
