@@ -43,10 +43,9 @@ import json
 import sys
 import tempfile
 import time
-from importlib import util
 from pathlib import Path
 
-import _path  # noqa: F401  (must come first: keeps this folder from shadowing packages)
+import _path  # (must come first: keeps this folder from shadowing packages)
 import numpy as np
 
 from fmu.export.build import build_fmus
@@ -115,11 +114,11 @@ def alternated(seconds: float, fmu_dir: Path) -> dict:
     return res
 
 
-def alone(seconds: float) -> dict:
-    """The in-process master by itself (no FMU master stepped between its ticks, as in a
-    run): its tick and its own cost per tick."""
-    m, n = _master(seconds, None)
-    gc.freeze()  # as orchestrator.run does for a run
+def ticks_alone(m, n: int) -> tuple[np.ndarray, float]:
+    """Step the initialized master ``m`` by itself for ``n`` ticks, each timed (the GC
+    frozen, as orchestrator.run does for a run): the tick times and the master's own cost
+    per tick in us (the ticks' wall time minus the components' full calls)."""
+    gc.freeze()
     ticks = np.empty(n)
     clock = time.perf_counter
     for k in range(n):
@@ -128,17 +127,23 @@ def alone(seconds: float) -> dict:
         ticks[k] = clock() - t0
     comp_total = sum(s.step_times.total for s in m.slots.values())
     m.terminate()
-    return {"tick_us_alone": _quantiles(ticks),
-            "master_us_per_tick_alone": (ticks.sum() - comp_total) / n * 1e6}
+    gc.unfreeze()
+    return ticks, (ticks.sum() - comp_total) / n * 1e6
+
+
+def alone(seconds: float) -> dict:
+    """The in-process master by itself (no FMU master stepped between its ticks, as in a
+    run): its tick and its own cost per tick."""
+    m, n = _master(seconds, None)
+    ticks, own = ticks_alone(m, n)
+    return {"tick_us_alone": _quantiles(ticks), "master_us_per_tick_alone": own}
 
 
 def with_trivial(res: dict, fmu_dir: Path, record_s: float) -> dict:
     """The per-call FMU overhead and the trivial-FMU floor from bench/fmu.py: each component
     on experiment A's recorded inputs, in-process, as its FMU and as a trivial pythonfmu FMU
     with the same variables and an empty step, alternated call by call."""
-    spec = util.spec_from_file_location("bench_fmu", Path(__file__).with_name("fmu.py"))
-    mod = util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = _path.sibling("fmu")
     rec = mod.record(record_s)
     rows = {}
     with tempfile.TemporaryDirectory(prefix="duet_bench_") as tmp:

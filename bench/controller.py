@@ -15,13 +15,12 @@ steps alternated call by call with the components of git revision ``BEFORE``.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import sys
 import time
 from pathlib import Path
 
-import _path  # noqa: F401  (must come first: keeps this folder from shadowing packages)
+import _path  # (must come first: keeps this folder from shadowing packages)
 import numpy as np
 
 from controller.admittance import AdmittanceParams, ArmAdmittance
@@ -119,9 +118,9 @@ def bench_fast_components(passes: int = 4) -> dict:
     from fmu.components.reference import ReferenceComponent
 
     data = dict(np.load(ROOT / "tests" / "fmu" / "data" / "experiment_a_inputs.npz"))
-    old = {"reference": _previous_module(BEFORE, "fmu.components.reference").ReferenceComponent,
-           "observer": _previous_module(BEFORE, "fmu.components.observer").ObserverComponent,
-           "admittance": _previous_module(BEFORE,
+    old = {"reference": _path.previous(BEFORE, "fmu.components.reference").ReferenceComponent,
+           "observer": _path.previous(BEFORE, "fmu.components.observer").ObserverComponent,
+           "admittance": _path.previous(BEFORE,
                                           "fmu.components.admittance").AdmittanceComponent}
     new = {"reference": ReferenceComponent, "observer": ObserverComponent,
            "admittance": AdmittanceComponent}
@@ -185,16 +184,6 @@ def _recorded_inputs(kind: str) -> list[dict]:
     return [{n: data[f"{kind}_{n}"][i] for n in names} for i in range(steps)]
 
 
-def _previous_module(commit: str, module: str):
-    """``module`` as it was at ``commit`` (bench/_previous.py, loaded from its file: this
-    folder is off sys.path)."""
-    spec = importlib.util.spec_from_file_location("_previous",
-                                                  Path(__file__).with_name("_previous.py"))
-    prev = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(prev)
-    return prev.load(commit, module)
-
-
 def _full_call(c, inputs: dict, t: float) -> float:
     """Wall time of set_inputs + do_step + get_outputs (one 100 ms step), s."""
     t0 = time.perf_counter()
@@ -212,7 +201,7 @@ def bench_qp_components(before: str = BEFORE, repeats: int = 5) -> dict:
     out = {}
     for kind, module, cls in (("mpc", "mpc", "MPCComponent"),
                               ("contact_qp", "contact_qp", "ContactQPComponent")):
-        make = {"before": getattr(_previous_module(before, f"fmu.components.{module}"), cls),
+        make = {"before": getattr(_path.previous(before, f"fmu.components.{module}"), cls),
                 "after": BUILTIN[kind]}
         times = {k: [] for k in make}
         for _ in range(repeats):

@@ -19,13 +19,11 @@ the baseline (default: the commit before the lean tick loop).
 from __future__ import annotations
 
 import argparse
-import gc
-import importlib.util
 import tempfile
 import time
 from pathlib import Path
 
-import _path  # noqa: F401  (must come first: keeps this folder from shadowing packages)
+import _path  # (must come first: keeps this folder from shadowing packages)
 import numpy as np
 
 import orchestrator.master as this_master
@@ -51,16 +49,6 @@ class Trivial(Component):
 
     def get_outputs(self):
         return self.y
-
-
-def _previous(commit: str, module: str):
-    """``module`` as it was at ``commit`` (bench/_previous.py, loaded from its file: this
-    folder is off sys.path)."""
-    spec = importlib.util.spec_from_file_location("_previous",
-                                                  Path(__file__).with_name("_previous.py"))
-    prev = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(prev)
-    return prev.load(commit, module)
 
 
 def trivial_tick_us(master_module, ticks: int, timed: bool) -> float:
@@ -91,18 +79,7 @@ def stack_master_us(master_module, seconds: float) -> float:
                                                        c.delay) for c in built.connections],
                              order=built.order)
     m.initialize()
-    gc.freeze()
-    n = cfg.ticks(seconds)
-    ticks = np.empty(n)
-    clock = time.perf_counter
-    for k in range(n):
-        t0 = clock()
-        m.step_tick()
-        ticks[k] = clock() - t0
-    comp = sum(s.step_times.total for s in m.slots.values())
-    m.terminate()
-    gc.unfreeze()
-    return (ticks.sum() - comp) / n * 1e6
+    return _path.sibling("closed_loop").ticks_alone(m, cfg.ticks(seconds))[1]
 
 
 def alternated(before, rounds: int, seconds: float) -> dict:
@@ -129,7 +106,7 @@ def main(argv=None) -> None:
     ap.add_argument("--rtf-seconds", type=float, default=12.0,
                     help="experiment A's stop time for the real-time factor")
     args = ap.parse_args(argv)
-    before = _previous(args.against, "orchestrator.master")
+    before = _path.previous(args.against, "orchestrator.master")
     res = alternated(before, args.rounds, args.seconds)
     print(f"Orchestrator benchmark (1 ms base tick): this tree's master against {args.against}'s,"
           f" alternated run by run, medians of {args.rounds} rounds (us per tick)\n")

@@ -54,6 +54,7 @@ from .timing import StepTimes
 _clock = time.perf_counter
 _MAX_CYCLE = 10_000  # ticks: the longest cycle of due slots tabled (see Master._entries)
 _FOLD_EVERY = 1024  # ticks between folds of the buffered step times
+_JACOBI, _GS_NOW, _GS_LATE = "jacobi", "gauss-seidel", "gauss-seidel after its latency"
 
 
 class ComponentError(RuntimeError):
@@ -173,25 +174,26 @@ class Master:
 
     def _entries(self) -> None:
         """The tick loop's work, resolved once at initialize: for each tick of a cycle of
-        lcm(periods) ticks, the Jacobi and the Gauss-Seidel slots due then, each as one tuple
-        of what its full call needs (so a tick touches no slot that is not due and tests no
-        period). A cycle longer than ``_MAX_CYCLE`` ticks (periods with a huge common
-        multiple) is not tabled; every slot then tests its period each tick."""
-        def entry(plan):
+        lcm(periods) ticks, the slots due then (the Jacobi ones in declaration order, then
+        the Gauss-Seidel ones in theirs), each as one tuple of what its full call needs, so a
+        tick touches no slot that is not due and tests no period. A cycle longer than
+        ``_MAX_CYCLE`` ticks (periods with a huge common multiple) is not tabled; every slot
+        then tests its period each tick."""
+        def entry(plan, kind):
             s, plain, delayed, later = plan
-            return (s, s.name, s.component, s.period, plain, delayed, later,
-                    s.latency > 0, s.step_times.sink(), {})
+            return (s, s.name, s.component, s.period, plain, delayed, later, kind,
+                    s.step_times.sink(), {})
 
-        jac = [entry(p) for p in self._jacobi]
-        gs = [entry(p) for p in self._gauss_seidel]
+        every = ([entry(p, _JACOBI) for p in self._jacobi]
+                 + [entry(p, _GS_LATE if p[0].latency > 0 else _GS_NOW)
+                    for p in self._gauss_seidel])
         cycle = math.lcm(*[s.period for s in self.slots.values()] or [1])
         if cycle <= _MAX_CYCLE:
             self._cycle = cycle
-            self._due = [([e for e in jac if k % e[3] == 0], [e for e in gs if k % e[3] == 0])
-                         for k in range(cycle)]
+            self._due = [[e for e in every if k % e[3] == 0] for k in range(cycle)]
         else:
             self._cycle = 0
-            self._all = (jac, gs)
+            self._every = every
 
     def initialize(self) -> None:
         """Initialize every component and make its initial outputs visible from tick 0."""
@@ -270,20 +272,28 @@ class Master:
             self._history[n] = dict(vis)
             self._history.pop(n - self._history_len, None)
         if self._cycle:
-            jac, gs = self._due[n % self._cycle]
+            due = self._due[n % self._cycle]
         else:
-            jac, gs = ([e for e in group if n % e[3] == 0] for group in self._all)
+            due = [e for e in self._every if n % e[3] == 0]
         ns = self._h0_ns
         t = (n * ns) / 1e9
         h1 = ((n + 1) * ns) / 1e9 - t  # = time_of(n + 1) - time_of(n)
         clock = _clock if self.time_steps else None
         checked = self.strict or self.faults
-        # Jacobi: every due component reads the values visible at n; their new outputs
-        # become visible at n + delay >= n + 1, so reading in turn is reading before any
-        # writes.
-        for s, name, comp, p, plain, delayed, later, _late, add_time, inputs in jac:
-            for i, src, o in plain:
-                inputs[i] = vis[src][o]
+        # Jacobi (first): every due component reads the values visible at n; their new
+        # outputs become visible at n + delay >= n + 1, so reading in turn is reading before
+        # any writes. Gauss-Seidel (after, in the configured order): each sees the ones
+        # before it at once (those with a latency through ``fresh``, the others through the
+        # visible values, which no Jacobi slot reads again this tick); the Jacobi slots see
+        # a GS slot's outputs from the next tick, or after its latency.
+        fresh = None
+        for s, name, comp, p, plain, delayed, later, kind, add_time, inputs in due:
+            if fresh is None:
+                for i, src, o in plain:
+                    inputs[i] = vis[src][o]
+            else:
+                for i, src, o in plain:
+                    inputs[i] = (fresh[src] if src in fresh else vis[src])[o]
             if delayed:
                 for i, src, o, d in delayed:
                     inputs[i] = self._value(src, o, d, n)
@@ -308,47 +318,19 @@ class Master:
             s.calls += 1
             s.last_outputs = outs
             s.last_step_tick = n
+            if kind is _GS_NOW:
+                vis[name] = outs
+                continue
+            if kind is _GS_LATE:
+                if fresh is None:
+                    fresh = {}
+                fresh[name] = outs
             if later == 1:
                 nxt.append((name, outs))
             elif n + later in schedule:
                 schedule[n + later].append((name, outs))
             else:
                 schedule[n + later] = [(name, outs)]
-        # Gauss-Seidel components, in the configured order, see each other at once; the
-        # others see a GS component's outputs from the next tick, or after its latency.
-        if gs:
-            fresh: dict[str, dict] = {}
-            for s, name, comp, p, plain, delayed, later, late, add_time, inputs in gs:
-                for i, src, o in plain:
-                    inputs[i] = (fresh[src] if src in fresh else vis[src])[o]
-                for i, src, o, d in delayed:
-                    inputs[i] = self._value(src, o, d, n)
-                h = h1 if p == 1 else ((n + p) * ns) / 1e9 - t
-                if checked:
-                    self._check_fault(s, n, t)
-                try:
-                    if clock is not None:
-                        t0 = clock()
-                        comp.take_inputs(inputs)
-                        comp.do_step(t, h)
-                        outs = comp.get_outputs()
-                        add_time(clock() - t0)
-                    else:
-                        comp.take_inputs(inputs)
-                        comp.do_step(t, h)
-                        outs = comp.get_outputs()
-                    if checked:
-                        self._published(s, outs)
-                except Exception as exc:
-                    raise ComponentError(name, "step", t, exc) from exc
-                s.calls += 1
-                s.last_outputs = outs
-                s.last_step_tick = n
-                fresh[name] = outs
-                if late:
-                    schedule.setdefault(n + later, []).append((name, outs))
-                else:
-                    vis[name] = outs
         self.tick = n + 1
         if not self.tick % _FOLD_EVERY:  # step times into their figures, memory bounded
             for s in self.slots.values():
