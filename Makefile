@@ -55,6 +55,7 @@ bench: laws fmus
 	$(BIN)/python bench/fmu.py
 	$(BIN)/python bench/native_fmu.py
 	$(BIN)/python bench/sweep.py
+	$(BIN)/python bench/orchestrator.py
 	$(BIN)/python bench/closed_loop.py
 
 # Both papers' experiments afresh: report/README.md, report/index.html, and the Results

@@ -23,9 +23,13 @@ _IMPORT = re.compile(r"^(\s*)(from|import) (controller|fmu|orchestrator)\b", re.
 
 
 def _extract(commit: str, dest: Path) -> None:
-    tar = subprocess.run(["git", "-C", str(ROOT), "archive", commit, "controller", "fmu",
-                          "orchestrator"],
-                         capture_output=True, check=True).stdout
+    p = subprocess.run(["git", "-C", str(ROOT), "archive", commit, "controller", "fmu",
+                        "orchestrator"], capture_output=True)
+    if p.returncode:
+        why = p.stderr.decode(errors="replace").strip()
+        raise RuntimeError(f"cannot extract commit {commit!r} of {ROOT} (a clone with its "
+                           f"history is needed): {why}")
+    tar = p.stdout
     with tarfile.open(fileobj=io.BytesIO(tar)) as t:
         t.extractall(dest, filter="data")
 

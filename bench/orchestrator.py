@@ -106,7 +106,10 @@ def main(argv=None) -> None:
     ap.add_argument("--rtf-seconds", type=float, default=12.0,
                     help="experiment A's stop time for the real-time factor")
     args = ap.parse_args(argv)
-    before = _path.previous(args.against, "orchestrator.master")
+    try:
+        before = _path.previous(args.against, "orchestrator.master")
+    except RuntimeError as exc:
+        raise SystemExit(f"bench/orchestrator.py: {exc}") from None
     res = alternated(before, args.rounds, args.seconds)
     print(f"Orchestrator benchmark (1 ms base tick): this tree's master against {args.against}'s,"
           f" alternated run by run, medians of {args.rounds} rounds (us per tick)\n")
