@@ -16,8 +16,10 @@ connection with delay d ticks. At each tick n, every component due at n reads
 
     u(n) = y(n - d)                         (y(m) = y_init for m < 0)
 
-then all due components step over [t_n, t_n + P_c]; c's new outputs become visible at
-n + p_c and are held (zero-order hold) until its next update:
+(a delayed connection, d >= 1, reads the value visible at the start of tick n - d, before
+any Gauss-Seidel member of that tick had stepped), then all due components step over
+[t_n, t_n + P_c]; c's new outputs become visible at n + p_c and are held (zero-order hold)
+until its next update:
 
     y_c(m) = y_c,k    for n_k + p_c <= m < n_{k+1} + p_c,   y_c(m) = y_c,init before n_0 + p_c
 
@@ -52,9 +54,11 @@ from fmu.component import Component
 from .timing import StepTimes
 
 _clock = time.perf_counter
-_MAX_CYCLE = 10_000  # ticks: the longest cycle of due slots tabled (see Master._entries)
+_MAX_CYCLE = 10_000  # ticks: the longest cycle of due slots tabled (see Master._table_due_slots)
 _FOLD_EVERY = 1024  # ticks between folds of the buffered step times
-_JACOBI, _GS_NOW, _GS_LATE = "jacobi", "gauss-seidel", "gauss-seidel after its latency"
+#: how a slot's outputs are published: Jacobi (after its delay), Gauss-Seidel at once,
+#: Gauss-Seidel after its latency
+_JACOBI, _GS_NOW, _GS_LATE = 0, 1, 2
 
 
 class ComponentError(RuntimeError):
@@ -137,7 +141,8 @@ class Master:
         self._inputs_of = {n: [c for c in connections if c.target == n] for n in self.slots}
         gs = set(self.order or ())
         # Resolved once: the Jacobi slots in declaration order and the GS slots in theirs,
-        # each with its connections as (input, source, output, delay) tuples.
+        # each with its undelayed connections as (input, source, output) tuples and its
+        # delayed ones as (input, source, output, delay) tuples (see _plan).
         self._jacobi = [self._plan(s) for s in slots if s.name not in gs]
         self._gauss_seidel = [self._plan(self.slots[n]) for n in self.order or ()]
         max_delay = max([c.delay for c in connections] + [0])
@@ -172,13 +177,17 @@ class Master:
                 [(c.input, c.source, c.output, c.delay) for c in conns if c.delay],
                 s.delay_of_outputs())
 
-    def _entries(self) -> None:
+    def _table_due_slots(self) -> None:
         """The tick loop's work, resolved once at initialize: for each tick of a cycle of
         lcm(periods) ticks, the slots due then (the Jacobi ones in declaration order, then
         the Gauss-Seidel ones in theirs), each as one tuple of what its full call needs, so a
         tick touches no slot that is not due and tests no period. A cycle longer than
         ``_MAX_CYCLE`` ticks (periods with a huge common multiple) is not tabled; every slot
-        then tests its period each tick."""
+        then tests its period each tick. The step times' sinks are taken here: a slot's
+        ``step_times`` replaced after initialize is not filled.
+
+        An entry: (slot, name, component, period, undelayed connections, delayed ones, delay
+        of its outputs, kind (_JACOBI, _GS_NOW, _GS_LATE), step-time sink, inputs dict)."""
         def entry(plan, kind):
             s, plain, delayed, later = plan
             return (s, s.name, s.component, s.period, plain, delayed, later, kind,
@@ -212,7 +221,7 @@ class Master:
         self._initial = dict(self._visible)
         self._schedule: dict[int, list] = {}  # visible tick -> [(slot name, outputs)]
         self._next: list = []  # (slot name, outputs) visible at the next tick
-        self._entries()
+        self._table_due_slots()
         self.tick = 0
 
     def _published(self, s: Slot, outs: dict) -> dict:
@@ -237,18 +246,19 @@ class Master:
             return self._initial[src][out]
         return self._history[m][src][out]
 
-    def _publish_due(self, n: int) -> None:
-        """Make visible what becomes visible at tick n (in the order it was computed)."""
+    def _publish_due(self) -> None:
+        """Make visible what becomes visible at the current tick: the results due then,
+        and the last tick's 1-tick results (the step of this tick publishes nothing more)."""
         vis = self._visible
-        nxt = self._next
-        if nxt and n == self.tick:  # (the last tick's results, visible at this one)
-            for name, outs in nxt:
-                vis[name] = outs
-            nxt.clear()
-        due = self._schedule.pop(n, None)
+        due = self._schedule.pop(self.tick, None)
         if due:
             for name, outs in due:
                 vis[name] = outs
+        nxt = self._next
+        if nxt:
+            for name, outs in nxt:
+                vis[name] = outs
+            nxt.clear()
 
     def step_tick(self) -> None:
         """Advance one base tick: publish due outputs, step the due components.
@@ -258,16 +268,16 @@ class Master:
         n = self.tick
         vis = self._visible
         nxt = self._next
-        if nxt:
-            for name, outs in nxt:
-                vis[name] = outs
-            nxt.clear()
         schedule = self._schedule
         if schedule:
             due = schedule.pop(n, None)
             if due:
                 for name, outs in due:
                     vis[name] = outs
+        if nxt:
+            for name, outs in nxt:
+                vis[name] = outs
+            nxt.clear()
         if self._history_len > 1:
             self._history[n] = dict(vis)
             self._history.pop(n - self._history_len, None)
@@ -279,58 +289,64 @@ class Master:
         t = (n * ns) / 1e9
         h1 = ((n + 1) * ns) / 1e9 - t  # = time_of(n + 1) - time_of(n)
         clock = _clock if self.time_steps else None
-        checked = self.strict or self.faults
+        strict_or_faults = self.strict or self.faults
         # Jacobi (first): every due component reads the values visible at n; their new
         # outputs become visible at n + delay >= n + 1, so reading in turn is reading before
         # any writes. Gauss-Seidel (after, in the configured order): each sees the ones
         # before it at once (those with a latency through ``fresh``, the others through the
         # visible values, which no Jacobi slot reads again this tick); the Jacobi slots see
         # a GS slot's outputs from the next tick, or after its latency.
-        fresh = None
-        for s, name, comp, p, plain, delayed, later, kind, add_time, inputs in due:
-            if fresh is None:
-                for i, src, o in plain:
-                    inputs[i] = vis[src][o]
-            else:
-                for i, src, o in plain:
-                    inputs[i] = (fresh[src] if src in fresh else vis[src])[o]
-            if delayed:
-                for i, src, o, d in delayed:
-                    inputs[i] = self._value(src, o, d, n)
-            h = h1 if p == 1 else ((n + p) * ns) / 1e9 - t
-            if checked:
-                self._check_fault(s, n, t)
-            try:
-                if clock is not None:
-                    t0 = clock()
-                    comp.take_inputs(inputs)
-                    comp.do_step(t, h)
-                    outs = comp.get_outputs()
-                    add_time(clock() - t0)
-                else:
-                    comp.take_inputs(inputs)
-                    comp.do_step(t, h)
-                    outs = comp.get_outputs()
-                if checked:
-                    self._published(s, outs)
-            except Exception as exc:
-                raise ComponentError(name, "step", t, exc) from exc
-            s.calls += 1
-            s.last_outputs = outs
-            s.last_step_tick = n
-            if kind is _GS_NOW:
-                vis[name] = outs
-                continue
-            if kind is _GS_LATE:
+        try:
+            fresh = None
+            for s, name, comp, p, plain, delayed, later, kind, add_time, inputs in due:
                 if fresh is None:
-                    fresh = {}
-                fresh[name] = outs
-            if later == 1:
-                nxt.append((name, outs))
-            elif n + later in schedule:
-                schedule[n + later].append((name, outs))
-            else:
-                schedule[n + later] = [(name, outs)]
+                    for i, src, o in plain:
+                        inputs[i] = vis[src][o]
+                else:
+                    for i, src, o in plain:
+                        inputs[i] = (fresh[src] if src in fresh else vis[src])[o]
+                if delayed:
+                    for i, src, o, d in delayed:
+                        inputs[i] = self._value(src, o, d, n)
+                h = h1 if p == 1 else ((n + p) * ns) / 1e9 - t
+                if strict_or_faults:
+                    self._check_fault(s, n, t)
+                try:
+                    if clock is not None:
+                        t0 = clock()
+                        comp.take_inputs(inputs)
+                        comp.do_step(t, h)
+                        outs = comp.get_outputs()
+                        add_time(clock() - t0)
+                    else:
+                        comp.take_inputs(inputs)
+                        comp.do_step(t, h)
+                        outs = comp.get_outputs()
+                    if strict_or_faults:
+                        self._published(s, outs)
+                except Exception as exc:
+                    raise ComponentError(name, "step", t, exc) from exc
+                s.calls += 1
+                s.last_outputs = outs
+                s.last_step_tick = n
+                if kind == _GS_NOW:
+                    vis[name] = outs
+                    continue
+                if kind == _GS_LATE:
+                    if fresh is None:
+                        fresh = {}
+                    fresh[name] = outs
+                if later == 1:
+                    nxt.append((name, outs))
+                elif n + later in schedule:
+                    schedule[n + later].append((name, outs))
+                else:
+                    schedule[n + later] = [(name, outs)]
+        except BaseException:  # a failed tick: its 1-tick results stay due at n + 1,
+            if nxt:            # so visible() shows the values of tick n, as before it
+                schedule.setdefault(n + 1, []).extend(nxt)
+                nxt.clear()
+            raise
         self.tick = n + 1
         if not self.tick % _FOLD_EVERY:  # step times into their figures, memory bounded
             for s in self.slots.values():
@@ -353,14 +369,15 @@ class Master:
     def visible(self, name: str, output: str) -> np.ndarray:
         """The value of ``name.output`` visible at the current tick (after publishing)."""
         if self._next or self.tick in self._schedule:
-            self._publish_due(self.tick)
+            self._publish_due()
         return self._visible[name][output]
 
     def outputs(self, name: str) -> dict:
         """Every output of ``name`` visible at the current tick (after publishing): the
-        component's own mapping, which the caller reads and never changes."""
+        mapping the master passes on (the component's, or at tick 0 the master's copy of
+        its initial outputs), shared: the caller reads it and never changes it."""
         if self._next or self.tick in self._schedule:
-            self._publish_due(self.tick)
+            self._publish_due()
         return self._visible[name]
 
     def run(self, ticks: int, observer=None) -> None:

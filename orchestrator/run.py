@@ -82,7 +82,7 @@ class Judge:
         self.t0_tick = cfg.ticks(float(ref.param("t0")))
         plant = master.slots["plant"].component
         self.outputs = {v.name for v in plant.of("output")}
-        self.reserve = "friction_reserve_l" in self.outputs
+        self.has_reserve = "friction_reserve_l" in self.outputs
         self.observer = "observer" in master.slots
         if self.observer:
             g = float(_param(plant, "gravity", 9.81))
@@ -119,7 +119,7 @@ class Judge:
         d0, d1, d2 = p0 - r0, p1 - r1, p2 - r2
         self.sq_err += d0 * d0 + d1 * d1 + d2 * d2
         self.n += 1
-        if self.reserve:
+        if self.has_reserve:
             for key in ("friction_reserve_l", "friction_reserve_r"):
                 r = plant[key].item()
                 if r < self.min_reserve:

@@ -69,7 +69,8 @@ class StepTimes:
         self._fold()
 
     def _fold(self) -> None:
-        """Fold the buffered steps into the figures (exactly as one by one)."""
+        """Fold the buffered steps into the figures (as one by one; the total is summed a
+        block at a time, so it may differ from a one-by-one sum in its last bits)."""
         if not self._buf:
             return
         a = np.asarray(self._buf, dtype=float)

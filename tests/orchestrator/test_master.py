@@ -1,5 +1,7 @@
 """Multi-rate semantics of the master, on synthetic components with known answers."""
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -291,3 +293,45 @@ def test_a_value_visible_after_a_tick_is_the_one_the_next_tick_reads():
     assert [f for f, _ in shown] == list(range(1, 26))
     assert [s for _, s in shown] == [float((k + 1) // 10) for k in range(25)]
     assert p.seen == [float(k // 10) for k in range(25)]
+
+
+class Boom(Component):
+    """Fails at its step at ``at`` seconds (and after)."""
+
+    variables = (Variable("y", "output"),)
+    at = 2e-3
+
+    def initialize(self):
+        pass
+
+    def do_step(self, t, h):
+        if t >= self.at - 1e-12:
+            raise RuntimeError("boom")
+
+    def get_outputs(self):
+        return {"y": np.zeros(1)}
+
+
+@pytest.mark.parametrize("how", ["raises", "injected"])
+def test_a_tick_that_fails_midway_leaves_the_values_of_its_start_visible(how):
+    """A counter steps before the failing slot in tick 2: after the ComponentError the
+    values visible are still those of tick 2 (count 2), as the failed tick's results were
+    never published; a retried tick 2 steps the counter again (4 steps, shown at tick 3)."""
+    from orchestrator.master import ComponentError
+
+    slots = [Slot("fast", Counter(), 1), Slot("b", Boom() if how == "raises" else Counter(), 1)]
+    m = Master(1e-3, slots, [])
+    m.initialize()
+    if how == "injected":
+        m.inject_fault("b", 2, "cut")
+    with pytest.raises(ComponentError, match="'b' failed in step at t = 0.002 s"):
+        m.run(5)
+    assert m.tick == 2
+    assert m.visible("fast", "count")[0] == 2.0 and m.outputs("fast")["count"][0] == 2.0
+    m.faults.clear()
+    Boom.at = math.inf
+    try:
+        m.step_tick()
+    finally:
+        Boom.at = 2e-3
+    assert m.tick == 3 and m.visible("fast", "count")[0] == 4.0  # stepped at 2 twice
