@@ -18,7 +18,8 @@ at ``exitInitializationMode`` too, so its outputs hold y(t_start) from then on. 
 ``initial_state``; before the first step y holds the outputs' declared starts (zeros unless
 declared). Fixed parameters are set before ``exitInitializationMode``, tunable ones (and
 inputs) at any time before ``terminate``; a value takes effect at the next step. A step
-that fails (a non-finite result of the Function) changes nothing.
+that fails (an input refused by one of the law's guards, with the component's message, or
+a non-finite result of the Function) changes nothing.
 
 Errors. Every refused call (a value reference that names no variable of that type, a
 non-finite real, a string not among its choices, a step that is no multiple of P, a call

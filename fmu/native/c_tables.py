@@ -81,6 +81,11 @@ def _wiring(law: NativeLaw) -> tuple[list[str], list[str], list[str], list[str],
             bind.append(f"    res[{j}] = 0;  /* {n}: not used */")
             continue
         kind, target = law.outputs[n]
+        if kind == "guard":  # checked by core.c before the scatter, never copied
+            bind.append(f"    res[{j}] = out + {o};  /* {n}: the input guards */")
+            names += [f"guard {e + 1}" for e in range(len(law.guards))]
+            o += len(law.guards)
+            continue
         size = law.state_sizes()[target] if kind == "state" else law.variable(target).size
         bind.append(f"    res[{j}] = out + {o};  /* {n}: {kind} {target} */")
         dest = f"x + {offsets[target]}" if kind == "state" \
@@ -129,6 +134,29 @@ def _check_lines(law: NativeLaw) -> list[str]:
     ]
 
 
+def _guard_lines(law: NativeLaw) -> list[str]:
+    """The input guards' part of model.h: where their flags are in out, their messages, and
+    the first store and size of the input each one shows (-1, 0: none)."""
+    if not law.guards:
+        return ["#define DUET_N_GUARDS 0", "#define DUET_GUARD_OUT 0",
+                "static const char *const DUET_GUARD_MESSAGES[1] = {0};",
+                "static const int DUET_GUARD_STORE[1] = {0};",
+                "static const int DUET_GUARD_SIZE[1] = {0};"]
+    o = 0
+    for n in law.step.name_out():
+        if n in law.outputs:
+            kind, target = law.outputs[n]
+            if kind == "guard":
+                break
+            o += law.state_sizes()[target] if kind == "state" else law.variable(target).size
+    shown = [(first_store(law, v), law.variable(v).size) if v else (-1, 0)
+             for _m, v in law.guards]
+    return [f"#define DUET_N_GUARDS {len(law.guards)}", f"#define DUET_GUARD_OUT {o}",
+            _array("char *const", "DUET_GUARD_MESSAGES", [c_string(m) for m, _ in law.guards]),
+            _array("int", "DUET_GUARD_STORE", [str(k) for k, _ in shown]),
+            _array("int", "DUET_GUARD_SIZE", [str(n) for _, n in shown])]
+
+
 def model_header(law: NativeLaw, version: int) -> str:
     """The text of ``model.h`` (with :data:`TOKEN_PLACEHOLDER` for the token)."""
     sc = scalars(law)
@@ -166,6 +194,7 @@ def model_header(law: NativeLaw, version: int) -> str:
         f"#define DUET_STATELESS {int(not law.initial_state)}",
         f"#define DUET_TIME_CVT {ncvt - 1 if timed else -1}",
         *_check_lines(law),
+        *_guard_lines(law),
         _array("long long", "DUET_NNZ_IN", nnz_in),
         _array("long long", "DUET_NNZ_OUT", nnz_out),
         _array("double", "DUET_R_START", [_num(s.start) for s in reals]),

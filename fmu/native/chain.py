@@ -82,6 +82,8 @@ class _Builder:
         self.choices: dict[str, tuple] = {}
         self.current: dict[str, dict[str, ca.MX]] = {}  # kind -> its outputs now
         self.held: dict[str, dict[str, ca.MX]] = {}  # kind -> its outputs before the tick
+        self.guards: list[tuple[str, str]] = []  # the members' guards, as the chain's
+        self.guard_flags: list[ca.MX] = []
 
     def symbol(self, name: str, size: int, role: tuple[str, str]) -> ca.MX:
         """A new input of the chain's step."""
@@ -145,7 +147,12 @@ def _arguments(b: _Builder, kind: str, law: NativeLaw, syms: dict, fed: dict,
 def _targets(kind: str, law: NativeLaw) -> list[tuple[str, str]]:
     """(step output, what it updates: ``state:S`` or ``out:NAME``) of the member."""
     return [(n, f"{role}:{t}" if role == "state" else f"out:{t}")
-            for n, (role, t) in law.outputs.items()]
+            for n, (role, t) in law.outputs.items() if role != "guard"]
+
+
+def _guard_output(law: NativeLaw) -> str | None:
+    """The step output holding the member's input guards, if it has guards."""
+    return next((n for n, (role, _t) in law.outputs.items() if role == "guard"), None)
 
 
 def _member_step(b: _Builder, kind: str, law: NativeLaw, syms: dict, fed: dict,
@@ -154,7 +161,17 @@ def _member_step(b: _Builder, kind: str, law: NativeLaw, syms: dict, fed: dict,
     args = _arguments(b, kind, law, syms, fed, p)
     targets = _targets(kind, law)
     held = [syms[t] for _, t in targets]
-    new = _switch(kind, law, args, [n for n, _ in targets], held, ca.fmod(b.n, p) == 0)
+    outs = [n for n, _ in targets]
+    guard = _guard_output(law)
+    if guard is not None:  # a member not due refuses nothing
+        outs.append(guard)
+        held.append(ca.MX(ca.DM.zeros(len(law.guards))))
+    new = _switch(kind, law, args, outs, held, ca.fmod(b.n, p) == 0)
+    if guard is not None:
+        b.guard_flags.append(new.pop())
+        for message, name in law.guards:  # shown when the chain has it as an input
+            shown = name and name not in fed and f"{kind}.{name}"
+            b.guards.append((f"{kind}: {message}", shown or ""))
     b.current[kind] = {}
     for (_, t), expr in zip(targets, new, strict=True):
         what, _, name = t.partition(":")
@@ -240,6 +257,10 @@ def native_chain_law(kinds, periods, base_step: float, connections=(),
     syms = {kind: _declare(b, kind, law) for kind, law in zip(kinds, laws, strict=True)}
     for kind, law, p in zip(kinds, laws, ticks, strict=True):
         _member_step(b, kind, law, syms[kind], fed[kind], p)
+    if b.guards:
+        b.results.append(ca.vertcat(*b.guard_flags))
+        b.out_names.append("guards")
+        b.outputs["guards"] = ("guard", "guards")
     name = chain_kind(kinds)
     names = list(b.inputs)
     step = ca.Function(f"native_chain_{'_'.join(kinds)}", [b.inputs[n] for n in names],
@@ -249,4 +270,4 @@ def native_chain_law(kinds, periods, base_step: float, connections=(),
                      initial_state=b.initial, variables=tuple(b.variables), choices=b.choices,
                      description=f"Duet's {', '.join(kinds)} stepped in this order at the "
                                  f"base step {h0!r} s (a native chain)",
-                     check=check, check_messages=messages)
+                     check=check, check_messages=messages, guards=tuple(b.guards))

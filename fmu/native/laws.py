@@ -4,7 +4,8 @@ Each step Function is the casadi Function the in-process component calls
 (controller.laws.symbolic) composed with the component's Python glue, so the FMU is a
 drop-in replacement: the component's own variables, the same parameters (the tunable ones
 tunable), the same outputs. A step whose pose is not a unit quaternion (or whose force is
-not finite) gives NaN states, which the FMU refuses with an Error (the component raises).
+not finite) is refused by the law's guards with the component's message (NativeLaw.guards);
+its states would be NaN too, which the FMU refuses as well.
 """
 
 from __future__ import annotations
@@ -18,6 +19,9 @@ from controller.reference_casadi import PARAM_NAMES
 from .spec import NativeLaw
 
 _NAN = ca.DM(np.nan)
+#: the components' words for a box pose that is no pose (fmu.components.geometry.check_pose)
+POSE_GUARD = ("input box_pose must be a position and a unit quaternion (w, x, y, z)",
+              "box_pose")
 
 
 def _symbols(variables, names, kind=ca.SX) -> dict:
@@ -72,7 +76,8 @@ def observer_law() -> NativeLaw:
     outs = {"z_next": _poison(ok, r["z_next"]), "started_next": ca.SX(1),
             "released_next": r["released_next"], "z_first_next": zf_in,
             "f_e": r["f_e"], "f_e_world": r["f_e_world"], "x_est": r["x_est"],
-            "released_out": r["released_next"]}
+            "released_out": r["released_next"],
+            "guards": ca.vertcat(1 - r["pose_ok"], 1 - r["force_ok"])}
     step = ca.Function("observer_native", [z, started, released, z_first, *s.values()],
                        [ca.densify(ca.SX(v)) for v in outs.values()], names_in, list(outs))
     b, a = s["beta"], s["alpha"]
@@ -91,7 +96,9 @@ def observer_law() -> NativeLaw:
                **{n: ("parameter", n) for n in names_in[6:]}},
         outputs={**{f"{k}_next": ("state", v) for k, v in states.items()},
                  "f_e": ("output", "f_e"), "f_e_world": ("output", "f_e_world"),
-                 "x_est": ("output", "x_est"), "released_out": ("output", "released")},
+                 "x_est": ("output", "x_est"), "released_out": ("output", "released"),
+                 "guards": ("guard", "guards")},
+        guards=(POSE_GUARD, ("applied force must be 3 finite values", "f_applied")),
         period="period",
         initial_state={"z": (0.0,) * 9, "started": (0.0,), "released": (0.0,),
                        "z_first": (0.0,)},
@@ -118,7 +125,7 @@ def admittance_law() -> NativeLaw:
         velocity_limits=s["velocity_limit_scale"] * ca.DM(arms.chain.velocity_limits),
         base_l=ca.DM(arms.base["l"][:3, 3]), base_r=ca.DM(arms.base["r"][:3, 3]))
     outs = {"state_next": _poison(r["pose_ok"], r["state_next"]), "qd_l": r["qd_l"],
-            "qd_r": r["qd_r"], "f_measured": r["f_measured"]}
+            "qd_r": r["qd_r"], "f_measured": r["f_measured"], "guards": 1 - r["pose_ok"]}
     step = ca.Function("admittance_native", [state, *s.values()], list(outs.values()),
                        ["state", *s], list(outs))
     M, B, K, dt = s["M"], s["B"], s["K"], s["period"]
@@ -132,7 +139,9 @@ def admittance_law() -> NativeLaw:
         roles={"state": ("state", "state"), **{n: ("input", n) for n in _INPUTS},
                **{n: ("parameter", n) for n in prm_names}},
         outputs={"state_next": ("state", "state"), "qd_l": ("output", "qd_l"),
-                 "qd_r": ("output", "qd_r"), "f_measured": ("output", "f_measured")},
+                 "qd_r": ("output", "qd_r"), "f_measured": ("output", "f_measured"),
+                 "guards": ("guard", "guards")},
+        guards=(POSE_GUARD,),
         period="period", initial_state={"state": (0.0,) * 24}, variables=variables,
         description="both arms' admittance with inner velocity loop (eq. 21-25)",
         check=check, check_messages=messages)

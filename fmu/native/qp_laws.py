@@ -11,8 +11,9 @@ its answer x with the multipliers (lam_x, lam_a) meets the KKT conditions (:func
 every row and bound within tolerance, H x + g + lam_x + A' lam_a = 0 to rounding, and each
 multiplier on the side of its active bound (casadi's sign: lam > 0 at an upper bound, lam < 0
 at a lower). A step that is not solved keeps the last solved outputs (the law's state) and
-sets ``unsolved``, as the components do; a non-unit quaternion or (for the MPC) a non-finite
-input makes the outputs NaN, so the FMU refuses the step (the component raises ValueError).
+sets ``unsolved``, as the components do; a non-unit quaternion or a non-finite input is
+refused by the law's guards with the component's message (NativeLaw.guards; the outputs
+would be NaN too).
 
 What differs from the components (the parameters that select it have one choice): the
 backend is DAQP only (``backend`` = 'daqp'); the contact QP has no ProxQP fallback (DAQP
@@ -38,6 +39,7 @@ from fmu.components.geometry import STACKED, ArmModels, geometry_parameters, gra
 from fmu.components.mpc import MPCComponent, measured_qp_function
 from fmu.components.reference import HORIZON
 
+from .laws import POSE_GUARD
 from .spec import NativeLaw
 
 #: DAQP's options, as controller.qp.DAQPSolver sets them
@@ -105,6 +107,14 @@ def _sym(variables, name: str) -> ca.MX:
     return ca.MX.sym(name, v.size)
 
 
+def pose_refused(box_pose):
+    """1 when ``box_pose`` is no finite position and unit quaternion (to 1e-6, as
+    fmu.components.geometry.check_pose), else 0 (MX)."""
+    finite = ca.dot(box_pose, box_pose) < ca.inf  # false for inf and NaN
+    unit = ca.fabs(ca.norm_2(box_pose[3:]) - 1) <= 1e-6
+    return 1 - ca.logic_and(finite, unit)
+
+
 def _nan_if(bad, x):
     """x, or NaN where ``bad`` (the FMU then refuses the step)."""
     return ca.if_else(bad, ca.DM.nan(x.numel()), x)
@@ -150,9 +160,11 @@ def mpc_step(N: int = HORIZON) -> ca.Function:
     f_body = _nan_if(qp["bad"], ca.if_else(solved, U[:3], u_last))
     symbols = {**ins, "u_prev": u_prev, "fresh": fresh}
     names = list(symbols)
+    guards = ca.vertcat(pose_refused(ins["box_pose"]), qp["bad"])  # in check order
     return ca.Function("mpc_native_step", list(symbols.values()),
-                       [f_body, ca.DM.zeros(1), f_body, solved, 1 - solved],
-                       names, ["u_prev_next", "fresh_next", "f_body", "solved", "unsolved"])
+                       [f_body, ca.DM.zeros(1), f_body, solved, 1 - solved, guards],
+                       names, ["u_prev_next", "fresh_next", "f_body", "solved", "unsolved",
+                               "guards"])
 
 
 def _solved_at_start(v):
@@ -185,7 +197,8 @@ def mpc_law() -> NativeLaw:
         name="mpc", step=f, roles=roles,
         outputs={"u_prev_next": ("state", "u_prev"), "fresh_next": ("state", "fresh"),
                  "f_body": ("output", "f_body"), "solved": ("output", "solved"),
-                 "unsolved": ("output", "unsolved")},
+                 "unsolved": ("output", "unsolved"), "guards": ("guard", "guards")},
+        guards=(POSE_GUARD, ("non-finite value in x_est, f_e or preview", "")),
         period="ts", initial_state={"u_prev": tuple(start), "fresh": (1.0,)},
         variables=variables,
         choices={"model": MODELS, "input_weight_about": ABOUT, "backend": ("daqp",)},
@@ -273,10 +286,12 @@ def contact_step() -> ca.Function:
     g = dict(zip(["G", "C", "lo", "hi", "W", "bad", *STACKED], out, strict=True))
     forces, solved, saturated = _phases(g, s["f_body"], s["ls_regularization"], s["tolerance"])
     w = _nan_if(g["bad"], ca.if_else(solved, ca.mtimes(g["W"], forces), last))
+    guards = ca.vertcat(pose_refused(s["box_pose"]), g["bad"])  # in check order
     s["last"] = last
     return ca.Function("contact_qp_native_step", list(s.values()),
-                       [w, w[:6], w[6:], saturated, 1 - solved], list(s),
-                       ["last_next", "wrench_des_l", "wrench_des_r", "saturated", "unsolved"])
+                       [w, w[:6], w[6:], saturated, 1 - solved, guards], list(s),
+                       ["last_next", "wrench_des_l", "wrench_des_r", "saturated", "unsolved",
+                        "guards"])
 
 
 def _with_backend(variables) -> tuple:
@@ -317,7 +332,9 @@ def contact_qp_law() -> NativeLaw:
         name="contact_qp", step=f, roles=roles,
         outputs={"last_next": ("state", "last"), "wrench_des_l": ("output", "wrench_des_l"),
                  "wrench_des_r": ("output", "wrench_des_r"),
-                 "saturated": ("output", "saturated"), "unsolved": ("output", "unsolved")},
+                 "saturated": ("output", "saturated"), "unsolved": ("output", "unsolved"),
+                 "guards": ("guard", "guards")},
+        guards=(POSE_GUARD, ("non-finite value in f_body, q_l or q_r", "")),
         period=None, initial_state={"last": (0.0,) * 12}, variables=tuple(_contact_variables()),
         choices={"backend": ("daqp",)},
         description="contact forces in the friction cones (eq. 18-21), DAQP in generated C",

@@ -9,8 +9,9 @@ One call of ``step`` is one period P of the law::
 ``("parameter", v)`` the FMI parameter ``v``, ``("time", "time")`` the FMU's time at the
 end of the evaluation (t + (k + 1) P for the k-th internal step of ``doStep(t, h)``; t + h
 when the law has no period). ``outputs`` says where each output of ``step``
-goes: ``("state", s)`` the next value of ``s``, ``("output", v)`` the FMI output ``v``; an
-output of ``step`` not listed there is computed and discarded. Every state is read by
+goes: ``("state", s)`` the next value of ``s``, ``("output", v)`` the FMI output ``v``,
+``("guard", "guards")`` the input guards (below); an output of ``step`` not listed there is
+computed and discarded. Every state is read by
 exactly one input and written by exactly one output; every FMI output is written by one.
 
 Shapes: each input and output of ``step`` is dense; a matrix is read column by column (the
@@ -34,6 +35,14 @@ parameter variables, reaching it as they reach ``step``) with one scalar output 
 nonzero when the rule holds. It runs at ``exitInitializationMode`` and before the first step
 after a parameter changed; the first rule that fails refuses that call with its message
 from ``check_messages`` (one per output), e.g. "B dt / M >= 2 makes the loop unstable".
+
+``guards`` (optional) are the component's checks of its inputs, as (message, variable)
+pairs: the step then has one output with the role ``("guard", "guards")``, one entry per
+guard, nonzero when that guard refuses the step's inputs (e.g. a box pose that is no unit
+quaternion). Each evaluation checks them before anything else of its result; the first that
+refuses fails the step (nothing changes) with its message and, when ``variable`` names an
+input, that input's values: "observer: input box_pose must be a position and a unit
+quaternion (w, x, y, z), got [...]", the component's words.
 """
 
 from __future__ import annotations
@@ -50,7 +59,7 @@ from ..component import Variable
 ROLES_IN = ("state", "input", "parameter", "time")
 #: the default experiment step of a law without a period, s
 DEFAULT_STEP = 1e-3
-ROLES_OUT = ("state", "output")
+ROLES_OUT = ("state", "output", "guard")
 
 
 @dataclass(frozen=True)
@@ -68,6 +77,7 @@ class NativeLaw:
     description: str = ""
     check: ca.Function | None = None
     check_messages: tuple[str, ...] = ()
+    guards: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self):
         check(self)
@@ -102,6 +112,10 @@ def _numel(sp: ca.Sparsity) -> int:
 
 
 def _size_of(law: NativeLaw, kind: str, name: str, causality: str | None) -> int:
+    if kind == "guard":
+        if name != "guards":
+            _fail(law, f"the guard role is ('guard', 'guards'), got ('guard', {name!r})")
+        return len(law.guards)
     if kind == "time":
         if name != "time":
             _fail(law, f"the time role is ('time', 'time'), got ('time', {name!r})")
@@ -161,6 +175,22 @@ def _check_once(law: NativeLaw) -> None:
             if len(writes) != 1:
                 _fail(law, f"output {v.name!r} must be written by one output of step "
                            f"(written by {writes})")
+
+
+def _check_guards(law: NativeLaw) -> None:
+    """One guard output when there are guards (none without), each shown variable an
+    input."""
+    writes = [n for n, r in law.outputs.items() if r[0] == "guard"]
+    if law.guards and len(writes) != 1:
+        _fail(law, f"guards need one step output with the role ('guard', 'guards'), got "
+                   f"{writes}")
+    if writes and not law.guards:
+        _fail(law, f"step output {writes[0]!r} is a guard, but the law has no guards")
+    for message, name in law.guards:
+        if not message:
+            _fail(law, "a guard needs a message")
+        if name and law.variable(name).causality != "input":
+            _fail(law, f"guard {message!r} shows {name!r}, which is not an input")
 
 
 def _check_variables(law: NativeLaw) -> None:
@@ -230,3 +260,4 @@ def check(law: NativeLaw) -> None:
     _check_once(law)
     _check_period(law)
     _check_check(law)
+    _check_guards(law)

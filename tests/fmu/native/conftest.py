@@ -9,13 +9,13 @@ import pytest
 from fmu.native import build_native_fmu
 from fmu.native.build import HEADERS, compiler
 
-from .laws import arm_law, qp_law, toy_law
+from .laws import arm_law, guarded_toy_law, qp_law, toy_law
 
 
 @pytest.fixture(scope="session")
 def laws():
-    return {"toy": toy_law(), "arm": arm_law(), "qrqp": qp_law("qrqp"),
-            "daqp": qp_law("daqp")}
+    return {"toy": toy_law(), "guarded": guarded_toy_law(), "arm": arm_law(),
+            "qrqp": qp_law("qrqp"), "daqp": qp_law("daqp")}
 
 
 @pytest.fixture(scope="session")

@@ -114,3 +114,23 @@ def qp_law(plugin: str) -> NativeLaw:
                    Variable("y", "output", 3, "1", "the bounded point"),
                    Variable("limit", "parameter", 1, "1", "bound of the sum", start=0.2,
                             tunable=True)))
+
+
+def guarded_toy_law() -> NativeLaw:
+    """The toy integrator with two input guards: |u| at most 10 (shown), and u_3 not
+    negative while the gain is above 50 (not shown)."""
+    law = toy_law()
+    f = law.step
+    syms = [ca.SX.sym(n, f.sparsity_in(i)) for i, n in enumerate(f.name_in())]
+    res = f.call(syms)
+    u, g = syms[f.name_in().index("u")], syms[f.name_in().index("gain")]
+    guards = ca.vertcat(ca.norm_2(u) > 10, ca.logic_and(g > 50, u[2] < 0))
+    step = ca.Function("toy_guarded_step", syms, [*res, guards], f.name_in(),
+                       [*f.name_out(), "refused"])
+    return NativeLaw(
+        name="toy_guarded", step=step, roles=law.roles,
+        outputs={**law.outputs, "refused": ("guard", "guards")}, period=law.period,
+        initial_state=law.initial_state, variables=law.variables, choices=law.choices,
+        check=law.check, check_messages=law.check_messages,
+        guards=(("input u must be at most 10 in size", "u"),
+                ("input u[3] must not be negative with a gain above 50", "")))

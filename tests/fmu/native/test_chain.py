@@ -148,3 +148,23 @@ def test_a_period_parameter_off_the_chain_s_is_refused(chain_fmu):
 def test_what_it_cannot_do_is_refused(args, says):
     with pytest.raises(ValueError, match=says):
         native_chain_law(*args)
+
+
+def test_a_member_s_guard_refuses_the_chain_s_step_in_its_words(chain_fmu):
+    """A pose that is no unit quaternion at the MPC's input: the chain refuses the tick the
+    MPC is due at with the MPC's message and the chain input's values; not due (tick 1),
+    the MPC's guard refuses nothing."""
+    host = Host(chain_fmu)
+    host.initialize()
+    good = _chain_inputs(10)
+    host.set({f"{n}[{i + 1}]": v for n, val in good.items() for i, v in enumerate(val)})
+    host.step(0.0, 1e-3)  # tick 0: both members due
+    host.set({f"mpc.box_pose[{i + 1}]": v for i, v in enumerate([0.3, 0, 0.3, 1.1, 0, 0, 0])})
+    host.step(1e-3, 1e-3)  # tick 1: nobody due, the bad pose is not read
+    host.step(2e-3, 98e-3)  # ticks 2 to 99
+    host.log.clear()
+    with pytest.raises(FMICallException):
+        host.step(0.1, 1e-3)  # tick 100: the MPC is due
+    assert ("mpc: input box_pose must be a position and a unit quaternion (w, x, y, z), "
+            "got [0.3, 0, 0.3, 1.1, 0, 0, 0]") in host.messages()
+    host.free()

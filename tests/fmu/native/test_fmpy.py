@@ -152,3 +152,32 @@ def test_the_parameter_check_refuses_with_the_law_s_message(native, version):
     host.set_state(saved)
     host.step(1e-3, 1e-3)
     host.free()
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_an_input_guard_refuses_the_step_with_its_message_and_changes_nothing(native,
+                                                                             version):
+    """The guarded toy (tests/fmu/native/laws.py): u of norm above 10 is refused with the
+    guard's message and u's values; a guard that shows no input gives its message alone;
+    the refused step changes nothing, and a good step after a restored state goes on."""
+    host = Host(native["guarded", version])
+    host.initialize()
+    host.step(0.0, 1e-3)
+    before = host.get(Y)
+    saved = host.get_state()
+    host.set({"u[1]": 20.0, "u[2]": 0.25})
+    _refused(host, host.step, 1e-3, 1e-3,
+             says="toy_guarded: input u must be at most 10 in size, got [20, 0.25, -1]")
+    assert host.get(Y) == before
+    host.set_state(saved)
+    host.set({"gain": 60.0})
+    _refused(host, host.step, 1e-3, 1e-3,
+             says="toy_guarded: input u[3] must not be negative with a gain above 50")
+    assert "got [" not in host.messages()
+    host.set_state(saved)
+    host.set({"gain": 60.0, "u[3]": 1.0})  # u = (1, 2, 1): both guards pass
+    host.step(1e-3, 1e-3)
+    assert host.get(Y) == pytest.approx(
+        [y + 1e-3 * 60.0 * u for y, u in zip(before[:3], (1.0, 2.0, 1.0), strict=True)]
+        + [2.0], rel=1e-15)
+    host.free()

@@ -173,8 +173,13 @@ def test_a_step_off_the_period_and_a_bad_pose_are_errors(duet_fmus, kind, versio
     host.fmu.reset()
     host.initialize()
     host.step(0.0, 3e-3)  # a multiple of the period: three law steps
-    host.set({"box_pose[4]": 0.5})  # not a unit quaternion
-    _refused(host, host.step, 3e-3, 1e-3, says="the step gave a non-finite state")
+    pose = host.get([f"box_pose[{i}]" for i in range(1, 8)])
+    host.set({"box_pose[4]": 0.5})  # not a unit quaternion: the component's words
+    pose[3] = 0.5
+    got = ", ".join(f"{v:.10g}" for v in pose)
+    _refused(host, host.step, 3e-3, 1e-3,
+             says=f"{kind}: input box_pose must be a position and a unit quaternion "
+                  f"(w, x, y, z), got [{got}]")
     host.free()
 
 

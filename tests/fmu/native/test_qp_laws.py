@@ -195,9 +195,35 @@ def test_a_pose_that_is_no_unit_quaternion_is_an_error(qp_fmus, kind, version):
     host.log.clear()
     with pytest.raises(FMICallException) as e:
         host.step(0.1, 0.1)
-    assert e.value.status == ERROR and "non-finite" in host.messages()
+    assert e.value.status == ERROR
+    assert (f"{kind}: input box_pose must be a position and a unit quaternion (w, x, y, z), "
+            "got [0.3, 0, 0.3, 1.1, 0, 0, 0]") in host.messages()
     names = [n for n in host.vr if n.split("[")[0] in OUTS[kind]]
     assert np.array_equal(host.get(names), before[0])
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("kind", ["mpc", "contact_qp"])
+def test_an_input_too_large_to_square_is_refused_as_the_component_refuses_it(qp_fmus, kind,
+                                                                             version):
+    """A value whose square overflows counts as non-finite for the component's compiled
+    check and for the FMU's guard alike; both name the inputs, the FMU shows no values."""
+    name, says = (("x_est[1]", "non-finite value in x_est, f_e or preview") if kind == "mpc"
+                  else ("f_body[1]", "non-finite value in f_body, q_l or q_r"))
+    comp = component(kind)
+    x = {k: np.array(v, float) for k, v in cases(kind)["recorded"][0].items()}
+    x[name.split("[")[0]][0] = 1e200
+    comp.set_inputs(x)
+    with pytest.raises(ValueError, match=f"{kind}: {says}"):
+        comp.do_step(0.0, 0.1)
+    host = Host(qp_fmus[kind, version])
+    host.initialize()
+    host.set({name: 1e200})
+    host.log.clear()
+    with pytest.raises(FMICallException) as e:
+        host.step(0.0, 0.1)
+    assert e.value.status == ERROR and f"{kind}: {says}" in host.messages()
+    assert "got [" not in host.messages()
 
 
 @pytest.mark.parametrize("version", [2, 3])

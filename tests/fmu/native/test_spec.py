@@ -44,6 +44,12 @@ CASES = {
                                   "check has 2 outputs, check_messages 1"),
     "a negative period": (lambda law: {"variables": _vars(law, "period", start=-1e-3)},
                           "period must be positive"),
+    "guards without a guard output": (
+        lambda law: {"guards": (("input u must be small", "u"),)},
+        "guards need one step output with the role ('guard', 'guards')"),
+    "a guard output without guards": (
+        lambda law: {"outputs": {**law.outputs, "y": ("guard", "guards")}},
+        "step output 'y' has 3 entries, guard 'guards' has 0"),
 }
 
 
@@ -65,3 +71,17 @@ def test_a_sparse_output_is_refused():
                             outputs={"x_next": ("state", "x")}, initial_state={"x": (0, 0)},
                             variables=(Variable("p", "parameter", 1, "s", "period",
                                                 start=1e-3),), period="p", choices={})
+
+
+@pytest.mark.parametrize("guards, says", [
+    ((("too big", "y"), ("no", "")), "guard 'too big' shows 'y', which is not an input"),
+    ((("", "u"), ("no", "")), "a guard needs a message"),
+    ((("one", "u"),), "step output 'refused' has 2 entries, guard 'guards' has 1"),
+])
+def test_inconsistent_guards_are_refused(guards, says):
+    from .laws import guarded_toy_law
+
+    law = guarded_toy_law()
+    with pytest.raises(ValueError, match="native law") as e:
+        dataclasses.replace(law, guards=guards)
+    assert says in str(e.value)
