@@ -135,6 +135,9 @@ class Master:
                                  f"base steps, got {s.period}")
             if s.visible not in ("period", "next_tick"):
                 raise ValueError(f"component {s.name}: visible must be 'period' or 'next_tick'")
+            if int(s.latency) != s.latency or s.latency < 0:
+                raise ValueError(f"component {s.name}: latency must be a whole number >= 0 of "
+                                 f"base steps, got {s.latency}")
             s.step_times = StepTimes(s.period * self.h0)
         for c in connections:
             self._check(c)

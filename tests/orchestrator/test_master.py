@@ -188,6 +188,9 @@ def test_sampled_data_loop_matches_the_closed_form_discrete_solution():
 def test_bad_periods_are_refused():
     with pytest.raises(ValueError, match="period"):
         Master(1e-3, [Slot("a", Counter(), 0)], [])
+    for latency in (2.5, -1):
+        with pytest.raises(ValueError, match="component a: latency must be a whole number"):
+            Master(1e-3, [Slot("a", Counter(), 1, latency=latency)], [])
     with pytest.raises(ValueError, match="base step"):
         Master(0.0, [], [])
 
