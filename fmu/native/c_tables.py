@@ -55,8 +55,10 @@ def _codes(law: NativeLaw, s) -> int:
     return int(s.start)
 
 
-def _wiring(law: NativeLaw) -> tuple[list[str], list[str], list[str], list[str], int, int]:
-    """(bind lines, convert lines, scatter lines, output names, cvt size, out size)."""
+def _wiring(law: NativeLaw) -> tuple[list[str], list[str], list[str], list[str], int, int,
+                                     int]:
+    """(bind lines, convert lines, scatter lines, output names, cvt size, out size, where
+    the guard flags start in out)."""
     f, offsets = law.step, state_offsets(law)
     bind, convert, scatter, names = [], [], [], []
     k, times = 0, []
@@ -75,7 +77,7 @@ def _wiring(law: NativeLaw) -> tuple[list[str], list[str], list[str], list[str],
     for i in times:  # the time's slot is the last of cvt (core.c writes it: DUET_TIME_CVT)
         bind.append(f"    arg[{i}] = cvt + {k};  /* {f.name_in(i)}: the time */")
     k += bool(times)
-    o = 0
+    o = guard_at = 0
     for j, n in enumerate(f.name_out()):
         if n not in law.outputs:
             bind.append(f"    res[{j}] = 0;  /* {n}: not used */")
@@ -84,6 +86,7 @@ def _wiring(law: NativeLaw) -> tuple[list[str], list[str], list[str], list[str],
         if kind == "guard":  # checked by core.c before the scatter, never copied
             bind.append(f"    res[{j}] = out + {o};  /* {n}: the input guards */")
             names += [f"guard {e + 1}" for e in range(len(law.guards))]
+            guard_at = o
             o += len(law.guards)
             continue
         size = law.state_sizes()[target] if kind == "state" else law.variable(target).size
@@ -93,7 +96,7 @@ def _wiring(law: NativeLaw) -> tuple[list[str], list[str], list[str], list[str],
         scatter.append(f"    memcpy({dest}, out + {o}, {size} * sizeof(double));")
         names += [f"{kind} {target}" + (f"[{e + 1}]" if size > 1 else "") for e in range(size)]
         o += size
-    return bind, convert, scatter, names, k, o
+    return bind, convert, scatter, names, k, o, guard_at
 
 
 def _param_arg(law: NativeLaw, i: int, target: str, k: int, cvt: str) -> tuple[str, str | None]:
@@ -134,24 +137,17 @@ def _check_lines(law: NativeLaw) -> list[str]:
     ]
 
 
-def _guard_lines(law: NativeLaw) -> list[str]:
-    """The input guards' part of model.h: where their flags are in out, their messages, and
-    the first store and size of the input each one shows (-1, 0: none)."""
+def _guard_lines(law: NativeLaw, guard_at: int) -> list[str]:
+    """The input guards' part of model.h: where their flags are in out (``guard_at``), their
+    messages, and the first store and size of the input each one shows (-1, 0: none)."""
     if not law.guards:
         return ["#define DUET_N_GUARDS 0", "#define DUET_GUARD_OUT 0",
                 "static const char *const DUET_GUARD_MESSAGES[1] = {0};",
                 "static const int DUET_GUARD_STORE[1] = {0};",
                 "static const int DUET_GUARD_SIZE[1] = {0};"]
-    o = 0
-    for n in law.step.name_out():
-        if n in law.outputs:
-            kind, target = law.outputs[n]
-            if kind == "guard":
-                break
-            o += law.state_sizes()[target] if kind == "state" else law.variable(target).size
     shown = [(first_store(law, v), law.variable(v).size) if v else (-1, 0)
              for _m, v in law.guards]
-    return [f"#define DUET_N_GUARDS {len(law.guards)}", f"#define DUET_GUARD_OUT {o}",
+    return [f"#define DUET_N_GUARDS {len(law.guards)}", f"#define DUET_GUARD_OUT {guard_at}",
             _array("char *const", "DUET_GUARD_MESSAGES", [c_string(m) for m, _ in law.guards]),
             _array("int", "DUET_GUARD_STORE", [str(k) for k, _ in shown]),
             _array("int", "DUET_GUARD_SIZE", [str(n) for _, n in shown])]
@@ -164,7 +160,7 @@ def model_header(law: NativeLaw, version: int) -> str:
     ints = [s for s in sc if s.type != "real"]
     x0 = initial_state(law)
     f = law.step
-    bind, convert, scatter, names, ncvt, nout = _wiring(law)
+    bind, convert, scatter, names, ncvt, nout, guard_at = _wiring(law)
     if law.period is None:
         period = "#define DUET_PERIOD_STORE -1\n#define DUET_PERIOD_CONST 0.0"
     elif isinstance(law.period, str):
@@ -194,7 +190,7 @@ def model_header(law: NativeLaw, version: int) -> str:
         f"#define DUET_STATELESS {int(not law.initial_state)}",
         f"#define DUET_TIME_CVT {ncvt - 1 if timed else -1}",
         *_check_lines(law),
-        *_guard_lines(law),
+        *_guard_lines(law, guard_at),
         _array("long long", "DUET_NNZ_IN", nnz_in),
         _array("long long", "DUET_NNZ_OUT", nnz_out),
         _array("double", "DUET_R_START", [_num(s.start) for s in reals]),

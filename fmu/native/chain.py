@@ -17,9 +17,12 @@ Variables are named as the Python chain FMU names them (``KIND.NAME``, same unit
 and descriptions), so an exported system connects to either the same way; the chain's own
 settings (base step, periods, connections) are baked into the law, not parameters. A member
 period given by a parameter (the MPC's ``ts``) must equal the member's period in the chain
-(a check rule). Refused (ValueError): a latency (outputs visible later than the next base
-tick; ``visible = "next_tick"`` is the next base tick, as here), a member kind
-without a native law, a period that is no whole multiple of h0.
+(a check rule). A member's input guards are the chain's, their messages prefixed with the
+member's kind, showing the chain's ``KIND.NAME`` input (no values when a member feeds it);
+a member not due refuses nothing. Refused (ValueError): a latency (outputs visible later
+than the next base tick; ``visible = "next_tick"`` is the next base tick, as here), a
+member kind without a native law, a period that is no whole multiple of h0, a connection
+naming no output of its source or no input of its target.
 """
 
 from __future__ import annotations
@@ -226,14 +229,20 @@ def _check_fixed_periods(kinds, laws, periods) -> None:
                              f"the chain gives it {P!r} s")
 
 
-def _feeds(kinds, connections) -> dict[str, dict[str, tuple[str, str]]]:
+def _feeds(kinds, laws, connections) -> dict[str, dict[str, tuple[str, str]]]:
     fed = {k: {} for k in kinds}
+    law_of = dict(zip(kinds, laws, strict=True))
     for src, out, dst, inp in connections:
+        where = f"native chain: connection {src}.{out} -> {dst}.{inp}"
         if src not in fed or dst not in fed:
-            raise ValueError(f"native chain: connection {src}.{out} -> {dst}.{inp} names a "
-                             f"kind that is not a member ({', '.join(kinds)})")
+            raise ValueError(f"{where} names a kind that is not a member ({', '.join(kinds)})")
         if src == dst:
             raise ValueError(f"native chain: {dst}.{inp} is fed by its own member")
+        for kind, name, causality in ((src, out, "output"), (dst, inp, "input")):
+            names = [v.name for v in law_of[kind].variables if v.causality == causality]
+            if name not in names:
+                raise ValueError(f"{where}: {kind} has no {causality} {name!r} "
+                                 f"({', '.join(names)})")
         fed[dst][inp] = (src, out)
     return fed
 
@@ -252,7 +261,7 @@ def native_chain_law(kinds, periods, base_step: float, connections=(),
     periods = [float(P) for P in periods]
     _check_fixed_periods(kinds, laws, periods)
     ticks = [_ticks(k, P, h0) for k, P in zip(kinds, periods, strict=True)]
-    fed = _feeds(kinds, connections)
+    fed = _feeds(kinds, laws, connections)
     b = _Builder(h0)
     syms = {kind: _declare(b, kind, law) for kind, law in zip(kinds, laws, strict=True)}
     for kind, law, p in zip(kinds, laws, ticks, strict=True):

@@ -3,9 +3,10 @@
 Each step Function is the casadi Function the in-process component calls
 (controller.laws.symbolic) composed with the component's Python glue, so the FMU is a
 drop-in replacement: the component's own variables, the same parameters (the tunable ones
-tunable), the same outputs. A step whose pose is not a unit quaternion (or whose force is
-not finite) is refused by the law's guards with the component's message (NativeLaw.guards);
-its states would be NaN too, which the FMU refuses as well.
+tunable), the same outputs. A step whose pose is no finite position and unit quaternion
+(or, in a chain that feeds it, whose observer force is not finite) is refused by the law's
+guards with the component's message (NativeLaw.guards); its states would be NaN too, which
+the FMU refuses as well.
 """
 
 from __future__ import annotations
@@ -98,7 +99,7 @@ def observer_law() -> NativeLaw:
                  "f_e": ("output", "f_e"), "f_e_world": ("output", "f_e_world"),
                  "x_est": ("output", "x_est"), "released_out": ("output", "released"),
                  "guards": ("guard", "guards")},
-        guards=(POSE_GUARD, ("applied force must be 3 finite values", "f_applied")),
+        guards=(POSE_GUARD, ("applied force must be 3 finite values", "")),
         period="period",
         initial_state={"z": (0.0,) * 9, "started": (0.0,), "released": (0.0,),
                        "z_first": (0.0,)},

@@ -34,6 +34,7 @@ import numpy as np
 from controller.mpc import MODELS, QP_OUTPUTS, QP_PARAMS
 from controller.observer import ramp_lag
 from controller.qp import DAQPSolver
+from controller.spatial import finite_sx
 from fmu.components.contact_qp import ContactQPComponent
 from fmu.components.geometry import STACKED, ArmModels, geometry_parameters, grasp_function
 from fmu.components.mpc import MPCComponent, measured_qp_function
@@ -109,10 +110,10 @@ def _sym(variables, name: str) -> ca.MX:
 
 def pose_refused(box_pose):
     """1 when ``box_pose`` is no finite position and unit quaternion (to 1e-6, as
-    fmu.components.geometry.check_pose), else 0 (MX)."""
-    finite = ca.dot(box_pose, box_pose) < ca.inf  # false for inf and NaN
+    fmu.components.geometry.check_pose: each entry finite, so a huge finite position
+    passes), else 0."""
     unit = ca.fabs(ca.norm_2(box_pose[3:]) - 1) <= 1e-6
-    return 1 - ca.logic_and(finite, unit)
+    return 1 - ca.logic_and(finite_sx(box_pose), unit)
 
 
 def _nan_if(bad, x):

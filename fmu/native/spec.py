@@ -38,11 +38,14 @@ from ``check_messages`` (one per output), e.g. "B dt / M >= 2 makes the loop uns
 
 ``guards`` (optional) are the component's checks of its inputs, as (message, variable)
 pairs: the step then has one output with the role ``("guard", "guards")``, one entry per
-guard, nonzero when that guard refuses the step's inputs (e.g. a box pose that is no unit
-quaternion). Each evaluation checks them before anything else of its result; the first that
-refuses fails the step (nothing changes) with its message and, when ``variable`` names an
-input, that input's values: "observer: input box_pose must be a position and a unit
-quaternion (w, x, y, z), got [...]", the component's words.
+guard, nonzero (or NaN) when that guard refuses the step's inputs (e.g. a box pose that is
+no unit quaternion). Each evaluation checks them before anything else of its result; the
+first that refuses fails the step (nothing changes) with the Error
+``NAME: MESSAGE, got [v1, v2, ...]``: NAME is the law's name (so MESSAGE does not repeat
+it), the values are those of the input ``variable`` (``%.10g``; a long input's list is cut
+with "..."), and ``variable`` "" shows none. MESSAGE is the component's, e.g. "input
+box_pose must be a position and a unit quaternion (w, x, y, z)"; the values are C's
+formatting of the component's list.
 """
 
 from __future__ import annotations

@@ -291,17 +291,19 @@ int duet_terminate(duet_instance *c) {
 }
 
 /* The law's input guards (NativeLaw.guards): the message of the first one that refuses the
- * step, with the values of the input it names. */
-static int guards_refuse(duet_instance *c) {
+ * step (a nonzero or NaN flag), with the values of the input it names (cut with "..." when
+ * they do not fit). */
+static int check_guards(duet_instance *c) {
     int i, j, k;
     char got[512];
     for (i = 0; i < DUET_N_GUARDS; i++) {
-        if (c->out[DUET_GUARD_OUT + i] == 0) continue;  /* (a NaN flag refuses too) */
+        if (c->out[DUET_GUARD_OUT + i] == 0) continue;
         if (DUET_GUARD_STORE[i] < 0) return duet_fail(c, "%s", DUET_GUARD_MESSAGES[i]);
         k = 0;
         for (j = 0; j < DUET_GUARD_SIZE[i] && k < (int)sizeof got - 32; j++)
             k += snprintf(got + k, sizeof got - (size_t)k, "%s%.10g", j ? ", " : "",
                           c->v.r[DUET_GUARD_STORE[i] + j]);
+        if (j < DUET_GUARD_SIZE[i]) snprintf(got + k, sizeof got - (size_t)k, ", ...");
         return duet_fail(c, "%s, got [%s]", DUET_GUARD_MESSAGES[i], got);
     }
     return DUET_OK;
@@ -317,7 +319,7 @@ static int law_step(duet_instance *c, double time) {
     (void)time;
 #endif
     if (fn_eval(c, &c->law) != DUET_OK) return DUET_ERROR;
-    if (guards_refuse(c) != DUET_OK) return DUET_ERROR;
+    if (check_guards(c) != DUET_OK) return DUET_ERROR;
     bad = duet_scatter(c->out, c->v.r, c->v.x);
     if (bad >= 0) return duet_fail(c, "the step gave a non-finite %s", DUET_OUT_NAMES[bad]);
     return DUET_OK;

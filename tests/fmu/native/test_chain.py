@@ -144,6 +144,10 @@ def test_a_period_parameter_off_the_chain_s_is_refused(chain_fmu):
     ((KINDS, [0.1, 0.1], 1e-3, FEED, [1e-3, 0.02]), "latency"),
     ((KINDS, [0.1, 0.1005], 1e-3, FEED), "not a whole multiple"),
     ((KINDS, [0.1, 0.1], 1e-3, [("mpc", "f_body", "mpc", "f_e")]), "its own member"),
+    ((KINDS, [0.1, 0.1], 1e-3, [("mpc", "f_body", "contact_qp", "F_body")]),
+     "contact_qp has no input 'F_body'"),
+    ((KINDS, [0.1, 0.1], 1e-3, [("mpc", "force", "contact_qp", "f_body")]),
+     "mpc has no output 'force'"),
 ])
 def test_what_it_cannot_do_is_refused(args, says):
     with pytest.raises(ValueError, match=says):

@@ -204,12 +204,16 @@ def test_a_pose_that_is_no_unit_quaternion_is_an_error(qp_fmus, kind, version):
 
 @pytest.mark.parametrize("version", [2, 3])
 @pytest.mark.parametrize("kind", ["mpc", "contact_qp"])
+@pytest.mark.parametrize("where", ["input", "pose"])
 def test_an_input_too_large_to_square_is_refused_as_the_component_refuses_it(qp_fmus, kind,
-                                                                             version):
-    """A value whose square overflows counts as non-finite for the component's compiled
-    check and for the FMU's guard alike; both name the inputs, the FMU shows no values."""
+                                                                             version, where):
+    """A value whose square overflows (in another input, or in the pose's position, which
+    check_pose passes as finite) counts as non-finite for the component's compiled check and
+    for the FMU's guards alike; both say the same, the FMU shows no values."""
     name, says = (("x_est[1]", "non-finite value in x_est, f_e or preview") if kind == "mpc"
                   else ("f_body[1]", "non-finite value in f_body, q_l or q_r"))
+    if where == "pose":
+        name = "box_pose[1]"
     comp = component(kind)
     x = {k: np.array(v, float) for k, v in cases(kind)["recorded"][0].items()}
     x[name.split("[")[0]][0] = 1e200
