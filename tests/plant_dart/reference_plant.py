@@ -2,7 +2,10 @@
 
 Kept verbatim (imports made absolute, the class renamed) so that tests can step it beside
 :class:`plant_dart.plant.Plant` with the same commands and compare every output; it reads
-everything the slow, readable way from DART's API. What follows is its original docstring.
+everything the slow, readable way from DART's API. Only what stepping and reading need is
+kept: the state save and restore, the viewer's posed shapes and the sensor poses, which the
+read-out never used and the plant still has, are left out. What follows is its original
+docstring.
 
 The transport plant: what an adapter (in-process or FMU) steps.
 
@@ -24,7 +27,6 @@ the environment exerts on the tool (sensor, pad base, pad), from the sensor link
 
 from __future__ import annotations
 
-import copy
 import math
 import time
 
@@ -173,79 +175,6 @@ class ReferencePlant:
         self._contact_pairs()
         self._measure()
         return self.read()
-
-    # -- state save and restore ------------------------------------------------------------
-    def get_state(self) -> dict:
-        """A copy of everything the next step depends on.
-
-        DART: positions, velocities and accelerations of every skeleton (arms, box, table)
-        and the world's time; the box's inertia (mass events change it). The plant: time and
-        step counters, the random generator, the camera's frame count, queue and held frame,
-        the held F/T sample and its count, the next mass event, the last pad forces, the
-        external force, the counters and the drop time, and the outputs. DART keeps no other
-        memory between steps here: contacts are detected anew and the boxed LCP is solved
-        from scratch at every step, joint commands are set at every substep, and the slip
-        baselines (the box in each pad at the start) are fixed at reset. One memory is not
-        DART's state proper and cannot be read: the FCL collision detector's broad phase,
-        whose history changes the order of the contacts and so the LCP's result in the last
-        bits. :meth:`set_state` starts a fresh detector, so restoring one state twice gives
-        bit-identical continuations; against the run that went on from the save they agree
-        to round-off (about 1e-11 over 1 s of the held box, tests/fmu/test_state.py).
-        """
-        world = self.world
-        skels = [world.getSkeleton(i) for i in range(world.getNumSkeletons())]
-        ine = self.box_bn.getInertia()
-        return copy.deepcopy({
-            "skeletons": [(sk.getName(), np.asarray(sk.getPositions()).copy(),
-                           np.asarray(sk.getVelocities()).copy(),
-                           np.asarray(sk.getAccelerations()).copy()) for sk in skels],
-            "world_time": world.getTime(),
-            "box_inertia": (ine.getMass(), np.asarray(ine.getLocalCOM()).copy(),
-                            np.asarray(ine.getMoment()).copy()),
-            "rng": self.rng.bit_generator.state,
-            "time": self.time, "steps": self.steps,
-            "mass_added": self._mass_added, "next_mass": self._next_mass,
-            "clipped": self.clipped, "limit_hits": self.limit_hits,
-            "dropped_at": self.dropped_at,
-            "cam": self._cam, "cam_frames": self._cam_frames, "cam_queue": self._cam_queue,
-            "ft": self._ft, "ft_samples": self._ft_samples, "ft_held": self._ft_held,
-            "pad_force": self._pad_force, "ext": self._ext, "commands": self._commands,
-            "out": self._out,
-        })
-
-    def set_state(self, state: dict) -> None:
-        """Restore a state of :meth:`get_state` (taken from this plant or one built with the
-        same parameters)."""
-        state = copy.deepcopy(state)
-        world = self.world
-        names = [world.getSkeleton(i).getName() for i in range(world.getNumSkeletons())]
-        if names != [sk[0] for sk in state["skeletons"]]:
-            raise ValueError(f"plant state: skeletons {[sk[0] for sk in state['skeletons']]} "
-                             f"do not match this plant's {names}")
-        for i, (_name, q, v, a) in enumerate(state["skeletons"]):
-            sk = world.getSkeleton(i)
-            sk.setPositions(q)
-            sk.setVelocities(v)
-            sk.setAccelerations(a)
-        world.setTime(state["world_time"])
-        # a fresh broad phase: the continuation of a restore does not depend on what the
-        # detector saw before it (see get_state)
-        world.getConstraintSolver().setCollisionDetector(dart.collision.FCLCollisionDetector())
-        m, c, moment = state["box_inertia"]
-        self.box_bn.setInertia(dart.dynamics.Inertia(m, c, moment))
-        self.rng.bit_generator.state = state["rng"]
-        self.time, self.steps = state["time"], state["steps"]
-        self._mass_added, self._next_mass = state["mass_added"], state["next_mass"]
-        self.clipped, self.limit_hits = state["clipped"], state["limit_hits"]
-        self.dropped_at = state["dropped_at"]
-        self._cam, self._cam_frames = state["cam"], state["cam_frames"]
-        self._cam_queue = state["cam_queue"]
-        self._ft, self._ft_samples = state["ft"], state["ft_samples"]
-        self._ft_held = state.get("ft_held", {})
-        self._pad_force, self._ext = state["pad_force"], state["ext"]
-        self._commands = state["commands"]
-        self._out = state["out"]
-        self._cache_frames()
 
     def _contact_pairs(self):
         self._box_half_y = self.p.box_size[1] / 2.0
@@ -517,49 +446,3 @@ class ReferencePlant:
         out["external_force"] = self._ext.copy()
         out["added_mass"] = np.array([self._mass_added])
         self._out = out
-
-    # -- the scene for a viewer ------------------------------------------------------------
-    def posed_shapes(self, q_l=None, q_r=None) -> list[tuple]:
-        """The scene's collision shapes with the arms at joint positions ``q_l``, ``q_r`` (7
-        each, or 12 with the pad's shear x, shear y, tilt x, tilt y and normal slide; None: as
-        they are), for a viewer: (skeleton/body, kind, size, 4x4 world pose)
-        with kind ``box`` (size: full extents) or ``cylinder`` (size: radius, length along
-        the shape's z). It moves the arms' joints: for replaying a recording, not during a
-        run (the box and the table stay where they are)."""
-        for q, name in ((q_l, "left"), (q_r, "right")):
-            if q is not None:
-                sk = self.arms[name]
-                pos = sk.getPositions()
-                q = np.asarray(q, float)
-                pos[:len(q)] = q  # 7 arm joints, or 12 with the pad's shear, tilt, normal
-                sk.setPositions(pos)
-        out = []
-        for i in range(self.world.getNumSkeletons()):
-            sk = self.world.getSkeleton(i)
-            for b in range(sk.getNumBodyNodes()):
-                bn = sk.getBodyNode(b)
-                for sn in bn.getShapeNodes():
-                    shape = sn.getShape()
-                    T = np.asarray(sn.getWorldTransform().matrix()).copy()
-                    if isinstance(shape, dart.dynamics.BoxShape):
-                        out.append((f"{sk.getName()}/{bn.getName()}", "box",
-                                    np.asarray(shape.getSize()).copy(), T))
-                    elif isinstance(shape, dart.dynamics.CylinderShape):
-                        out.append((f"{sk.getName()}/{bn.getName()}", "cylinder",
-                                    np.array([shape.getRadius(), shape.getHeight()]), T))
-        return out
-
-    # -- kinematics exposed for tests and the estimator -------------------------------------
-    def sensor_pose(self, side: str) -> np.ndarray:
-        """4x4 pose of the F/T sensor frame (the tool flange) of an arm, world frame."""
-        return np.asarray(self._sensor[side].getWorldTransform().matrix()).copy()
-
-    def sensor_jacobian(self, side: str) -> np.ndarray:
-        """6x7 Jacobian [v; w] of the sensor frame, world frame, for the 7 arm joints."""
-        J = np.asarray(self._sensor[side].getWorldJacobian(np.zeros(3)))[:, :7]
-        return np.vstack([J[3:], J[:3]])
-
-    def base_pose(self, side: str) -> np.ndarray:
-        """4x4 pose of an arm's base in the world."""
-        name = "left" if side == "l" else "right"
-        return np.asarray(self.arms[name].getBodyNode("base_link").getWorldTransform().matrix())
