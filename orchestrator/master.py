@@ -272,15 +272,8 @@ class Master:
         vis = self._visible
         nxt = self._next
         schedule = self._schedule
-        if schedule:
-            due = schedule.pop(n, None)
-            if due:
-                for name, outs in due:
-                    vis[name] = outs
-        if nxt:
-            for name, outs in nxt:
-                vis[name] = outs
-            nxt.clear()
+        if nxt or schedule:
+            self._publish_due()
         if self._history_len > 1:
             self._history[n] = dict(vis)
             self._history.pop(n - self._history_len, None)
@@ -371,9 +364,7 @@ class Master:
 
     def visible(self, name: str, output: str) -> np.ndarray:
         """The value of ``name.output`` visible at the current tick (after publishing)."""
-        if self._next or self.tick in self._schedule:
-            self._publish_due()
-        return self._visible[name][output]
+        return self.outputs(name)[output]
 
     def outputs(self, name: str) -> dict:
         """Every output of ``name`` visible at the current tick (after publishing): the
