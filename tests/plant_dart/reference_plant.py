@@ -4,7 +4,8 @@ Kept verbatim (imports made absolute, the class renamed) so that tests can step 
 :class:`plant_dart.plant.Plant` with the same commands and compare every output; it reads
 everything the slow, readable way from DART's API. Only what stepping and reading need is
 kept: the state save and restore, the viewer's posed shapes and the sensor poses, which the
-read-out never used and the plant still has, are left out. What follows is its original
+read-out never used and the plant still has, are left out, and the signal tables (INPUTS,
+OUTPUTS) are the plant's. What follows is its original
 docstring.
 
 The transport plant: what an adapter (in-process or FMU) steps.
@@ -35,34 +36,10 @@ import numpy as np
 
 from plant_dart.events import parse_events, parse_faults
 from plant_dart.params import PlantParams
+from plant_dart.plant import INPUTS, OUTPUTS, SIDES  # the interface, not the read-out
 from plant_dart.scene import ARM_JOINTS, TOOL_LINKS, build_world
 
-SIDES = ("l", "r")
 _WORLD = dart.dynamics.Frame.World()
-INPUTS = {f"qd_{s}": (7, "rad/s", f"joint velocity command, {n} arm")
-          for s, n in (("l", "left"), ("r", "right"))}
-OUTPUTS = {
-    **{f"q_{s}": (7, "rad", "joint positions") for s in SIDES},
-    **{f"qd_meas_{s}": (7, "rad/s", "joint velocities") for s in SIDES},
-    **{f"ft_{s}": (6, "N|N.m", "wrist F/T wrench on the tool, sensor frame") for s in SIDES},
-    "box_pose_cam": (7, "m|1", "camera: box position and quaternion (w, x, y, z), world"),
-    "box_pos": (3, "m", "true box position, world"),
-    "box_quat": (4, "1", "true box orientation (w, x, y, z)"),
-    "box_twist": (6, "m/s|rad/s", "true box linear and angular velocity, world"),
-    **{f"pad_force_{s}": (3, "N", "true force of the pad on the box, world") for s in SIDES},
-    **{f"slip_{s}": (1, "mm", "box slip relative to the pad since the start") for s in SIDES},
-    **{f"cone_margin_{s}": (1, "N", "mu N - |F_t| of the pad's total contact force")
-       for s in SIDES},
-    **{f"friction_reserve_{s}": (1, "N", "margin to slip of the pad's total force under the "
-                                 "contact solver's friction model (pyramid or cone)")
-       for s in SIDES},
-    "dropped": (1, "1", "1 once the box slipped more than drop_slip or left the pads"),
-    **{f"pad_slide_{s}": (3, "m", "pad compliance: shear x, shear y and normal slide (truth)")
-       for s in SIDES},
-    **{f"pad_tilt_{s}": (2, "rad", "pad compliance: tilt about x and y (truth)") for s in SIDES},
-    "external_force": (3, "N", "applied disturbance force, world"),
-    "added_mass": (1, "kg", "mass added to the box so far"),
-}
 
 
 def _cross(a, b) -> np.ndarray:
