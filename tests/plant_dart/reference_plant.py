@@ -5,8 +5,7 @@ Kept verbatim (imports made absolute, the class renamed) so that tests can step 
 everything the slow, readable way from DART's API. Only what stepping and reading need is
 kept: the state save and restore, the viewer's posed shapes and the sensor poses, which the
 read-out never used and the plant still has, are left out, and the signal tables (INPUTS,
-OUTPUTS) are the plant's. What follows is its original
-docstring.
+OUTPUTS) are the plant's. What follows is its original docstring.
 
 The transport plant: what an adapter (in-process or FMU) steps.
 
