@@ -1,37 +1,59 @@
 # Duet: `make run` and `make test` work on a fresh machine with Python 3.11 and make.
+#
+# What builds what (each step keeps what is up to date):
+#   make run    runtime dependencies, the laws' compiled functions, experiment A
+#   make fmus   + every FMU: Python (FMI 2 and 3) and native C (FMI 2 and 3)
+#   make test   + the dev, sweep and replay extras, chromium, ruff and the test suite
+# Every C compilation goes through one shared cache (build/cache, controller/ccache.py).
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
-STAMP  := $(VENV)/.installed-stamp
+PIP    := $(BIN)/python -m pip install --quiet --disable-pip-version-check
+# the runtime dependencies (make run), then the extras the tests, sweeps and replay need
+RUNTIME := $(VENV)/.runtime-stamp
+DEV     := $(VENV)/.dev-stamp
+# the suite in parallel (one worker per core; a module's tests stay on one worker, so its
+# fixtures are made once) in a shuffled order with a fixed seed (any seed passes:
+# make test PYTEST_SEED=N)
+PYTEST_SEED ?= 20261221
+PYTEST_ARGS ?= -n auto --dist loadscope -p randomly --randomly-seed=$(PYTEST_SEED)
 
-.PHONY: setup fmus browser run test test-slow bench reproduce lint clean
+.PHONY: setup setup-runtime laws fmus browser run test test-slow bench reproduce lint clean
 
-setup: $(STAMP)
+setup: $(DEV)
+setup-runtime: $(RUNTIME)
 
-# (Re)create the virtual environment and install the project with its extras whenever
-# pyproject.toml changes.
-$(STAMP): pyproject.toml
+$(BIN)/python:
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "Duet needs Python >= 3.11, found " + sys.version.split()[0]'
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev,sweep]'
-	@touch $(STAMP)
 
-# Every law's casadi step functions generated to C and compiled into build/casadi (kept
-# while their sources are unchanged; without a C compiler the laws run interpreted).
-laws: $(STAMP)
-	$(BIN)/python -m fmu.components.build_laws
+# (Re)installed whenever pyproject.toml changes.
+$(RUNTIME): pyproject.toml | $(BIN)/python
+	@echo "setup: installing Duet and its runtime dependencies into $(VENV)"
+	$(PIP) -e .
+	@touch $@
 
-# FMI 2 and FMI 3 FMUs of every component in build/fmus/, and the native (C) FMUs of the
-# controller's laws in build/fmus/native-fmi2|3/; an FMU whose bundled sources
-# match the tree is kept, so this is quick when nothing changed.
+$(DEV): pyproject.toml $(RUNTIME)
+	@echo "setup: installing the dev, sweep and replay extras"
+	$(PIP) -e '.[dev,sweep,replay]'
+	@touch $@
+
+# The compiled functions the in-process components load, in build/casadi (kept while their
+# sources are unchanged; without a C compiler the laws run interpreted).
+laws: $(RUNTIME)
+	@$(BIN)/python -m fmu.components.build_laws
+
+# FMI 2 and FMI 3 FMUs of every component in build/fmus/fmi2|3, and the native (C) FMUs of
+# the controller's laws in build/fmus/native-fmi2|3; an FMU whose sources match the tree is
+# kept, and every object comes from the shared cache.
 fmus: laws
 	$(BIN)/duet build-fmus
 	$(BIN)/duet build-fmus --native
 
-# Main job: experiment A in mode mpc_neso_ac on the DART plant, results in runs/.
-run: laws fmus
-	$(BIN)/duet run configs/experiment_a.toml --out runs/experiment_a
+# Main job: experiment A in mode mpc_neso_ac on the DART plant, results in runs/ (an earlier
+# run there is kept as runs/experiment_a.previous).
+run: laws
+	@$(BIN)/duet run configs/experiment_a.toml --out runs/experiment_a --overwrite
 
 # Debian's chromium for the real-browser tests of the HTML pages: installed when missing and
 # the user is root (as on CI); elsewhere those tests are skipped with the reason.
@@ -41,15 +63,16 @@ browser:
 	  >/dev/null 2>&1 || echo "could not install chromium: the browser tests will be skipped"; \
 	  else echo "no chromium (apt-get install chromium): the browser tests will be skipped"; fi; }
 
-test: laws fmus browser
+test: $(DEV) laws browser
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest -q
+	@start=$$(date +%s); $(BIN)/python -m pytest -q $(PYTEST_ARGS); rc=$$?; \
+	  echo "make test: the suite took $$(( $$(date +%s) - start )) s"; exit $$rc
 
 # Suites too long for CI (pytest -m slow).
-test-slow: $(STAMP)
-	$(BIN)/python -m pytest -q -m slow
+test-slow: $(DEV) laws
+	$(BIN)/python -m pytest -q -m slow $(PYTEST_ARGS)
 
-bench: laws fmus
+bench: $(DEV) fmus
 	$(BIN)/python bench/plant.py
 	$(BIN)/python bench/controller.py
 	$(BIN)/python bench/fmu.py
@@ -57,13 +80,14 @@ bench: laws fmus
 	$(BIN)/python bench/sweep.py
 	$(BIN)/python bench/orchestrator.py
 	$(BIN)/python bench/closed_loop.py
+	$(BIN)/python bench/compile_flags.py
 
 # Both papers' experiments afresh: report/README.md, report/index.html, and the Results
 # section of this README (about 10 minutes).
-reproduce: $(STAMP)
+reproduce: $(RUNTIME) laws
 	$(BIN)/duet reproduce --out report --readme README.md
 
-lint: $(STAMP)
+lint: $(DEV)
 	$(BIN)/ruff check .
 
 clean:

@@ -2,9 +2,12 @@
 
 :func:`compiled` takes a casadi Function and returns one that computes the same outputs from
 a shared library built from casadi's generated C: ``<cache>/<name>_<hash>.so``, where the
-hash is taken over the Function's serialization, casadi's version and the compiler command,
+hash is taken over the Function's serialization, casadi's version and the compiler flags,
 so a library is rebuilt exactly when what it computes changes, and reused otherwise (also
-across processes: the build is written to a temporary name and renamed into place).
+across processes: the build is written to a temporary name and renamed into place). The
+compilation itself goes through the shared object cache (:mod:`controller.ccache`, keyed
+also by the compiler), so a library linked anew from C compiled before costs no compiler
+run; :func:`build_all` compiles several at once, one per core.
 
 The cache folder is ``build/casadi`` beside the packages (the repository's ``build/`` in the
 source tree; inside a Python FMU, the folder the FMU carries next to its bundled packages),
@@ -24,14 +27,16 @@ from __future__ import annotations
 import hashlib
 import os
 import shutil
-import subprocess
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 import casadi as ca
 
+from . import ccache
+
 #: compiler flags; part of each library's hash
-CFLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math")
+CFLAGS = ("-O2", "-fPIC", "-ffp-contract=off", "-fno-fast-math")
 
 _ROOT = Path(__file__).resolve().parent.parent
 _loaded: dict[str, ca.Function] = {}
@@ -75,31 +80,57 @@ def generate_c(f: ca.Function, folder: Path) -> Path:
 
 def build(f: ca.Function, cc: str | None = None) -> Path | None:
     """Compile f into the cache if it is not there; the library's path (None: no compiler,
-    or an unwritable cache)."""
-    so = cache_dir() / f"{library_name(f)}.so"
-    if so.exists():
-        return so
+    or an unwritable cache). The object comes from the shared build cache
+    (:mod:`controller.ccache`), so a library built elsewhere from the same C is linked, not
+    compiled again."""
+    return build_all([f], cc)[0]
+
+
+def build_all(fs, cc: str | None = None) -> list[Path | None]:
+    """:func:`build` of each Function, the compilations in parallel (one per core)."""
+    sos = [cache_dir() / f"{library_name(f)}.so" for f in fs]
+    todo = [(f, so) for f, so in zip(fs, sos, strict=True) if not so.exists()]
+    if not todo:
+        return sos
     cc = cc or compiler()
     if cc is None:
-        return None
+        return [so if so.exists() else None for so in sos]
     try:
-        so.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=so.parent) as tmp:
-            src = generate_c(f, Path(tmp))
-            out = Path(tmp) / so.name
-            run = subprocess.run([cc, *CFLAGS, "-o", str(out), str(src), "-lm"],
-                                 capture_output=True, text=True)
-            if run.returncode != 0:
-                raise RuntimeError(f"compiling {f.name()} with {cc} failed:\n{run.stderr}")
-            os.replace(out, so)  # atomic: a concurrent build of the same library is harmless
+        cache_dir().mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
+            srcs = [ccache.Source(generate_c(f, Path(tmp)), CFLAGS) for f, _ in todo]
+            objs = ccache.objects(srcs, cc)
+            for (_f, so), obj in zip(todo, objs, strict=True):
+                if not so.exists():  # atomic: a concurrent build of the same one is harmless
+                    ccache.link([obj], so, cc)
     except OSError:
-        return None
-    return so
+        return [so if so.exists() else None for so in sos]
+    return sos
+
+
+#: while :func:`collecting`: the Functions compiled() was asked for
+_collected: list[ca.Function] | None = None
+
+
+@contextmanager
+def collecting():
+    """Within this block :func:`compiled` compiles nothing: it records each Function it is
+    given (the yielded list) and returns it as it is, so that a set-up of several
+    components can name what they need and :func:`build_all` compiles it all in parallel."""
+    global _collected
+    outer, _collected = _collected, []
+    try:
+        yield _collected
+    finally:
+        _collected = outer
 
 
 def compiled(f: ca.Function) -> ca.Function:
     """f computed by its compiled library (built on first use), else f itself (module
     docstring)."""
+    if _collected is not None:
+        _collected.append(f)
+        return f
     if compiler() is None and not (cache_dir() / f"{library_name(f)}.so").exists():
         return f
     if os.environ.get("DUET_CODEGEN", "").lower() == "interpreted":

@@ -13,6 +13,14 @@ to stall for a minute after an infeasible problem). DAQP (a dual active-set solv
 law's default backend (the MPC's since issue 12, when ProxQP called feasible MPC problems
 primal infeasible); ProxQP is the independent second backend that the tests compare against.
 Whatever the backend, ``QPResult.solved`` false means x is not an answer to apply.
+
+Duet does not take a solver's word for an optimum: an answer counts as solved only when the
+solver reports one *and* it passes Duet's own check of the KKT conditions (:func:`kkt_ok`,
+on x and the solver's multipliers), the same check, with the same tolerances, as the native
+FMUs' laws make (fmu.native.qp_laws). A solver that stops early (ProxQP's iteration limit,
+which is reached on different problems on different machines) or that calls a wrong point
+optimal gives ``solved`` false, a status that says which, and the laws keep their last
+solved output.
 """
 
 from __future__ import annotations
@@ -28,9 +36,44 @@ _SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
 _INFEASIBLE = proxsuite.proxqp.QPSolverOutput.PROXQP_PRIMAL_INFEASIBLE
 
 
+#: relative tolerances of :func:`kkt_ok`: rows and complementarity, then stationarity (the
+#: contact QP's phase 2, whose Hessian has eps = 1e-6 in it, meets its rows to 2e-8 N with
+#: multipliers of 140: what DAQP reports as optimal)
+KKT_TOL = (1e-6, 1e-9)
+#: appended to the status of an answer the solver called optimal and :func:`kkt_ok` refused
+KKT_REFUSED = " (refused: fails the KKT check)"
+
+
+def kkt_ok(H, g, A, lo, hi, x, lam, tol: tuple = KKT_TOL) -> bool:
+    """Whether x with multipliers lam solves min 1/2 x'Hx + g'x s.t. lo <= A x <= hi (KKT
+    conditions; lam > 0 at an upper bound, < 0 at a lower, H x + g + A' lam = 0), with
+    (tp, td) = tol: violation <= tp (1 + |Ax|) per row; lam+ (hi - Ax) + lam- (Ax - lo) <=
+    tp (1 + |lam|)(1 + |Ax|) per row; |H x + g + A' lam| <= td (1 + max|g| + max|H x|)."""
+    tp, td = tol
+    x, lam = np.asarray(x, float), np.asarray(lam, float)
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(lam))):
+        return False
+    r = A @ x
+    scale = 1.0 + np.abs(r)
+    if np.any(lo - r > tp * scale) or np.any(r - hi > tp * scale):
+        return False
+    up, down = np.maximum(lam, 0.0), np.maximum(-lam, 0.0)
+    # towards an infinite bound the multiplier itself must be ~0 (slack taken as the scale)
+    with np.errstate(invalid="ignore"):
+        s_hi = np.where(np.isfinite(hi), hi - r, scale)
+        s_lo = np.where(np.isfinite(lo), r - lo, scale)
+    if np.any(up * s_hi + down * s_lo > tp * (1.0 + np.abs(lam)) * scale):
+        return False
+    Hx = H @ x
+    stat = np.abs(Hx + g + A.T @ lam)
+    return bool(np.all(stat <= td * (1.0 + np.max(np.abs(g), initial=0.0)
+                                     + np.max(np.abs(Hx), initial=0.0))))
+
+
 @dataclass
 class QPResult:
-    """Solution, objective 1/2 x'Hx + g'x, and whether the solver reports it as optimal."""
+    """Solution, objective 1/2 x'Hx + g'x, and whether it is optimal: the solver reports an
+    optimum and the answer passes :func:`kkt_ok`."""
 
     x: np.ndarray
     objective: float
@@ -69,9 +112,22 @@ class ProxQPSolver:
             self._qp.update(*args)
         self._qp.solve()
         r = self._qp.results
-        status = r.info.status
-        return QPResult(np.array(r.x), r.info.objValue, status == _SOLVED, status.name,
-                        r.info.iter, status == _INFEASIBLE)
+        status, x = r.info.status, np.array(r.x)
+        solved, name = status == _SOLVED, status.name
+        if solved:  # rows stacked [A; C; box], multipliers [y; z] as ProxQP orders them
+            blocks = [(A, b, b)] if self.n_eq else []
+            blocks += [(C, l, u)] if self.n_in else []
+            blocks += [(np.eye(self.n), lb, ub)] if self.box else []
+            if blocks:
+                M = np.vstack([np.atleast_2d(m) for m, _, _ in blocks])
+                lo = np.concatenate([np.ravel(v) for _, v, _ in blocks]).astype(float)
+                hi = np.concatenate([np.ravel(v) for _, _, v in blocks]).astype(float)
+            else:
+                M, lo, hi = np.zeros((0, self.n)), np.zeros(0), np.zeros(0)
+            lam = np.concatenate([np.array(r.y), np.array(r.z)])
+            if not kkt_ok(np.asarray(H, float), np.asarray(g, float), M, lo, hi, x, lam):
+                solved, name = False, name + KKT_REFUSED
+        return QPResult(x, r.info.objValue, solved, name, r.info.iter, status == _INFEASIBLE)
 
 
 class DAQPSolver:
@@ -136,9 +192,16 @@ class DAQPSolver:
             m.update(H=np.ascontiguousarray(H, float), f=g, A=A, bupper=hi, blower=lo,
                      sense=self._sense)
         x, fval, flag, info = m.solve()
+        x = np.asarray(x, float)
         # DAQP exit flags: 1 optimal (2 soft-optimal), -1 primal infeasible.
-        return QPResult(np.asarray(x, float), float(fval), flag in (1, 2), f"DAQP_EXIT_{flag}",
-                        int(info.get("iterations", 0)), flag == -1)
+        solved, name = flag in (1, 2), f"DAQP_EXIT_{flag}"
+        if solved:  # rows [box; A] (class docstring), multipliers in that order
+            nb = self._nb
+            M = np.vstack([np.eye(self.n), A]) if nb else A
+            if not kkt_ok(H, g, M, lo, hi, x, np.asarray(info["lam"], float)):
+                solved, name = False, name + KKT_REFUSED
+        return QPResult(x, float(fval), solved, name, int(info.get("iterations", 0)),
+                        flag == -1)
 
 
 def make_solver(backend: str, n: int, n_eq: int, n_in: int, box: bool,

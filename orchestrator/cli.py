@@ -160,15 +160,18 @@ def _build_fmus(args) -> int:
         print("duet: build-fmus --out needs exactly one --fmi", file=sys.stderr)
         return 2
     try:
+        if args.native:  # both versions in one parallel build: law.c compiled once
+            paths = build_native_fmus(versions, args.out, kinds=args.kind, force=args.force)
+            n = len(paths) // len(versions)  # grouped by version, in the order asked
+            for i, v in enumerate(versions):
+                mine = paths[i * n:(i + 1) * n]
+                print(f"FMI {v}.0: {len(mine)} native FMUs up to date in {mine[0].parent}/")
+            return 0
         for v in versions:
-            if args.native:
-                paths = build_native_fmus(v, args.out, kinds=args.kind, force=args.force)
-            else:
-                paths = build_fmus(v, args.out, kinds=tuple(args.kind or KINDS + CHAINS),
-                                   force=args.force)
+            paths = build_fmus(v, args.out, kinds=tuple(args.kind or KINDS + CHAINS),
+                               force=args.force)
             if paths:
-                print(f"FMI {v}.0: {len(paths)} {'native ' if args.native else ''}FMUs up "
-                      f"to date in {paths[0].parent}/")
+                print(f"FMI {v}.0: {len(paths)} FMUs up to date in {paths[0].parent}/")
     except (ValueError, RuntimeError) as exc:  # RuntimeError: no C compiler, or it failed
         print(f"duet: build-fmus: {exc}", file=sys.stderr)
         return 2
@@ -277,9 +280,7 @@ def main(argv=None) -> int:
     verdict = "held" if s["held"] else f"DROPPED at {s['dropped_at']:.3f} s"
     track = s["rms_tracking_error_mm"]
     track = "- (the run ended before the reference's t0)" if track is None else f"{track:.1f} mm"
-    print(f"\n{args.config} [{cfg.sim.get('mode')}]: box {verdict}; max slip "
-          f"{s['max_slip_mm']:.1f} mm, rms tracking error from t0 {track}, "
-          f"real-time factor {s['rtf']:.2f}")
+    print()
     print(f"{'component':<12}{'calls':>8}{'period ms':>11}{'median us':>11}{'p99 us':>9}"
           f"{'misses':>8}")
     for name, c in s["components"].items():
@@ -292,12 +293,19 @@ def main(argv=None) -> int:
     if args.replay:  # before the plots, so that index.html shows the animation
         from .replay import write_replay
 
-        print(f"replay: {write_replay(out)} and replay.gif")
+        try:
+            print(f"replay: {write_replay(out)} and replay.gif")
+        except ValueError as exc:  # the run's results stand; only the replay is missing
+            print(f"duet: replay: {exc}", file=sys.stderr)
     if not args.no_plots:
         from .plots import plot_run
 
         plot_run(out)
     print(f"results in {out}/" + ("" if args.no_plots else " (plots: index.html)"))
+    # the verdict last, where a user's eye lands
+    print(f"{args.config} [{cfg.sim.get('mode')}]: box {verdict}; max slip "
+          f"{s['max_slip_mm']:.1f} mm, rms tracking error from t0 {track}, "
+          f"real-time factor {s['rtf']:.2f}")
     return 0
 
 

@@ -67,7 +67,11 @@ def write_replay(run_dir: str | Path, out: str | Path | None = None,
                  animation: bool = True) -> Path:
     """Write the run's Rerun recording (and, with ``animation``, ``replay.gif`` beside it,
     which the run's index.html shows); returns the recording's path."""
-    import rerun as rr
+    try:
+        import rerun as rr
+    except ImportError:
+        raise ValueError("the Rerun SDK is not installed; install the replay extra "
+                         "(pip install -e '.[replay]', which make setup does)") from None
 
     run = Path(run_dir)
     t = read_signals(run)

@@ -26,6 +26,8 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+from controller.ccache import parallel
+
 from ..components import BUILTIN
 from ..components.chain import member_kinds
 from .bundle import (
@@ -187,12 +189,16 @@ def build_fmus(version: int = 2, out: Path | None = None, kinds=KINDS + CHAINS, 
         tmp = Path(tmp)
         staged = tmp / "src"
         _stage_packages(staged)
+        todo = [k for k in kinds if force or not up_to_date(out / f"{k}.fmu", fp)]
+        # the probes are fresh Pythons: one per core at a time
+        found = dict(zip(todo, parallel(lambda k: _libraries_of(k, libraries, fp), todo),
+                         strict=True))
         for kind in kinds:
             target = out / f"{kind}.fmu"
-            if not force and up_to_date(target, fp):
+            if kind not in found:
                 built.append(target)
                 continue
-            libs = _libraries_of(kind, libraries, fp)
+            libs = found[kind]
             work = tmp / f"fmi{version}_{kind}"
             bundle = work / "bundle"  # renamed to its package once the fingerprint is known
             shutil.copytree(staged, bundle)

@@ -3,13 +3,16 @@
 The law's casadi Function becomes ``law.c``/``law.h`` (casadi's code generator), the tables
 ``model.h`` (:mod:`.c_tables`); with the project's ``c/core.c`` and ``c/fmi2.c`` or
 ``c/fmi3.c`` and the standard FMI headers that fmpy ships they compile into one shared
-library that needs only libc and libm. A conic in the law returns its solver's answer even
-when the solver reports no optimum (as casadi's virtual machine does with
-error_on_fail=False; casadi's generated code would fail the call): the law judges the
-answer itself. The GUID (FMI 2) or instantiation token (FMI 3) is a hash of all those
-sources, the compiler flags and the model description, so equal content gives an equal
-token, and the archive is written reproducibly (sorted entries, fixed timestamps and
-modes): the same law and toolchain give the same bytes.
+library that needs only libc and libm. Each translation unit goes through the shared object
+cache (:mod:`controller.ccache`): law.c, by far the largest, is the same for FMI 2 and 3 and
+for every build of the same law, so it is compiled once per machine, and several FMUs built
+together (:func:`build_native_fmus_of`) compile in parallel, one compiler per core. A
+conic in the law returns its solver's answer even when the solver reports no optimum (as
+casadi's virtual machine does with error_on_fail=False; casadi's generated code would fail
+the call): the law judges the answer itself. The GUID (FMI 2) or instantiation token
+(FMI 3) is a hash of all those sources, the compiler flags and the model description, so
+equal content gives an equal token, and the archive is written reproducibly (sorted
+entries, fixed timestamps and modes): the same law and toolchain give the same bytes.
 """
 
 from __future__ import annotations
@@ -17,14 +20,15 @@ from __future__ import annotations
 import hashlib
 import os
 import shutil
-import subprocess
 import tempfile
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
 import fmpy
 
+from controller import ccache
 from controller.codegen import CFLAGS
 
 from .c_tables import TOKEN_PLACEHOLDER, model_header
@@ -34,7 +38,9 @@ from .spec import NativeLaw
 C_DIR = Path(__file__).parent / "c"
 HEADERS = Path(fmpy.__file__).parent / "c-code"
 #: on top of controller.codegen's flags (IEEE arithmetic as casadi's virtual machine does it)
-EXTRA_CFLAGS = ("-fvisibility=hidden", "-Wl,-z,defs", "-Wl,--exclude-libs,ALL")
+COMPILE_FLAGS = ("-fvisibility=hidden",)
+LINK_FLAGS = ("-Wl,-z,defs", "-Wl,--exclude-libs,ALL")
+EXTRA_CFLAGS = COMPILE_FLAGS + LINK_FLAGS
 PLATFORM = {2: "linux64", 3: "x86_64-linux"}
 #: casadi's own headers and static solver libraries (a law with a daqp QP links daqp in)
 CASADI_DIR = Path(ca.__file__).parent
@@ -101,14 +107,16 @@ def _libraries(work: Path) -> list[str]:
     return [str(CASADI_DIR / lib) for inc, lib in STATIC_LIBS.items() if inc in text]
 
 
-def _compile(law: NativeLaw, sources: list[str], version: int, work: Path) -> Path:
-    so = work / f"{law.name}.so"
-    cmd = [compiler(), *CFLAGS, *EXTRA_CFLAGS, "-I.", f"-I{HEADERS}",
-           f"-I{CASADI_DIR / 'include'}", "-o", so.name, *sources, *_libraries(work), "-lm"]
-    run = subprocess.run(cmd, cwd=work, capture_output=True, text=True)
-    if run.returncode != 0:
-        raise RuntimeError(f"compiling the native FMU {law.name} failed:\n{run.stderr}")
-    return so
+def _units(sources: list[str], work: Path) -> list[ccache.Source]:
+    """The translation units of one FMU: law.c (the same for FMI 2 and 3 and for every
+    build of the law: compiled once, controller.ccache) and the small FMI layer."""
+    flags = (*CFLAGS, *COMPILE_FLAGS, "-I.", f"-I{HEADERS}", f"-I{CASADI_DIR / 'include'}")
+    return [ccache.Source(work / f, flags, work) for f in sources]
+
+
+def _link(law: NativeLaw, objects: list[Path], work: Path) -> Path:
+    return ccache.link(objects, work / f"{law.name}.so", compiler(), LINK_FLAGS,
+                       _libraries(work))
 
 
 def _pack(entries: dict[str, bytes], target: Path) -> None:
@@ -133,20 +141,46 @@ def _same_model(target: Path, xml: str) -> bool:
         return False
 
 
+@dataclass
+class _Job:
+    """One native FMU to compile: its law, FMI version, target and sources in ``work``."""
+
+    law: NativeLaw
+    version: int
+    target: Path
+    work: Path
+    sources: list[str]
+    xml: str
+
+
 def build_native_fmu(law: NativeLaw, version: int, out_dir, force: bool = True) -> Path:
     """Build ``out_dir/<law.name>.fmu``, a native FMI ``version`` (2 or 3) co-simulation FMU
     (``force=False``: an FMU already there with the same token is kept, not recompiled)."""
-    if version not in (2, 3):
-        raise ValueError(f"FMI version must be 2 or 3, got {version!r}")
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    return build_native_fmus_of([(law, version, out_dir)], force)[0]
+
+
+def build_native_fmus_of(items, force: bool = True) -> list[Path]:
+    """:func:`build_native_fmu` of each ``(law, version, out_dir)``: the compilations of
+    all of them in parallel, each translation unit compiled once (controller.ccache)."""
+    for _law, version, _out in items:
+        if version not in (2, 3):
+            raise ValueError(f"FMI version must be 2 or 3, got {version!r}")
+    targets, jobs = [], []
     with tempfile.TemporaryDirectory(prefix="duet_native_") as tmp:
-        work = Path(tmp)
-        sources, xml = _sources(law, version, work)
-        target = out / f"{law.name}.fmu"
-        if not force and _same_model(target, xml):
-            return target
-        so = _compile(law, sources, version, work)
-        _pack({"modelDescription.xml": xml.encode(),
-               f"binaries/{PLATFORM[version]}/{law.name}.so": so.read_bytes()}, target)
-    return target
+        for i, (law, version, out_dir) in enumerate(items):
+            out = Path(out_dir)
+            out.mkdir(parents=True, exist_ok=True)
+            work = Path(tmp) / str(i)
+            work.mkdir()
+            sources, xml = _sources(law, version, work)
+            targets.append(out / f"{law.name}.fmu")
+            if force or not _same_model(targets[-1], xml):
+                jobs.append(_Job(law, version, targets[-1], work, sources, xml))
+        units = [_units(j.sources, j.work) for j in jobs]
+        objs = iter(ccache.objects([u for us in units for u in us], compiler()))
+        for j, us in zip(jobs, units, strict=True):
+            so = _link(j.law, [next(objs) for _ in us], j.work)
+            _pack({"modelDescription.xml": j.xml.encode(),
+                   f"binaries/{PLATFORM[j.version]}/{j.law.name}.so": so.read_bytes()},
+                  j.target)
+    return targets

@@ -11,7 +11,7 @@ from __future__ import annotations
 import importlib
 from pathlib import Path
 
-from .build import build_native_fmu
+from .build import build_native_fmus_of
 from .spec import NativeLaw
 
 _ROOT = Path(__file__).resolve().parents[2]
@@ -37,23 +37,30 @@ def native_law(kind: str) -> NativeLaw:
     return getattr(importlib.import_module(module), func)()
 
 
-def build_native_fmus(version: int = 2, out: Path | None = None, kinds=None,
-                      force: bool = False, log=print) -> list[Path]:
-    """Build (or keep, when up to date) ``out/KIND.fmu`` for each kind; default all."""
-    if version not in (2, 3):
-        raise ValueError(f"--fmi must be 2 or 3, got {version!r}")
+def build_native_fmus(version=2, out: Path | None = None, kinds=None, force: bool = False,
+                      log=print) -> list[Path]:
+    """Build (or keep, when up to date) ``out/KIND.fmu`` for each kind; default all.
+    ``version`` is 2, 3 or a sequence of both (then each in its default folder, ``out``
+    None): everything is compiled in one parallel build (fmu.native.build)."""
+    versions = [version] if isinstance(version, int) else list(version)
+    for v in versions:
+        if v not in (2, 3):
+            raise ValueError(f"--fmi must be 2 or 3, got {v!r}")
+    if out is not None and len(versions) > 1:
+        raise ValueError("one output folder needs exactly one FMI version")
     kinds = list(kinds or LAWS)
     laws = [native_law(k) for k in kinds]  # every kind checked before anything is built
-    out = Path(out or DEFAULT_OUT[version])
-    paths = []
     for kind, law in zip(kinds, laws, strict=True):
         if law.name != kind:
             raise ValueError(f"native law of {kind!r} is named {law.name!r}: the FMU's file "
                              "must be named after its kind")
-        target = out / f"{kind}.fmu"
-        stamp = target.stat().st_mtime_ns if target.exists() else None
-        path = build_native_fmu(law, version, out, force=force)
-        log(("kept " if stamp is not None and path.stat().st_mtime_ns == stamp
-             else "built ") + str(path))
-        paths.append(path)
+    items = [(law, v, Path(out or DEFAULT_OUT[v])) for v in versions for law in laws]
+    stamps = [_stamp(d / f"{law.name}.fmu") for law, _v, d in items]
+    paths = build_native_fmus_of(items, force=force)
+    for path, stamp in zip(paths, stamps, strict=True):
+        log(("kept " if stamp is not None and _stamp(path) == stamp else "built ") + str(path))
     return paths
+
+
+def _stamp(path: Path) -> int | None:
+    return path.stat().st_mtime_ns if path.exists() else None

@@ -33,7 +33,7 @@ import numpy as np
 
 from controller.mpc import MODELS, QP_OUTPUTS, QP_PARAMS
 from controller.observer import ramp_lag
-from controller.qp import DAQPSolver
+from controller.qp import KKT_TOL, DAQPSolver
 from controller.spatial import finite_sx
 from fmu.components.contact_qp import ContactQPComponent
 from fmu.components.geometry import STACKED, ArmModels, geometry_parameters, grasp_function
@@ -46,10 +46,6 @@ from .spec import NativeLaw
 #: DAQP's options, as controller.qp.DAQPSolver sets them
 DAQP_OPTS = {"error_on_fail": False,
              "daqp": {"primal_tol": 1e-10, "dual_tol": 1e-10, "eps_prox": 0.0}}
-#: relative tolerances of the KKT check (:func:`kkt_ok`): rows and complementarity, then
-#: stationarity (the contact QP's phase 2, whose Hessian has eps = 1e-6 in it, meets its rows
-#: to 2e-8 N with multipliers of 140: what DAQP reports as optimal)
-KKT_TOL = (1e-6, 1e-9)
 ABOUT = ("reference", "zero")
 
 
@@ -65,7 +61,8 @@ def _scale(v):
 
 def kkt_ok(H, g, A, lba, uba, lbx, ubx, x, lam_x, lam_a, tol: tuple = KKT_TOL):
     """1 when x, lam (finite) solve the QP min 1/2 x'Hx + g'x, lba <= A x <= uba, lbx <= x <= ubx,
-    with (tp, td) = tol: violation <= tp (1 + |.|), lam+ (upper slack) + lam- (lower slack)
+    as controller.qp.kkt_ok decides it for the in-process laws (same tolerances), with
+    (tp, td) = tol: violation <= tp (1 + |.|), lam+ (upper slack) + lam- (lower slack)
     <= tp (1 + |lam|)(1 + |.|) per row, |H x + g + lam_x + A' lam_a| <= td (1 + |g| + |Hx|)."""
     tp, td = tol
     r = ca.mtimes(A, x)

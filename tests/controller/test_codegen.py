@@ -91,4 +91,5 @@ def test_build_laws_says_what_it_built(tmp_path, monkeypatch, capsys):
     assert all(f"{n}" in first for n in laws.FUNCTIONS) and first.count(" built ") == len(
         laws.FUNCTIONS)
     build_laws.main()
-    assert capsys.readouterr().out.count("up to date") == len(laws.FUNCTIONS)
+    again = capsys.readouterr().out
+    assert f"(0 built, {len(laws.FUNCTIONS)} up to date)" in again and " built " not in again
