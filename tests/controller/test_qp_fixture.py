@@ -1,14 +1,17 @@
 """QP problems recorded from experiment A (see qp_fixture.py), solved standalone: DAQP
 solves every feasible one, checked against the KKT conditions evaluated directly and a
-linear program; ProxQP's failures on feasible MPC problems after the drop (issue 12) are
-reported as not solved; an unsolved step leaves the laws' state alone."""
+linear program; whatever ProxQP does on them (on some machines it stops at its iteration
+limit on feasible post-drop MPC problems, issue 12), an answer it reports is applied only
+when it is the optimum (Duet's own KKT check, controller.qp.kkt_ok); an unsolved step
+leaves the laws' state alone."""
 
+import daqp
 import numpy as np
 import pytest
 
 from controller.contact_qp import ContactQP, ContactQPParams
-from controller.mpc import MPC
-from controller.qp import QPResult
+from controller.mpc import MPC, MPCParams
+from controller.qp import QPResult, kkt_ok, make_solver
 
 from .qp_fixture import (
     FIX,
@@ -54,28 +57,55 @@ def test_daqp_solves_every_recorded_mpc_problem_to_its_kkt_conditions(i):
 
 
 @pytest.mark.parametrize("i", range(N_MPC))
-def test_proxqp_agrees_where_it_solves_and_says_so_where_it_fails(i):
+def test_a_proxqp_answer_is_applied_only_when_it_is_the_optimum(i):
+    """Whatever ProxQP does on this machine (it stops at its iteration limit on some of
+    these problems, which ones depends on the CPU and the build): what it calls solved is
+    DAQP's optimum, and what it does not solve the MPC never applies."""
     qp = mpc_qp("mpc", i)
-    d, p = solve("daqp", qp), solve("proxsuite", qp)
-    assert p.solved == (not FIX["mpc_proxqp_fails"][i]), (NOTE["mpc"][i], p.status)
-    if p.solved:
-        np.testing.assert_allclose(p.x, d.x, atol=1e-7)
-        assert p.objective == pytest.approx(d.objective, rel=1e-9, abs=1e-8)
+    d = solve("daqp", qp)
+    for max_iter in (5, 1000):  # stopped early, and as the law runs it
+        s = make_solver("proxsuite", len(qp["g"]), 0, len(qp["l"]), True, max_iter=max_iter)
+        p = s.solve(qp["H"], qp["g"], None, None, qp["C"], qp["l"], qp["u"], qp["lb"],
+                    qp["ub"])
+        if p.solved:
+            np.testing.assert_allclose(p.x, d.x, atol=1e-7)
+            assert p.objective == pytest.approx(d.objective, rel=1e-9, abs=1e-8)
+    mpc = MPC(MPCParams(horizon=len(qp["g"]) // 3, backend="proxsuite"))
+    mpc.u_prev = np.array([1.0, 2.0, 3.0])
+    res = mpc.solve_condensed(qp)
+    if res.solved:
+        np.testing.assert_allclose(mpc.u_prev, d.x[:3], atol=1e-7)
+    else:
+        np.testing.assert_array_equal(mpc.u_prev, [1.0, 2.0, 3.0])  # not applied
 
 
-def test_proxqp_fails_on_feasible_post_drop_problems_with_answers_far_off():
-    fails = np.flatnonzero(FIX["mpc_proxqp_fails"])
-    assert len(fails) >= 6 and FIX["mpc_post_drop"][fails].all()
-    off = []
-    for i in fails:
-        qp = mpc_qp("mpc", i)
-        p, d = solve("proxsuite", qp), solve("daqp", qp)
-        assert not p.solved
-        if p.infeasible:  # wrongly: DAQP's answer is feasible and optimal
-            assert violation(qp, d.x) <= VIOLATION and stationarity(qp, d.x) <= STATIONARITY
-            assert stationarity(qp, p.x) > 1e-3 or violation(qp, p.x) > 1e-3
-        off.append(np.abs(p.x[:3] - d.x[:3]).max())
-    assert max(off) > 10.0  # N: what the MPC component used to publish as its command
+def _daqp_raw(qp):
+    """x and multipliers of the recorded MPC problem from DAQP's own call (rows: box, C)."""
+    n = len(qp["g"])
+    A = np.ascontiguousarray(qp["C"])
+    lo, hi = np.r_[qp["lb"], qp["l"]], np.r_[qp["ub"], qp["u"]]
+    x, _f, flag, info = daqp.solve(np.ascontiguousarray(qp["H"]), np.ascontiguousarray(qp["g"]),
+                                   A, np.clip(hi, -1e20, 1e20), np.clip(lo, -1e20, 1e20),
+                                   np.zeros(n + len(A), dtype=np.int32))
+    assert flag == 1
+    return np.vstack([np.eye(n), A]), lo, hi, np.asarray(x), np.asarray(info["lam"])
+
+
+@pytest.mark.parametrize("i", range(N_MPC))
+def test_duets_kkt_check_agrees_with_an_independent_one(i):
+    """controller.qp.kkt_ok accepts DAQP's optimum (which the NNLS check of qp_fixture
+    proves optimal) and refuses a point 1e-4 off it, or multipliers on the wrong side."""
+    qp = mpc_qp("mpc", i)
+    M, lo, hi, x, lam = _daqp_raw(qp)
+    assert violation(qp, x) <= VIOLATION and stationarity(qp, x) <= STATIONARITY
+    assert kkt_ok(qp["H"], qp["g"], M, lo, hi, x, lam)
+    free = np.argmax(np.minimum(qp["ub"] - x, x - qp["lb"]))  # a coordinate off its bounds
+    nudged = x.copy()
+    nudged[free] += 1e-4
+    assert not kkt_ok(qp["H"], qp["g"], M, lo, hi, nudged, lam)
+    if np.any(lam != 0):
+        assert not kkt_ok(qp["H"], qp["g"], M, lo, hi, x, -lam)
+    assert not kkt_ok(qp["H"], qp["g"], M, lo, hi, np.full_like(x, np.nan), lam)
 
 
 @pytest.mark.parametrize("i", range(N_EMPC))
@@ -88,9 +118,9 @@ def test_daqp_solves_every_feasible_recorded_empc_problem_and_proves_the_others(
         assert violation(qp, res.x) <= VIOLATION
         assert stationarity(qp, res.x) <= STATIONARITY
     else:
-        assert res.infeasible, res.status
+        assert not res.solved, res.status  # never applied (DAQP proves it infeasible here)
         assert gap > 1e-3, gap  # the LP agrees: no force plan meets every row
-        assert solve("proxsuite", qp).infeasible
+        assert not solve("proxsuite", qp).solved  # never, whatever that solver reports
     assert res.solved == (NOTE["empc"][i]["status_in_run"] != "PROXQP_PRIMAL_INFEASIBLE")
 
 

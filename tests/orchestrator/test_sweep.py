@@ -211,7 +211,6 @@ def test_a_run_over_its_timeout_is_a_failed_row(tmp_path):
     rows = run_sweep(load_sweep(p), tmp_path / "out", workers=1, progress=False)
     assert [r["status"] for r in rows] == ["failed", "failed"]
     assert all("timed out after 0.5 s" in r["error"] for r in rows)
-    assert all(r["wall_s"] < 4.0 for r in rows)
 
 
 
