@@ -16,7 +16,7 @@ DEV     := $(VENV)/.dev-stamp
 # fixtures are made once) in a shuffled order with a fixed seed (any seed passes:
 # make test PYTEST_SEED=N)
 PYTEST_SEED ?= 20261221
-PYTEST_ARGS ?= -n auto --dist loadscope -p randomly --randomly-seed=$(PYTEST_SEED)
+PYTEST_ARGS ?= -n auto --dist loadscope -p randomly --randomly-seed=$(PYTEST_SEED) --durations=25
 
 .PHONY: setup setup-runtime laws fmus browser run test test-slow bench reproduce lint clean
 

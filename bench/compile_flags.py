@@ -11,7 +11,7 @@ with its ratio to -O2. The native steps' DAQP is a precompiled library, untouche
 flags; what the flags change is the generated straight-line code, which the components'
 functions are made of too.
 
-``python bench/compile_flags.py [--rounds N] [--calls N] [--levels -O1 -O2 ...]``
+``python bench/compile_flags.py [--rounds N] [--calls N] [--levels=-O1,-O2,...]``
 """
 
 from __future__ import annotations
@@ -57,8 +57,10 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=1)
     ap.add_argument("--calls", type=int, default=3000)
-    ap.add_argument("--levels", nargs="+", default=["-O0", "-O1", "-Os", "-O2"])
+    ap.add_argument("--levels", default="-O0,-O1,-Os,-O2",
+                    help="comma-separated levels, -O2 among them (default: %(default)s)")
     args = ap.parse_args(argv)
+    args.levels = args.levels.split(",")
     cc = codegen.compiler()
     if cc is None:
         print("no C compiler")

@@ -13,7 +13,7 @@ files under ``<cache>/obj/<key>.o`` and the builds link those. The key is a SHA-
   and no line markers, so neither a temporary folder's name nor an unused header counts),
 
 so an object is rebuilt exactly when what it compiles, or how, changes. The cache folder is
-``$DUET_BUILD_CACHE``, else ``build/cache`` beside the packages.
+``$DUET_BUILD_CACHE``, else ``build/cache`` in the source tree (:func:`cache_root`).
 
 Concurrency: several processes (parallel test workers, a build beside a run) may ask for the
 same object at once. Each entry has a lock file (``fcntl.flock``); the first asker compiles
@@ -24,6 +24,7 @@ has cores (each is a compiler process, so threads suffice).
 
 from __future__ import annotations
 
+import atexit
 import fcntl
 import hashlib
 import os
@@ -41,9 +42,23 @@ _ROOT = Path(__file__).resolve().parent.parent
 
 
 def cache_root() -> Path:
-    """Where the objects live (module docstring)."""
+    """Where the objects live (module docstring): ``$DUET_BUILD_CACHE``, else
+    ``build/cache`` in the source tree; elsewhere (the packages bundled into a Python FMU,
+    which may compile a law in its host) a scratch folder of this process, removed at its
+    exit, so nothing is left beside the bundled packages."""
     env = os.environ.get("DUET_BUILD_CACHE")
-    return Path(env) if env else _ROOT / "build" / "cache"
+    if env:
+        return Path(env)
+    if (_ROOT / "pyproject.toml").is_file():
+        return _ROOT / "build" / "cache"
+    return _scratch()
+
+
+@cache
+def _scratch() -> Path:
+    folder = Path(tempfile.mkdtemp(prefix="duet_objects_"))
+    atexit.register(shutil.rmtree, folder, True)
+    return folder
 
 
 @cache

@@ -35,9 +35,7 @@ def assert_in_cones(f, tol=1e-8):
     assert np.all(r >= LO - tol) and np.all(r <= HI + tol)
 
 
-@settings(max_examples=1000, deadline=None)
-@given(feasible)
-def test_feasible_demand_is_met_exactly_inside_the_cones(d):
+def _feasible_demand_is_met_exactly_inside_the_cones(d):
     a = PROX.solve(d, GRASP)
     assert not a.saturated
     np.testing.assert_allclose(G @ a.forces.ravel(), d, atol=1e-6)
@@ -47,6 +45,17 @@ def test_feasible_demand_is_met_exactly_inside_the_cones(d):
     # ProxQP is off by up to 7.4e-8 near f_c = 0 (seen at f_c = (0, 0, 6.3e-9), before and
     # after issue 14: the same objectives from both versions)
     assert a.objective == pytest.approx(b.objective, abs=1.5e-7)
+
+
+# ProxQP runs to its iteration limit (0.5 s) on many of the edge values hypothesis draws
+# (the answer then comes from the DAQP fallback): 150 examples in make test, 1000 in the
+# slow suite
+test_feasible_demand_is_met_exactly_inside_the_cones = settings(
+    max_examples=150, deadline=None)(given(feasible)(
+        _feasible_demand_is_met_exactly_inside_the_cones))
+test_feasible_demand_is_met_exactly_inside_the_cones_1000 = pytest.mark.slow(settings(
+    max_examples=1000, deadline=None)(given(feasible)(
+        _feasible_demand_is_met_exactly_inside_the_cones)))
 
 
 @settings(max_examples=100, deadline=None)

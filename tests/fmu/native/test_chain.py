@@ -71,6 +71,7 @@ def test_the_native_chain_steps_as_the_gauss_seidel_pair(chain_fmu):
     assert worst <= 1e-6
 
 
+@pytest.mark.slow  # a second chain of both QP laws: 70 s of compiling on a 2-core machine
 def test_a_member_fed_by_a_later_one_reads_its_outputs_before_the_tick(tmp_path):
     """The order reversed: the contact QP reads the MPC's f_body of the period before."""
     order = KINDS[::-1]

@@ -312,9 +312,12 @@ def test_experiment_a_runs_the_same_with_the_native_fmus(qp_fmus, tmp_path, vers
             np.testing.assert_array_equal(got[name], x, err_msg=name)
 
 
-@pytest.mark.parametrize("params", [{"model": "free_mass"}, {"input_weight_about": "zero"},
-                                    {"model": "free_mass", "input_weight_about": "zero",
-                                     "mass": 0.5}])
+# each choice compiles the component's QP data anew (10-15 s): the one that combines them
+# all in make test, each alone in the slow suite
+@pytest.mark.parametrize("params", [
+    pytest.param({"model": "free_mass"}, marks=pytest.mark.slow),
+    pytest.param({"input_weight_about": "zero"}, marks=pytest.mark.slow),
+    {"model": "free_mass", "input_weight_about": "zero", "mass": 0.5}])
 def test_every_mpc_choice_is_the_components(qp_laws, params):
     """The step Function (casadi's VM; the FMU runs it in C) with the other prediction model
     and input-weight form, constraints binding: the component's f_body (1e-6 N), flags."""
