@@ -191,6 +191,12 @@ def check_points(sweep: Sweep) -> None:
 # -- one run ---------------------------------------------------------------------------------
 
 
+class PointTimeout(RuntimeError):
+    """A point ran past the sweep's timeout. Not Python's TimeoutError: that is an OSError,
+    which code reading files or compiling a law may catch and go on from (a point was seen
+    to complete that way, its timeout swallowed)."""
+
+
 def run_point(point: Point, out_dir: str, metrics: list, timeout: float | None = None) -> dict:
     """Run one point (in whatever process calls it) and return its result row.
 
@@ -210,7 +216,7 @@ def run_point(point: Point, out_dir: str, metrics: list, timeout: float | None =
     alarm = timeout is not None and threading.current_thread() is threading.main_thread()
     if alarm:
         def _expired(signum, frame):
-            raise TimeoutError(f"timed out after {timeout} s")
+            raise PointTimeout(f"timed out after {timeout} s")
         old = signal.signal(signal.SIGALRM, _expired)
         signal.setitimer(signal.ITIMER_REAL, timeout)
     try:

@@ -197,7 +197,8 @@ _PLAIN_HOST = textwrap.dedent("""
 
 
 @pytest.mark.skipif(not __import__("shutil").which("valgrind"), reason="needs valgrind")
-@pytest.mark.parametrize("version", [2, pytest.param(3, marks=pytest.mark.slow)])
+@pytest.mark.slow  # valgrind: 20 s alone, 50 s beside the rest of the suite, per version
+@pytest.mark.parametrize("version", [2, 3])
 def test_a_plain_fmpy_host_exits_without_the_wrappers_invalid_read(fmus, tmp_path, version):
     """PythonFMU issue 228: at exit the wrapper's library destructor resets a shared_ptr
     its static destructor has already freed (valgrind: an invalid read in

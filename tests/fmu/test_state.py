@@ -51,8 +51,14 @@ def _steps(kind: str) -> tuple[int, int]:
             "empc": (5, 10)}.get(kind, (50, 100))
 
 
-@pytest.mark.parametrize("version", [2, 3])
-@pytest.mark.parametrize("kind", KINDS)
+#: FMI 3 of the kinds whose steps are heavy (DART, the QPs) in the slow suite; the FMI 3
+#: state path runs in make test with the other kinds and the held-box test below
+HEAVY = ("plant", "mpc", "contact_qp", "empc")
+
+
+@pytest.mark.parametrize("kind, version", [
+    (k, v) if v == 2 or k not in HEAVY else pytest.param(k, v, marks=pytest.mark.slow)
+    for k in KINDS for v in (2, 3)])
 def test_save_step_restore_step_repeats_the_run(fmus, version, kind):
     path = fmus[version] / f"{kind}.fmu"
     host = Host(path, "saved")

@@ -49,7 +49,9 @@ def _duet_and_libcosim(cfg, tmp_path, fmt, build_dir, stop):
 
 @pytest.mark.parametrize("mode, fmt, extra", [
     ("mpc_neso_ac", "osp", []),  # the headline: order = ["mpc", "contact_qp"]
-    ("mpc_neso_ac", "ssp", []),
+    # SSP's reading of the same system: libcosim's SSP run is in make test through
+    # test_fmu_runs.py (1.5 s); this 2 s one in the slow suite
+    pytest.param("mpc_neso_ac", "ssp", [], marks=pytest.mark.slow),
     ("empc_neso_ac", "osp", []),  # visible = "next_tick"
     ("mpc_neso_ac", "osp", ["components.contact_qp.latency=0.02"]),  # latency in the order
     ("empc_neso_ac", "osp", ["components.empc.latency=0.25"]),  # several results in flight

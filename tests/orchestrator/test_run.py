@@ -12,20 +12,20 @@ from .test_config import EXP_A, ROOT
 
 @pytest.fixture(scope="module")
 def two_runs(tmp_path_factory):
-    """Experiment A for 10 s twice, each in a fresh process (as `duet run` does), plus two
-    runs of it without the pushes.
+    """Experiment A for 10 s (both pushes) twice, each in a fresh process (as `duet run`
+    does).
 
     (When the box used to drop and tumble, runs occasionally parted in the last bit some
     seconds after the drop, suspected to come from alignment-dependent vectorized sums in
-    the native libraries; with the box held both pairs are compared whole.)
+    the native libraries; with the box held the pair is compared whole. A second pair
+    without the pushes added nothing the pair with them does not check: it was dropped.)
     """
-    outs = [tmp_path_factory.mktemp(f"run{k}") for k in range(4)]
-    sets = [[], [], ["--set", "scenario.events=[]"], ["--set", "scenario.events=[]"]]
+    outs = [tmp_path_factory.mktemp(f"run{k}") for k in range(2)]
     procs = [subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(EXP_A),
-                               "--set", "simulation.stop_time=10", *extra, "--out", str(o),
+                               "--set", "simulation.stop_time=10", "--out", str(o),
                                "--no-progress", "--no-plots"], cwd=ROOT,
                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-             for o, extra in zip(outs, sets, strict=True)]
+             for o in outs]
     for p in procs:
         _, err = p.communicate(timeout=600)
         assert p.returncode == 0, err.decode()
@@ -46,13 +46,10 @@ def test_ten_seconds_call_the_mpc_100_times_and_the_admittance_10000(two_runs):
 
 
 def test_same_seed_gives_identical_signals(two_runs):
-    a, b = (pq.read_table(o / "signals.parquet") for o in two_runs[2:])
-    assert a.num_rows == 1001  # t = 0 .. 10 s every 10 ms
-    assert "time" in a.column_names and "plant.ft_l[1]" in a.column_names
-    assert json.loads((two_runs[2] / "summary.json").read_text())["held"]
-    assert a.equals(b)
     # With the pushes (the proposed controller holds the box through them): identical.
-    c, d = (pq.read_table(o / "signals.parquet") for o in two_runs[:2])
+    c, d = (pq.read_table(o / "signals.parquet") for o in two_runs)
+    assert c.num_rows == 1001  # t = 0 .. 10 s every 10 ms
+    assert "time" in c.column_names and "plant.ft_l[1]" in c.column_names
     assert json.loads((two_runs[0] / "summary.json").read_text())["held"]
     assert c.equals(d)
     for k in ("min_friction_reserve_n", "rms_disturbance_error_n", "unsolved_qps"):
