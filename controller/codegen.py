@@ -35,7 +35,9 @@ import casadi as ca
 
 from . import ccache
 
-#: compiler flags; part of each library's hash
+#: compiler flags; part of each library's hash. -O2 by measurement (bench/compile_flags.py,
+#: this 2-core machine): on the largest generated files -O1 and -Os compile no faster than
+#: -O2 (0.8-1.2x of its 13-67 s), -O0 3-7x faster but the laws then run 2.5x slower
 CFLAGS = ("-O2", "-fPIC", "-ffp-contract=off", "-fno-fast-math")
 
 _ROOT = Path(__file__).resolve().parent.parent
