@@ -33,10 +33,11 @@ $(RUNTIME): pyproject.toml | $(BIN)/python
 	$(PIP) -e .
 	@touch $@
 
-$(DEV): pyproject.toml $(RUNTIME)
-	@echo "setup: installing the dev, sweep and replay extras"
+# One pip call for everything (a second call after the runtime's resolves it all again).
+$(DEV): pyproject.toml | $(BIN)/python
+	@echo "setup: installing Duet, its dependencies and the dev, sweep and replay extras"
 	$(PIP) -e '.[dev,sweep,replay]'
-	@touch $@
+	@touch $(RUNTIME) $@
 
 # The compiled functions the in-process components load, in build/casadi (kept while their
 # sources are unchanged; without a C compiler the laws run interpreted).
