@@ -23,8 +23,7 @@ def build(functions: dict, label: str = "functions") -> int:
               "casadi's interpreter")
         return 0
     names = list(functions)
-    fresh = [not (codegen.cache_dir() / f"{codegen.library_name(functions[n])}.so").exists()
-             for n in names]
+    fresh = [not codegen.library_path(functions[n]).exists() for n in names]
     sos = codegen.build_all([functions[n] for n in names], cc)
     for name, so, new in zip(names, sos, fresh, strict=True):
         if so is None:

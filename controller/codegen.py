@@ -71,6 +71,11 @@ def library_name(f: ca.Function) -> str:
     return f"{f.name()}_{h.hexdigest()[:16]}"
 
 
+def library_path(f: ca.Function) -> Path:
+    """Where f's compiled library is (or would be) in the cache."""
+    return cache_dir() / f"{library_name(f)}.so"
+
+
 def generate_c(f: ca.Function, folder: Path) -> Path:
     """casadi's C code of f (with its memory handling) as ``folder/<library_name>.c``."""
     stem = library_name(f)
@@ -90,7 +95,7 @@ def build(f: ca.Function, cc: str | None = None) -> Path | None:
 
 def build_all(fs, cc: str | None = None) -> list[Path | None]:
     """:func:`build` of each Function, the compilations in parallel (one per core)."""
-    sos = [cache_dir() / f"{library_name(f)}.so" for f in fs]
+    sos = [library_path(f) for f in fs]
     todo = [(f, so) for f, so in zip(fs, sos, strict=True) if not so.exists()]
     if not todo:
         return sos
@@ -133,7 +138,7 @@ def compiled(f: ca.Function) -> ca.Function:
     if _collected is not None:
         _collected.append(f)
         return f
-    if compiler() is None and not (cache_dir() / f"{library_name(f)}.so").exists():
+    if compiler() is None and not library_path(f).exists():
         return f
     if os.environ.get("DUET_CODEGEN", "").lower() == "interpreted":
         return f
