@@ -5,7 +5,10 @@
     R        = R(q)                       (the measured box quaternion, normalised)
     released = released_prev or (y_z - z_first >= release_height)     (the release gate)
     U        = (R f_applied + m_box g) / m                            (known acceleration)
-    z+       = eq. 7 at period h with the gate on the z3 row (controller.observer)
+    z+       = eq. 7 at period h; before the release the z3 row is held, or (one_sided)
+               z3 = (z3_x, z3_y, min(-U_z, 0)): the box at rest on the table, eq. 6 with
+               zero acceleration, of which only a downward force is the box's
+               (fmu/components/observer.py derives the rule)
     f_e      = m R^T z3,  f_e_world = m z3,  x_est = [z1, R^T z2]
 
 with m the observed mass (the box plus the tools when the force is measured, see
@@ -16,7 +19,7 @@ quaternion (to 1e-6) and the force finite; the caller raises on 0 and discards t
 
 Inputs:  z (3x3: rows z1, z2, z3; a column per world axis), box_pose (7), f_applied (3),
          released (1), z_first (1), beta (3), alpha (2), delta, mass, box_mass,
-         release_height, period.
+         release_height, one_sided (1 or 0), period.
 Outputs: z_next (3x3), released_next, f_e (3), f_e_world (3), x_est (6), pose_ok,
          force_ok.
 """
@@ -30,7 +33,7 @@ from .casadi_call import dense_function
 from .spatial import finite_sx, quat_to_matrix_sx
 
 IN_NAMES = ("z", "box_pose", "f_applied", "released", "z_first", "beta", "alpha", "delta",
-            "mass", "box_mass", "release_height", "period")
+            "mass", "box_mass", "release_height", "one_sided", "period")
 OUT_NAMES = ("z_next", "released_next", "f_e", "f_e_world", "x_est", "pose_ok", "force_ok")
 
 
@@ -46,7 +49,7 @@ def observer_step_function() -> ca.Function:
         ("z", (3, 3)), ("box_pose", (7, 1)), ("f_applied", (3, 1)), ("released", (1, 1)),
         ("z_first", (1, 1)), ("beta", (3, 1)), ("alpha", (2, 1)), ("delta", (1, 1)),
         ("mass", (1, 1)), ("box_mass", (1, 1)), ("release_height", (1, 1)),
-        ("period", (1, 1)))}
+        ("one_sided", (1, 1)), ("period", (1, 1)))}
     z, pose, f, h = s["z"], s["box_pose"], s["f_applied"], s["period"]
     beta, alpha, delta, m = s["beta"], s["alpha"], s["delta"], s["mass"]
     y = pose[:3]
@@ -58,7 +61,11 @@ def observer_step_function() -> ca.Function:
     e = z1 - y
     z1n = z1 + h * (z2 - beta[0] * e)
     z2n = z2 + h * (z3 + u - beta[1] * fal_sx(e, alpha[0], delta))
-    z3n = ca.if_else(released, z3 + h * (-(beta[2] * fal_sx(e, alpha[1], delta))), z3)
+    z3_free = z3 + h * (-(beta[2] * fal_sx(e, alpha[1], delta)))
+    # Before the release: x, y held; z from the box at rest (one_sided) or held.
+    z3_table = ca.vertcat(z3[0], z3[1],
+                          ca.if_else(s["one_sided"], ca.fmin(-u[2], 0.0), z3[2]))
+    z3n = ca.if_else(released, z3_free, z3_table)
     z_next = ca.horzcat(z1n, z2n, z3n).T
     f_world = m * z3n
     qn = ca.sqrt(ca.sumsqr(pose[3:]))

@@ -20,9 +20,29 @@ Force input (``force_input``):
   to d = f_ext - 2 B (v - v_ref), which is -(u + m g) once the box creeps steadily: it cannot
   see a push or a weight.
 
-Release: the z3 integrator is held (the estimate stays 0) until the camera has seen the box
-``release_height`` above where it first saw it, i.e. once the box has left the table whose
-support force the observer must not learn (a rule on the camera alone; 0 releases at once).
+Release (``release_rule``). While the box sits on the table, the table's support N_t (>= 0,
+up) acts on it too. The box is at rest there (the camera sees it where it was), so eq. 6
+reduces to 0 = U + d per axis, with U = (f_meas + m_box g) / m the known acceleration: the
+unknown force is read off the F/T at once, m d_z = m_box g - f_meas,z = N_t - (m_true -
+m_box) g, the support minus the load the model lacks. Two facts make a rule of it. The table
+only pushes up, so an upward d_z on the table is support, which the controller must not
+cancel, and a downward one is a load the pads lack: the box stays down although the pads
+carry more than its model weight, so it is at least f_meas,z / g heavy. And at lift-off
+N_t = 0, so min(d_z, 0) is the box's true missing load exactly when it rises.
+
+* ``"one_sided"`` (default): before the release, z3 is z3,x = z3,y = 0 (the table's
+  friction is support too) and z3,z = min(-U_z, 0). The MPC then asks for the load the pads
+  are seen to carry, plus its own position feedback, at its next update: a box heavier than
+  the model is lifted within a few MPC periods (experiment A: 0.45 kg at 0.75 s, 0.8 kg at
+  0.89 s, against 0.66 s for the nominal 0.28 kg), and the pads slip only while it is still
+  down (about 2 mm for 0.45 kg, 4 mm for 0.8 kg). A box lighter than the model rises at the
+  model's squeeze and is released by the camera.
+* ``"camera"``: z3 is held at 0 until the release (the first reproduction's gate): a box
+  more than about 0.155 kg over the model then never rises at the model's squeeze.
+
+Either way the release comes when the camera has seen the box ``release_height`` above where
+it first saw it (0 releases at once); from then on eq. 7 runs unchanged, from the z3 the
+rule left (continuous: the box leaves the table when the pads carry its weight).
 """
 
 from __future__ import annotations
@@ -38,6 +58,7 @@ from .buffered_inputs import BufferedInputs
 from .geometry import check_pose
 
 FORCE_INPUTS = ("measured", "commanded")
+RELEASE_RULES = ("one_sided", "camera")
 # Mass between each wrist F/T sensor and its pad, from the tool's own model (sensor 0.30 kg,
 # pad base 0.10 kg, pad slides 0.09 kg: 0.49 kg per arm), both arms.
 TOOL_MASS = 0.98
@@ -64,6 +85,10 @@ class ObserverComponent(BufferedInputs, Component):
         Variable("tool_mass", "parameter", 1, "kg",
                  "mass between the F/T sensors and the pads, both arms (measured input)",
                  start=TOOL_MASS),
+        Variable("release_rule", "parameter", 1, "1",
+                 "before the release: 'one_sided' (learn a load the pads lack, never the "
+                 "table's support) or 'camera' (learn nothing)",
+                 start="one_sided", type="string"),
         Variable("release_height", "parameter", 1, "m",
                  "rise of the box above its first camera position that releases the estimate",
                  start=0.005),
@@ -81,6 +106,10 @@ class ObserverComponent(BufferedInputs, Component):
         if self.force_input not in FORCE_INPUTS:
             raise ValueError(f"observer force_input must be one of {FORCE_INPUTS}, "
                              f"got {self.force_input!r}")
+        rule = str(p.pop("release_rule", self.param("release_rule")))
+        if rule not in RELEASE_RULES:
+            raise ValueError(f"observer release_rule must be one of {RELEASE_RULES}, "
+                             f"got {rule!r}")
         tool = float(p.pop("tool_mass", self.param("tool_mass")))
         release_height = float(p.pop("release_height", self.param("release_height")))
         if not (np.isfinite(tool) and tool >= 0):
@@ -96,6 +125,7 @@ class ObserverComponent(BufferedInputs, Component):
         for name, value in (("beta", self.p.beta), ("alpha", self.p.alpha),
                             ("delta", self.p.delta), ("mass", observed),
                             ("box_mass", self.p.mass), ("release_height", release_height),
+                            ("one_sided", float(rule == "one_sided")),
                             ("period", self.p.period)):
             f.input(name)[...] = value
         self._z, self._pose = f.input("z"), f.input("box_pose")

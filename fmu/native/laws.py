@@ -55,11 +55,11 @@ def _all(expr):
 def observer_law() -> NativeLaw:
     """The observer (eq. 7 with the release gate); its first step starts z1 at the camera's
     first position and the release rule at its height, as ObserverComponent.do_step does."""
-    from fmu.components.observer import FORCE_INPUTS, ObserverComponent
+    from fmu.components.observer import FORCE_INPUTS, RELEASE_RULES, ObserverComponent
 
     variables = ObserverComponent.variables
     s = _symbols(variables, ("box_pose", "f_applied", "force_input", "tool_mass",
-                             "release_height", "beta", "alpha", "delta", "mass", "period"))
+                             "release_rule", "release_height", "beta", "alpha", "delta", "mass", "period"))
     z, started = ca.SX.sym("z", 3, 3), ca.SX.sym("started")
     released, z_first = ca.SX.sym("released"), ca.SX.sym("z_first")
     pose = s["box_pose"]
@@ -71,7 +71,8 @@ def observer_law() -> NativeLaw:
     r = symbolic("observer_step")(
         z=z_in, box_pose=pose, f_applied=s["f_applied"], released=released, z_first=zf_in,
         beta=s["beta"], alpha=s["alpha"], delta=s["delta"], mass=observed,
-        box_mass=s["mass"], release_height=s["release_height"], period=s["period"])
+        box_mass=s["mass"], release_height=s["release_height"],
+        one_sided=s["release_rule"] == 0, period=s["period"])
     ok = ca.logic_and(r["pose_ok"], r["force_ok"])
     names_in = ["z", "started", "released", "z_first", *s]
     outs = {"z_next": _poison(ok, r["z_next"]), "started_next": ca.SX(1),
@@ -103,7 +104,8 @@ def observer_law() -> NativeLaw:
         period="period",
         initial_state={"z": (0.0,) * 9, "started": (0.0,), "released": (0.0,),
                        "z_first": (0.0,)},
-        variables=variables, choices={"force_input": FORCE_INPUTS},
+        variables=variables, choices={"force_input": FORCE_INPUTS,
+                                                    "release_rule": RELEASE_RULES},
         description="the NESO of the transport paper (eq. 7) with its release gate",
         check=check, check_messages=messages)
 

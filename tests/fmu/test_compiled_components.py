@@ -48,7 +48,8 @@ def component(cls, params=None):
 
 
 class NumpyObserver:
-    """The observer component's step in numpy: release rule, known force, NESO (eq. 7)."""
+    """The observer component's step in numpy: release rule (one-sided on the table), known
+    force, NESO (eq. 7)."""
 
     def __init__(self, release_height=0.005):
         self.neso = NESO(ESOParams(mass=0.28 + TOOL_MASS))
@@ -60,7 +61,10 @@ class NumpyObserver:
             self.neso.reset(y0=y)
             self.z_first = y[2]
         self.released = self.released or y[2] - self.z_first >= self.h
-        self.neso.update_reference(y, R @ f_applied + 0.28 * GRAVITY, self.released)
+        f_w = R @ f_applied + 0.28 * GRAVITY
+        self.neso.update_reference(y, f_w, self.released)
+        if not self.released:  # on the table: at rest, only a downward force is the box's
+            self.neso.z[2] = [0.0, 0.0, min(-f_w[2] / self.neso.p.mass, 0.0)]
         return {"f_e": self.neso.force_body(R), "f_e_world": self.neso.force_world,
                 "x_est": np.concatenate([self.neso.position, R.T @ self.neso.velocity]),
                 "released": np.array([float(self.released)])}
