@@ -96,6 +96,13 @@ class Judge:
         self.min_reserve, self.min_reserve_at = math.inf, None
         self.dist_sq, self.dist_n, self.true_sq = 0.0, 0, 0.0
         self.dropped_at = None
+        # lift-off: the box's true height half the reference's lift above its first one
+        self.lift = 0.5 * float(_param(ref, "lift", 0.0))
+        self.z_start, self.liftoff_at, self.liftoff_slip = None, None, 0.0
+        self.has_squeeze = "squeeze_l" in self.outputs
+        self.squeeze_sum, self.squeeze_n = 0.0, 0
+        self.has_torque = "joint_torque_l" in self.outputs
+        self.torque_max = {s: np.zeros(7) for s in ("l", "r")}
 
     def tick(self, n: int) -> None:
         """The per-tick extremes and sums, read from the plant's and the reference's outputs
@@ -112,8 +119,22 @@ class Judge:
         self.max_slip = max(self.max_slip, plant["slip_l"].item(), plant["slip_r"].item())
         self.max_cone = max(self.max_cone, -plant["cone_margin_l"].item(),
                             -plant["cone_margin_r"].item())
+        if self.liftoff_at is None:
+            z = plant["box_pos"][2].item()
+            if self.z_start is None:
+                self.z_start = z
+            self.liftoff_slip = self.max_slip
+            if z - self.z_start >= self.lift > 0:
+                self.liftoff_at = round(n * m.h0, 9)
+        if self.has_torque:
+            for s in ("l", "r"):
+                np.maximum(self.torque_max[s], np.abs(plant[f"joint_torque_{s}"]),
+                           out=self.torque_max[s])
         if n < self.t0_tick:
             return
+        if self.has_squeeze:
+            self.squeeze_sum += 0.5 * (plant["squeeze_l"].item() + plant["squeeze_r"].item())
+            self.squeeze_n += 1
         p0, p1, p2 = plant["box_pos"].tolist()
         r0, r1, r2 = m.outputs("reference")["p_ref"].tolist()
         d0, d1, d2 = p0 - r0, p1 - r1, p2 - r2
@@ -145,7 +166,33 @@ class Judge:
                 "min_reserve": self.min_reserve if math.isfinite(self.min_reserve) else None,
                 "min_reserve_at": self.min_reserve_at,
                 "rms_dist": math.sqrt(self.dist_sq / dn) if self.observer and dn else None,
-                "rms_true": math.sqrt(self.true_sq / dn) if self.observer and dn else None}
+                "rms_true": math.sqrt(self.true_sq / dn) if self.observer and dn else None,
+                "liftoff_at": self.liftoff_at,
+                "liftoff_slip": self.liftoff_slip if self.liftoff_at is not None else None,
+                "mean_squeeze": (self.squeeze_sum / self.squeeze_n if self.squeeze_n
+                                 else None),
+                "joint_torques": joint_torque_report(self.torque_max) if self.has_torque
+                else None}
+
+
+#: the Kinova Gen3's continuous joint torque limits (N m): four large actuators, then three
+#: small ones (the issue's figures, from Kinova's Gen3 user guide)
+GEN3_TORQUE_LIMITS = (39.0, 39.0, 39.0, 39.0, 9.0, 9.0, 9.0)
+
+
+def joint_torque_report(torque_max: dict) -> dict:
+    """The largest |tau| per joint of each arm against the Gen3's limits, and the joint
+    nearest its limit (the one a real arm would meet first)."""
+    lim = np.asarray(GEN3_TORQUE_LIMITS)
+    ratio = {s: torque_max[s] / lim for s in torque_max}
+    side, j = max(((s, int(np.argmax(r))) for s, r in ratio.items()),
+                  key=lambda sj: ratio[sj[0]][sj[1]])
+    return {"max_nm": {("left" if s == "l" else "right"): [round(float(x), 4) for x in v]
+                       for s, v in torque_max.items()},
+            "limit_nm": list(GEN3_TORQUE_LIMITS),
+            "nearest": {"arm": "left" if side == "l" else "right", "joint": j + 1,
+                        "torque_nm": round(float(torque_max[side][j]), 4),
+                        "fraction_of_limit": round(float(ratio[side][j]), 4)}}
 
 
 def _param(comp, name: str, default):
@@ -357,6 +404,10 @@ def _write_results(cfg, master, out: Path, wall: float, track: dict) -> dict:
                "min_friction_reserve_at_s": track.get("min_reserve_at"),
                "rms_disturbance_error_n": track.get("rms_dist"),
                "rms_true_disturbance_n": track.get("rms_true"),
+               "liftoff_at_s": track.get("liftoff_at"),
+               "liftoff_slip_mm": track.get("liftoff_slip"),
+               "mean_squeeze_n": track.get("mean_squeeze"),
+               "joint_torques": track.get("joint_torques"),
                "rtf": reached / wall if wall > 0 else None, "wall_s": wall,
                "mode": sim.get("mode"),
                "saturated_qps": len(track["saturated"]),

@@ -70,6 +70,11 @@ OUTPUTS = {
     **{f"pad_tilt_{s}": (2, "rad", "pad compliance: tilt about x and y (truth)") for s in SIDES},
     "external_force": (3, "N", "applied disturbance force, world"),
     "added_mass": (1, "kg", "mass added to the box so far"),
+    **{f"squeeze_{s}": (1, "N", "normal force of the pad on the box, max(F.n, 0) (truth)")
+       for s in SIDES},
+    **{f"joint_torque_{s}": (7, "N.m", "joint torques a torque-driven arm would need here: "
+                             "gravity, Coriolis and the contacts, g + C - J'F (truth)")
+       for s in SIDES},
 }
 
 
@@ -667,6 +672,20 @@ class Plant:
             self._pad_force[s] = arrays[4 * i]
         out["dropped"], out["added_mass"] = arrays[8:]
         out["external_force"] = self._ext
+        for s, name in _NAMES:
+            f, T = forces[s], self._Tp[s]
+            out[f"squeeze_{s}"] = np.array([max(f[0] * T[0][2] + f[1] * T[1][2]
+                                                + f[2] * T[2][2], 0.0)])
+            out[f"joint_torque_{s}"] = self._joint_torques(self.arms[name])
+
+    @staticmethod
+    def _joint_torques(sk) -> np.ndarray:
+        """The arm joints' torques a torque-driven arm would need in this state,
+        tau = g(q) + C(q, qdot) - tau_c (tau_c: the contacts' and the pad joints' constraint
+        forces in joint space, i.e. J' F), quasi-static (M qddot left out: the velocity
+        commands step at 1 kHz, a real arm's inner loop smooths them). DART's
+        velocity-driven joints need no torque, so this is what the run asks of a real arm."""
+        return (sk.getCoriolisAndGravityForces() - sk.getConstraintForces())[:7]
 
     # -- the scene for a viewer ------------------------------------------------------------
     def posed_shapes(self, q_l=None, q_r=None) -> list[tuple]:
