@@ -4,8 +4,13 @@ An event is a mapping with a ``type``:
 
 * ``force``: ``direction`` (3, box frame unless ``frame = "world"``), ``magnitude`` (N),
   ``start`` and ``duration`` (s), optional ``ramp`` (s) for a linear rise and fall;
-* ``mass``: ``mass`` (kg) added to the box at ``start`` (s), optional ``offset`` (3, m, in
-  the box frame) of the added mass's centre;
+* ``mass``: ``mass`` (kg) added to the box at ``start`` (s) as a point mass, optional
+  ``offset`` (3, m, in the box frame) of its centre. A negative ``mass`` removes that much
+  of the mass earlier events added, most recent first (a weight taken out of the box): each
+  removed part leaves from the offset it was added at, and a weight removed in part keeps
+  the rest of its mass there (a removal takes no ``offset``). Events with the same
+  ``start`` apply in the order listed. Removing more than has been added by then is an
+  error naming the event, raised when the events are read, before anything runs;
 * ``ft_dropout``: a wrist sensor fails from ``start`` for ``duration`` (s): ``side`` is
   ``left``, ``right`` or ``both``; ``value`` ``hold`` (it keeps returning its last reading,
   the default) or ``zero`` (it returns zeros);
@@ -15,7 +20,8 @@ An event is a mapping with a ``type``:
 (``component_fault`` events are the master's, orchestrator.config.)
 
 Physical bounds (a value outside them is an error, not a result): a force up to
-``MAX_FORCE`` = 1 kN in magnitude, an added mass up to ``MAX_MASS`` = 100 kg, an offset up
+``MAX_FORCE`` = 1 kN in magnitude, an added or removed mass up to ``MAX_MASS`` = 100 kg
+(not 0), an offset up
 to 1 m, times up to ``MAX_TIME`` = 1e6 s. Numbers are numbers: true/false are refused.
 """
 
@@ -71,9 +77,56 @@ class SensorFault:
 
 @dataclass(frozen=True)
 class MassEvent:
+    """A mass change at ``start``: ``mass`` > 0 adds a point mass at ``offset`` (box frame);
+    ``mass`` < 0 removes the point masses ``parts`` ((kg taken, offset), most recent first).
+    ``total`` is the mass added by all events so far, this one included."""
+
     mass: float
     start: float
     offset: np.ndarray
+    parts: tuple = ()
+    total: float = 0.0
+
+    def points(self) -> tuple:
+        """The signed point masses this event adds to the box: ((kg, offset), ...)."""
+        if self.mass > 0:
+            return ((self.mass, self.offset),)
+        return tuple((-m, off) for m, off in self.parts)
+
+
+MASS_TOL = 1e-9  # kg: a removal may exceed what is present by this much (round-off)
+
+
+def _resolve_removals(masses: list[tuple[int, MassEvent]]) -> list[MassEvent]:
+    """The events in time order (the listed order at equal starts) with each removal's
+    parts taken from the most recent remaining masses, and the running total; a removal of
+    more than is present is an error naming it."""
+    stack = []  # [kg remaining, offset] of the added masses, oldest first
+    out = []
+    for i, ev in sorted(masses, key=lambda ie: ie[1].start):
+        if ev.mass > 0:
+            stack.append([ev.mass, ev.offset])
+            out.append(MassEvent(ev.mass, ev.start, ev.offset,
+                                 total=math.fsum(m for m, _ in stack)))
+            continue
+        need = -ev.mass
+        present = math.fsum(m for m, _ in stack)
+        if need > present + MASS_TOL:
+            raise ValueError(f"plant event {i} (mass {ev.mass:g} kg at {ev.start:g} s): "
+                             f"removes {need:g} kg but only {present:g} kg has been added by "
+                             f"then")
+        parts = []
+        while need > 1e-12 and stack:
+            top = stack[-1]
+            take = min(need, top[0])
+            parts.append((take, top[1]))
+            need -= take
+            top[0] -= take
+            if top[0] <= 1e-12:
+                stack.pop()
+        out.append(MassEvent(ev.mass, ev.start, np.zeros(3), tuple(parts),
+                             math.fsum(m for m, _ in stack)))
+    return out
 
 
 def _time(ev: dict, key: str, i: int, required: bool = True) -> float:
@@ -153,15 +206,17 @@ def _parse(events: list):
                                      frame))
         else:
             m = ev.get("mass")
-            if not _number(m) or not 0 < m <= MAX_MASS:
-                raise ValueError(f"plant event {i}: mass must be in (0, {MAX_MASS:g}] kg, got "
-                                 f"{m!r}")
+            if not _number(m) or m == 0 or abs(m) > MAX_MASS:
+                raise ValueError(f"plant event {i}: mass must be a non-zero number of kg up to "
+                                 f"{MAX_MASS:g} kg in magnitude (< 0 removes), got {m!r}")
+            if m < 0 and "offset" in ev:
+                raise ValueError(f"plant event {i}: a removal (mass < 0) takes no offset: the "
+                                 f"removed mass leaves from where it was added")
             off = ev.get("offset", (0.0, 0.0, 0.0))
             if not (isinstance(off, list | tuple) and len(off) == 3 and all(map(_number, off))) \
                     or max(abs(x) for x in off) > MAX_OFFSET:
                 raise ValueError(f"plant event {i}: offset must be 3 numbers within "
                                  f"{MAX_OFFSET:g} m, got {off!r}")
             off = np.asarray(off, float)
-            masses.append(MassEvent(float(m), start, off))
-    masses.sort(key=lambda e: e.start)
-    return forces, masses, faults
+            masses.append((i, MassEvent(float(m), start, off)))
+    return forces, _resolve_removals(masses), faults

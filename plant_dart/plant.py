@@ -449,19 +449,26 @@ class Plant:
             sk.setCommands(cmd)
 
     def _add_mass(self, ev) -> None:
-        """Add a point-like mass to the box (its inertia grows as a point mass's)."""
+        """Apply a mass event: its signed point masses (a removal's are negative), and the
+        running total of added mass."""
+        for m, c in ev.points():
+            self._add_point(m, c)
+        self._mass_added = ev.total
+
+    def _add_point(self, m: float, c: np.ndarray) -> None:
+        """Combine the box with a point mass m (< 0 takes one out) at c, box frame:
+        m1 = m0 + m, c1 = (m0 c0 + m c) / m1, I1 = sum_k I_k + m_k (|r_k|^2 E - r_k r_k^T) with
+        r_k = c_k - c1 (the parallel-axis theorem about the new centre of mass)."""
         ine = self.box_bn.getInertia()
         m0 = ine.getMass()
         c0 = np.asarray(ine.getLocalCOM())
-        m1 = m0 + ev.mass
-        c1 = (m0 * c0 + ev.mass * ev.offset) / m1
+        m1 = m0 + m
+        c1 = (m0 * c0 + m * c) / m1
         I = np.asarray(ine.getMoment())
-        for m, c in ((m0, c0), (ev.mass, ev.offset)):
-            r = c - c1
-            I = I + m * ((r @ r) * np.eye(3) - np.outer(r, r))
-        new = dart.dynamics.Inertia(m1, c1, I)
-        self.box_bn.setInertia(new)
-        self._mass_added += ev.mass
+        for mk, ck in ((m0, c0), (m, c)):
+            r = ck - c1
+            I = I + mk * ((r @ r) * np.eye(3) - np.outer(r, r))
+        self.box_bn.setInertia(dart.dynamics.Inertia(m1, c1, I))
 
     def _cache_frames(self) -> None:
         """World poses of the box and the pads, read once per DART step: the box's as a 4x4

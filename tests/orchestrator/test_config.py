@@ -157,6 +157,8 @@ BAD_SETS = [  # (--set, what the one line must name)
     ('scenario.events=[{type = "force", direction = [0, 0, 1], magnitude = 1e308, '
      'start = 1.0, duration = 1.0}]', "magnitude"),
     ('scenario.events=[{type = "mass", mass = 500.0, start = 1.0}]', "mass"),
+    ('scenario.events=[{type = "mass", mass = 0.1, start = 3.0}, '
+     '{type = "mass", mass = -0.2, start = 4.0}]', "plant event 1 (mass -0.2 kg at 4 s)"),
     ("components.mpc.parameters.horizon_x=3", "horizon_x"),
     ("components.reference.parameters.lift_start=5.0", "lift_start"),  # in initialize()
     ("components.mpc.parameters.v_max=-1.0", "v_max"),
