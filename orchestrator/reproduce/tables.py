@@ -32,13 +32,17 @@ def phase(t: float | None, events: list) -> str:
             axis = "xyz"[int(np.argmax(np.abs(e["direction"])))]
             return f"during the {axis} push"
     if masses:
-        done = [i for i, e in enumerate(masses) if e["start"] <= t]
+        done = [e for e in masses if e["start"] <= t]
         if not done:
             return "before the first weight"
-        i = done[-1]
-        total = sum(e["mass"] for e in masses[:i + 1])
-        nth = ("first", "second", "third", "fourth", "fifth", "sixth")[i]
-        return (f"after the {nth} weight ({masses[i]['mass'] * 1e3:.0f} g, "
+        total = sum(e["mass"] for e in done)
+        if done[-1]["mass"] < 0:  # a removal (plant_dart.events)
+            return (f"after removing {-done[-1]['mass'] * 1e3:.0f} g at "
+                    f"{done[-1]['start']:g} s ({total * 1e3:.0f} g left)")
+        i = sum(1 for e in done if e["mass"] > 0) - 1
+        nth = ("first", "second", "third", "fourth", "fifth", "sixth")[i] if i < 6 \
+            else f"{i + 1}th"
+        return (f"after the {nth} weight ({done[-1]['mass'] * 1e3:.0f} g, "
                 f"{total * 1e3:.0f} g in all)")
     if forces and t < min(e["start"] for e in forces):
         return "before the first push"

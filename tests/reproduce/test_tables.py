@@ -3,6 +3,7 @@ inline TOML the reproduction's overrides are written in."""
 
 import math
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -125,3 +126,50 @@ def test_the_estimation_text_gives_the_sensor_and_the_paper():
     for part in (estimation.SENSOR, "1.2", "0.5 N", "0.02", "0.12 N m", "paper z = Duet +y",
                  "0.2 mm", "0.3 mm", "by construction", "dm_robotics"):
         assert part in text, part
+
+
+def test_a_removal_is_named_in_the_phase():
+    out = WEIGHTS + [{"type": "mass", "mass": -0.25, "start": 9.0}]
+    assert phase(8.0, out) == "after the third weight (200 g, 350 g in all)"
+    assert phase(9.5, out) == "after removing 250 g at 9 s (100 g left)"
+
+
+def _rate_row(exp, mode, value, dropped_at, events):
+    group = "main" if value == 4.0 else "rate"
+    return {"experiment": exp, "mode": mode, "group": group, "label": "",
+            "value": None if group == "main" else value, "status": "completed",
+            "held": dropped_at is None, "dropped_at": dropped_at, "events": events,
+            "stop_time": 15.0}
+
+
+def test_the_rate_table_marks_each_outcome_against_the_paper(tmp_path):
+    from orchestrator.reproduce import sensitivity
+
+    rows = [_rate_row("A", "mpc_ac", 4.0, 4.6, PUSHES),
+            _rate_row("A", "mpc_ac", 6.0, None, PUSHES),
+            _rate_row("B", "mpc_ac", 3.5, 5.3, WEIGHTS),
+            _rate_row("B", "mpc_ac", 4.0, 7.1, WEIGHTS),
+            _rate_row("B", "mpc_neso_ac", 4.0, None, WEIGHTS)]
+    header, body = sensitivity.rate_table(rows)
+    by_r = {b[0]: dict(zip(header, b, strict=True)) for b in body}
+    assert by_r["4 (default)"]["A: MPC + AC"] == "dropped at 4.60 s, during the z push (= paper)"
+    assert by_r["6"]["A: MPC + AC"] == "held (not the paper's)"
+    assert by_r["3.5"]["B: MPC + AC"].endswith("after the second weight (100 g, 150 g in all) "
+                                               "(not the paper's)")
+    assert by_r["4 (default)"]["B: MPC + NESO + AC"] == "held (= paper)"
+    assert by_r["2"]["A: MPC + NESO + AC"] == "-"
+    assert by_r["the paper"]["B: MPC + AC"] == "falls at the third weight"
+    # R = r (lag + Ts): proportional to r
+    assert float(by_r["8"]["reserve R [N]"]) == pytest.approx(
+        2 * float(by_r["4 (default)"]["reserve R [N]"]), abs=0.01)
+    assert sensitivity.rate_figure(rows, tmp_path / "rate.png").stat().st_size > 0
+
+
+def test_the_settle_time_is_when_the_error_stays_below_the_tolerance():
+    from orchestrator.reproduce.removal import settle_time
+
+    time = np.arange(0.0, 3.0, 0.01)
+    err = np.where(time < 1.5, 1.0, 0.01)
+    err[time > 1.8] = np.where(time[time > 1.8] < 1.9, 0.5, 0.01)  # a bump: not yet settled
+    assert settle_time(time, err, 1.0, 3.0) == pytest.approx(0.9)
+    assert settle_time(time, np.ones_like(time), 1.0, 3.0) is None
