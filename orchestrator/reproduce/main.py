@@ -19,7 +19,7 @@ from multiprocessing import get_context
 from pathlib import Path
 
 from ..replay import write_animation
-from . import estimation, figures, tables
+from . import estimation, figures, removal, sensitivity, tables
 from .diagnosis import diagnosis_text, reserve_rule_text
 from .transport import jobs, run_job
 
@@ -116,6 +116,12 @@ def _sections(out, rows, est, figs, quick):
                   "One parameter varied at a time from the main run's values. "
                   + reserve_rule_text(),
                   tables.parameter_table(rows, "mpc_neso_ac"), []))
+        s.append(("The friction reserve's design rate r (modes mpc_ac, mpc_neso_ac)",
+                  sensitivity.rate_note(rows), sensitivity.rate_table(rows),
+                  [figs[k] for k in ("rate",) if k in figs]))
+        s.append(("Experiment B with weights removed (mode mpc_neso_ac)",
+                  removal.removal_note(), removal.removal_table(out, rows),
+                  [figs[k] for k in ("removal_B",) if k in figs]))
         s.append(("What happens if a sensor or a component fails (mode mpc_neso_ac)",
                   "Experiment A with its pushes, and one fault each (scenario events "
                   "ft_dropout, camera_loss and component_fault): a wrist sensor that keeps "
@@ -238,6 +244,14 @@ def reproduce(out: str | Path = "report", quick: bool = False, workers: int | No
                 fig_dir / f"{key}.png")
             figs[f"anim_{exp}"] = write_animation(out / "runs" / name,
                                                   fig_dir / f"anim_{exp}.gif")
+    if any(r["group"] == "rate" for r in rows):
+        figs["rate"] = sensitivity.rate_figure(rows, fig_dir / "reserve_rate.png")
+    rm = next((r for r in rows if r["group"] == "removal" and r.get("status") == "completed"),
+              None)
+    if rm is not None:
+        figs["removal_B"] = figures.paper_figure(
+            out / "runs" / rm["name"], rm, f"Experiment B, weights removed ({tables.outcome(rm)})",
+            fig_dir / "removal_B.png")
     for i, case in enumerate(est["cases"].values()):
         figs[f"cog_{i}"] = figures.cog_figure(case, fig_dir / f"cog_{i}.png")
     figs["noise"] = figures.noise_figure(est["noise"], fig_dir / "estimation_noise.png")

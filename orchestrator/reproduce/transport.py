@@ -2,7 +2,8 @@
 (``ac`` twice, and the paper-literal observer wiring), experiment A's push from 1 to 4 N,
 the parameters that decide whether the box is held (the contact QP's f_L and mu_qp margin,
 the NESO gains), and where experiment A's tracking error comes from (the arms' joint-speed
-limits, the MPC's prediction model).
+limits, the MPC's prediction model), MPC + AC and MPC + NESO + AC over the reserve rule's
+design rate r, and experiment B with weights removed.
 
 Each job is one ``duet run`` of ``configs/experiment_a.toml`` or ``experiment_b.toml`` with
 a mode and overrides; :func:`run_job` runs it in the calling process and returns its row
@@ -55,6 +56,10 @@ TRACKING = {"Gen3 joint speeds, admittance model": (),
 NESO_SCALES = (0.5, 1.0, 2.0, 4.0)  # Table I's beta_1..3 times this
 NESO_BETA = ESOParams().beta
 PARAMETER_MODE = "mpc_neso_ac"
+# The contact QP's reserve R = r (lag + Ts) rests on the design rate r (N/s): the outcomes
+# of the two MPC modes over r, in both experiments (full run only).
+RATES = (2.0, 3.0, 3.5, 4.0, 5.0, 5.5, 6.0, 8.0)
+RATE_MODES = ("mpc_ac", "mpc_neso_ac")
 
 
 def _experiment_a_pushes() -> list[dict]:
@@ -66,7 +71,8 @@ def _experiment_a_pushes() -> list[dict]:
 # The main runs' values: a varied parameter at this value is the main run itself.
 DEFAULTS = {"f_lower": ContactQPParams().f_lower,
             "margin": round(ContactQPParams().margin, 3),
-            "neso": 1.0, "push": max(e["magnitude"] for e in _experiment_a_pushes())}
+            "neso": 1.0, "rate": ContactQPParams().disturbance_rate,
+            "push": max(e["magnitude"] for e in _experiment_a_pushes())}
 
 
 # Experiment A, proposed controller, with the faults a real cell has (added to its pushes)
@@ -79,6 +85,18 @@ FAULTS = {
     "the observer fails at 6 s": {"type": "component_fault", "component": "observer",
                                   "start": 6.0},
 }
+
+
+def _removal_events() -> list[dict]:
+    """Experiment B's six weights (750 g by 13 s), then 250 g taken out at 15 s (the last
+    100 g weight and 150 g of the 200 g before it: a partial removal) and 400 g at 17 s (the
+    rest of that 200 g, the 100 g and 200 g weights, 50 g of the 100 g one), leaving 100 g."""
+    data = tomllib.loads((CONFIGS / EXPERIMENTS["B"]).read_text())
+    return [*data["scenario"]["events"], {"type": "mass", "mass": -0.25, "start": 15.0},
+            {"type": "mass", "mass": -0.40, "start": 17.0}]
+
+
+REMOVAL_STOP = 19.0  # s: 2 s after the last removal
 
 
 @dataclass(frozen=True)
@@ -141,6 +159,14 @@ def jobs(quick: bool) -> list[Job]:
     for i, (label, over) in enumerate(TRACKING.items()):
         if over:  # the first is the main run
             out.append(Job("A", PARAMETER_MODE, "tracking", label, float(i), over))
+    for exp in EXPERIMENTS:
+        for mode in RATE_MODES:
+            for v in varied("rate", RATES):
+                out.append(Job(exp, mode, "rate", f"r = {v:g} N/s", v,
+                               (f"components.contact_qp.parameters.disturbance_rate={v}",)))
+    out.append(Job("B", PARAMETER_MODE, "removal", "B's weights, then 250 g and 400 g out",
+                   0.0, (f"scenario.events={toml_value(_removal_events())}",
+                         f"simulation.stop_time={REMOVAL_STOP}")))
     pushes = _experiment_a_pushes()
     for i, (label, ev) in enumerate(FAULTS.items()):
         out.append(Job("A", PARAMETER_MODE, "faults", label, float(i),
