@@ -102,12 +102,12 @@ def _resolve_removals(masses: list[tuple[int, MassEvent]]) -> list[MassEvent]:
     parts taken from the most recent remaining masses, and the running total; a removal of
     more than is present is an error naming it."""
     stack = []  # [kg remaining, offset] of the added masses, oldest first
-    out = []
+    out, total = [], 0.0  # (the running sum, as the plant kept it before removals existed)
     for i, ev in sorted(masses, key=lambda ie: ie[1].start):
         if ev.mass > 0:
             stack.append([ev.mass, ev.offset])
-            out.append(MassEvent(ev.mass, ev.start, ev.offset,
-                                 total=math.fsum(m for m, _ in stack)))
+            total += ev.mass
+            out.append(MassEvent(ev.mass, ev.start, ev.offset, total=total))
             continue
         need = -ev.mass
         present = math.fsum(m for m, _ in stack)
@@ -124,8 +124,8 @@ def _resolve_removals(masses: list[tuple[int, MassEvent]]) -> list[MassEvent]:
             top[0] -= take
             if top[0] <= 1e-12:
                 stack.pop()
-        out.append(MassEvent(ev.mass, ev.start, np.zeros(3), tuple(parts),
-                             math.fsum(m for m, _ in stack)))
+        total = total + ev.mass if stack else 0.0
+        out.append(MassEvent(ev.mass, ev.start, np.zeros(3), tuple(parts), total))
     return out
 
 
