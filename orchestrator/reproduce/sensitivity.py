@@ -42,8 +42,8 @@ def _cell(row, experiment, mode) -> str:
         return "-"
     if row.get("status") != "completed":
         return "failed"
-    text = "held" if row["held"] else (f"dropped at {row['dropped_at']:.2f} s, "
-                                       f"{phase(row['dropped_at'], row['events'])}")
+    text = (f"held ({row['max_slip_mm']:.1f} mm slip)" if row["held"] else
+            f"dropped at {row['dropped_at']:.2f} s, {phase(row['dropped_at'], row['events'])}")
     return text + (" (= paper)" if as_paper(row, experiment, mode) else " (not the paper's)")
 
 

@@ -139,7 +139,7 @@ def _rate_row(exp, mode, value, dropped_at, events):
     return {"experiment": exp, "mode": mode, "group": group, "label": "",
             "value": None if group == "main" else value, "status": "completed",
             "held": dropped_at is None, "dropped_at": dropped_at, "events": events,
-            "stop_time": 15.0}
+            "stop_time": 15.0, "max_slip_mm": 0.7 if dropped_at is None else 20.0}
 
 
 def test_the_rate_table_marks_each_outcome_against_the_paper(tmp_path):
@@ -153,10 +153,10 @@ def test_the_rate_table_marks_each_outcome_against_the_paper(tmp_path):
     header, body = sensitivity.rate_table(rows)
     by_r = {b[0]: dict(zip(header, b, strict=True)) for b in body}
     assert by_r["4 (default)"]["A: MPC + AC"] == "dropped at 4.60 s, during the z push (= paper)"
-    assert by_r["6"]["A: MPC + AC"] == "held (not the paper's)"
+    assert by_r["6"]["A: MPC + AC"] == "held (0.7 mm slip) (not the paper's)"
     assert by_r["3.5"]["B: MPC + AC"].endswith("after the second weight (100 g, 150 g in all) "
                                                "(not the paper's)")
-    assert by_r["4 (default)"]["B: MPC + NESO + AC"] == "held (= paper)"
+    assert by_r["4 (default)"]["B: MPC + NESO + AC"] == "held (0.7 mm slip) (= paper)"
     assert by_r["2"]["A: MPC + NESO + AC"] == "-"
     assert by_r["the paper"]["B: MPC + AC"] == "falls at the third weight"
     # R = r (lag + Ts): proportional to r
