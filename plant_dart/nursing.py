@@ -29,7 +29,9 @@ parameter or can be overridden with ``angles``):
   ``forearm_length`` long; the other links are cylinders of the same radius.
 * The F/T sensor sits on the upper arm between D and S: it reads the wrench the distal part
   (sensor, elbow, forearm) receives from the environment, tared for that part's weight, in
-  the S frame (force; moment about S; z along the arm).
+  the S frame (force; moment about S; z along the arm). It samples at ``ft_rate`` (100 Hz,
+  the Robotiq FT 300's streaming rate; a whole number of the 1 kHz time steps) and holds
+  each reading until the next sample, as a streaming sensor's driver does.
 * The paper's own axes (its origin frame O, in which Figs. 10-17 give the centre of gravity)
   follow from the same reading (``paper_axes``): Table 1 puts the left shoulder at +0.2 m on
   O's z and the right one at -0.2 m, so the paper's z is the shoulder-to-shoulder axis
@@ -102,6 +104,9 @@ class NursingParams:
     # for the S frame's x, y, z (z along the arm), as a datasheet gives them per axis.
     ft_force_noise: float | tuple = 0.0  # N
     ft_torque_noise: float | tuple = 0.0  # N m
+    # The sensor's sample rate: a reading is taken at every 1/ft_rate s (a whole number of
+    # time steps) and held between; 100 Hz is the Robotiq FT 300's streaming rate.
+    ft_rate: float = 100.0  # Hz
     angles: dict = field(default_factory=dict)  # optional override of Table 2, per arm
 
     @classmethod
@@ -128,6 +133,15 @@ class NursingParams:
         if not 0 < p.u < p.forearm_length - p.object_radius:
             raise ValueError(f"nursing plant parameter u must be in (0, forearm_length - "
                              f"object_radius), got {p.u!r}")
+        if not (isinstance(p.ft_rate, int | float) and math.isfinite(p.ft_rate)
+                and p.ft_rate > 0):
+            raise ValueError(f"nursing plant parameter ft_rate must be a positive rate in Hz, "
+                             f"got {p.ft_rate!r}")
+        steps = 1.0 / (p.ft_rate * p.time_step)
+        if steps < 1 - 1e-9 or abs(steps - round(steps)) > 1e-6:
+            raise ValueError(f"nursing plant parameter ft_rate must give a whole number of "
+                             f"time steps ({p.time_step:g} s) per sample, got {p.ft_rate!r} Hz "
+                             f"({steps:.6g} steps)")
         for n in ("mu", "elbow_extension"):
             v = getattr(p, n)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
@@ -286,6 +300,8 @@ class NursingPlant:
         self.world.addSkeleton(obj)
         self.object_bn = bn
         self.time = 0.0
+        self._steps = 0  # DART steps since reset: the F/T's clock
+        self._ft_count = 0  # F/T samples taken; sample k is due at step k * steps_per_sample
         return self.read()
 
     def _centre_on_forearms(self) -> np.ndarray:
@@ -334,7 +350,20 @@ class NursingPlant:
                 sk.setCommands(np.zeros(sk.getNumDofs()))
             self.world.step()
         self.time += n * self.p.time_step
+        self._steps += n
         return self.read()
+
+    @property
+    def steps_per_sample(self) -> int:
+        """DART time steps between two F/T samples (1 / (ft_rate time_step))."""
+        return round(1.0 / (self.p.ft_rate * self.p.time_step))
+
+    def ft_samples(self, n: int) -> list[dict]:
+        """Hold the posture for n F/T sample periods: the reading at each new sample."""
+        out = []
+        for _ in range(n):
+            out.append(self.step(self.steps_per_sample * self.p.time_step))
+        return out
 
     def ft_reading(self, arm: str) -> np.ndarray:
         """Tared wrench of the environment on the distal arm (S, E, H), S frame."""
@@ -352,12 +381,17 @@ class NursingPlant:
         return np.concatenate([-bf[3:] - R.T @ fg, -bf[:3] - R.T @ tg])
 
     def read(self) -> dict:
-        out = {}
-        for arm, s in (("left", "l"), ("right", "r")):
-            ft = self.ft_reading(arm)
-            if np.any(self._ft_std > 0):
-                ft = ft + self.rng.normal(0.0, 1.0, 6) * self._ft_std
-            out[f"ft_{s}"] = ft
+        """The sensors and the truth now; the F/T readings are those of the last sample
+        (taken at the first read at or after each 1/ft_rate, then held)."""
+        if self._steps >= self._ft_count * self.steps_per_sample:
+            self._ft_held = {}
+            for arm, s in (("left", "l"), ("right", "r")):
+                ft = self.ft_reading(arm)
+                if np.any(self._ft_std > 0):
+                    ft = ft + self.rng.normal(0.0, 1.0, 6) * self._ft_std
+                self._ft_held[f"ft_{s}"] = ft
+            self._ft_count = self._steps // self.steps_per_sample + 1
+        out = {k: v.copy() for k, v in self._ft_held.items()}
         T = np.asarray(self.object_bn.getWorldTransform().matrix())
         out["object_pos"] = T[:3, 3].copy()
         out["object_com"] = np.asarray(self.object_bn.getCOM(), float).copy()

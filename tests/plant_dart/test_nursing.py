@@ -183,14 +183,32 @@ def test_bad_parameters_are_named():
         NursingPlant({"ft_force_noise": (0.1, 0.2)})
     with pytest.raises(ValueError, match="ft_torque_noise"):
         NursingPlant({"ft_torque_noise": -0.1})
+    for bad in (0.0, -100.0, float("nan"), 2000.0, 300.0):  # 2000, 300: not whole steps
+        with pytest.raises(ValueError, match="ft_rate must"):
+            NursingPlant({"ft_rate": bad})
+
+
+def test_the_sensor_samples_at_its_rate_and_holds_between():
+    """At the default 100 Hz (the FT 300's) a noisy reading changes once per 10 steps of
+    1 ms, at 10 ms, 20 ms, ...; ft_samples(n) gives n fresh samples 10 ms apart."""
+    pl = NursingPlant({"ft_force_noise": 1.0})
+    assert pl.p.ft_rate == 100.0 and pl.steps_per_sample == 10
+    reads = [pl.step()["ft_l"] for _ in range(30)]  # steps 1 .. 30
+    changed = [k + 1 for k in range(1, 30) if not np.array_equal(reads[k], reads[k - 1])]
+    assert changed == [10, 20, 30]
+    t0 = pl.time
+    got = pl.ft_samples(5)
+    assert pl.time == pytest.approx(t0 + 0.05, abs=1e-12)
+    assert len({tuple(o["ft_l"]) for o in got}) == 5
 
 
 def test_the_sensor_noise_has_the_std_of_each_channel():
     """Per-axis noise (as a datasheet gives it): the readings minus the noise-free ones of the
     same scene have the given std on each channel (4000 samples: 1.1 % standard error)."""
     std = np.array([1.2, 0.6, 0.3, 0.02, 0.01, 0.05])
-    noisy = NursingPlant({"ft_force_noise": tuple(std[:3]), "ft_torque_noise": tuple(std[3:])})
-    clean = NursingPlant()
+    noisy = NursingPlant({"ft_force_noise": tuple(std[:3]), "ft_torque_noise": tuple(std[3:]),
+                          "ft_rate": 1000.0})  # a sample every step
+    clean = NursingPlant({"ft_rate": 1000.0})
     d = np.array([noisy.step()["ft_l"] - clean.step()["ft_l"] for _ in range(4000)])
     np.testing.assert_allclose(d.std(axis=0), std, rtol=0.04)
     assert np.all(np.abs(d.mean(axis=0)) < 4 * std / np.sqrt(len(d)))
