@@ -4,10 +4,13 @@ over time by the controller's pipeline (controller.held_cylinder), against DART'
 
 Cases: single contact (posture 1) at u = 0.10 m and u = 0.25 m, two-point contact
 (posture 2, theta_1 = 30, theta_2 = 60 deg) with A and B placed from the geometry (eq. 30's
-distance) and with their common distance fitted to the measured moment. Each estimate uses
-one raw sensor sample (no filtering), every ``SAMPLE`` seconds. Each case runs with a real
-wrist sensor's noise and without noise. Also: the error as a function of the sensor noise,
-and with a controller-side model that differs from the plant.
+distance) and with their common distance fitted to the measured moment. An estimate takes the
+mean wrench of a window of the sensor's samples (controller.wrench_window; the window a whole
+number of samples at the plant's ``ft_rate``, 100 Hz as the FT 300 streams); window 0 is one
+raw sample, every ``SAMPLE`` seconds, as the main table has it. Each case runs with a real
+wrist sensor's noise and without noise. Also: the error over the averaging window at that
+noise, over the sensor's noise level at a 1 s window, and with a controller-side model that
+differs from the plant.
 
 Errors are given on the paper's axes (``plant_dart.nursing.paper_axes``): paper x = Duet -z
 (down), paper y = Duet -x (backwards), paper z = Duet +y (shoulder to shoulder, towards the
@@ -22,6 +25,7 @@ import numpy as np
 
 from controller.held_cylinder import estimate_held_cylinder
 from controller.nursing_arm import TABLE1_LENGTHS, NursingArmModel
+from controller.wrench_window import mean_wrench, window_samples
 from plant_dart.nursing import NursingPlant, paper_axes
 
 # The headline F/T noise: a Robotiq FT 300, a 6-axis wrist F/T sensor. Its datasheet's
@@ -89,41 +93,74 @@ class CaseResult:
         return out
 
 
+LINK_OF = {"L": ("left", "H"), "R": ("right", "H"), "LA": ("left", "S"),
+           "LB": ("left", "H"), "RA": ("right", "S"), "RB": ("right", "H")}
+
+
+def _window_truth(name, reads, keys):
+    """DART's CoG and contact points over a window's samples: their means (the estimate
+    averages the wrench over the same samples)."""
+    com = mean_wrench([o["object_com"] for o, _ in reads])
+    points = {}
+    for key in keys:
+        arm, link = LINK_OF[key]
+        pts = []
+        for k, (_, dart) in enumerate(reads):
+            if link not in dart[arm]:
+                raise RuntimeError(f"estimation case {name}: DART reports no contact of the "
+                                   f"{arm} arm's link {link} at sample {k} of a window")
+            pts.append(dart[arm][link])
+        points[key] = mean_wrench(pts)
+    return com, points
+
+
 def run_case(name: str, params: dict, seconds: float, sample: float, seed: int,
              force_noise=FORCE_NOISE, torque_noise=TORQUE_NOISE,
              model: NursingArmModel | None = None, settle: float | None = None,
-             two_point: str = "paper") -> CaseResult:
-    """Hold the posture, estimate every ``sample`` s from the noisy sensors, keep the truth.
-    The noise is one std for all channels or three (sensor frame x, y, z); ``settle``
-    defaults to ``SETTLE`` of the posture."""
+             two_point: str = "paper", window: float = 0.0) -> CaseResult:
+    """Hold the posture and estimate from the noisy sensors for ``seconds``, keeping the
+    truth. Each estimate takes the mean wrench over the last ``window`` s of samples (0: the
+    last sample); estimates are ``sample`` s apart, or a window apart when the window is
+    longer (the windows do not overlap, so the estimates' noise is independent). Both are
+    whole numbers of the sensor's samples (ValueError naming them otherwise). The truth is
+    DART's, averaged over the same samples. The noise is one std for all channels or three
+    (sensor frame x, y, z); ``settle`` defaults to ``SETTLE`` of the posture."""
     pl = NursingPlant({**params, "ft_force_noise": force_noise, "ft_torque_noise": torque_noise})
     pl.reset(seed)
+    rate = pl.p.ft_rate
+    n = window_samples(window, rate, "window", "ft_rate")
+    spacing = max(window_samples(sample, rate, "sample", "ft_rate"), n)
+    count = int(round(seconds * rate / spacing))
+    if count < 1:
+        raise ValueError(f"estimation case {name}: {seconds!r} s hold no estimate "
+                         f"{spacing / rate:g} s apart")
     if model is None:
         model = NursingArmModel(elbow_extension=pl.p.elbow_extension)
     posture = pl.p.posture
     pl.step(SETTLE[posture] if settle is None else settle)
+    period = pl.steps_per_sample * pl.p.time_step
     times, truth, mass, cog, contacts, true_contacts = [], [], [], {}, {}, {}
-    link_of = {"L": ("left", "H"), "R": ("right", "H"), "LA": ("left", "S"),
-               "LB": ("left", "H"), "RA": ("right", "S"), "RB": ("right", "H")}
-    for k in range(int(round(seconds / sample))):
-        out = pl.step(sample)
-        est = estimate_held_cylinder(model, posture, out["ft_l"], out["ft_r"], out["q_left"],
+    for k in range(count):
+        reads = []
+        for j in range(spacing):
+            out = pl.step(period)
+            if j >= spacing - n:
+                reads.append((out, {arm: {link: pt for link, pt, _ in pl.contacts(arm)}
+                                    for arm in ("left", "right")}))
+        ft = {s: mean_wrench([o[f"ft_{s}"] for o, _ in reads]) for s in ("l", "r")}
+        est = estimate_held_cylinder(model, posture, ft["l"], ft["r"], out["q_left"],
                                      out["q_right"], gravity=pl.p.gravity,
                                      two_point=two_point)
         if not est.valid:
-            raise RuntimeError(f"estimation case {name}: no contact found at sample {k}")
+            raise RuntimeError(f"estimation case {name}: no contact found at estimate {k}")
+        com, points = _window_truth(name, reads, est.cog)
         times.append(pl.time)
-        truth.append(out["object_com"])
+        truth.append(com)
         mass.append(est.mass)
-        dart = {arm: {link: pt for link, pt, _ in pl.contacts(arm)} for arm in ("left", "right")}
         for key, p in est.cog.items():
             cog.setdefault(key, []).append(p)
             contacts.setdefault(key, []).append(est.contacts[key])
-            arm, link = link_of[key]
-            if link not in dart[arm]:
-                raise RuntimeError(f"estimation case {name}: DART reports no contact of the "
-                                   f"{arm} arm's link {link} at sample {k}")
-            true_contacts.setdefault(key, []).append(dart[arm][link])
+            true_contacts.setdefault(key, []).append(points[key])
 
     def stack(d):
         return {k: np.array(v) for k, v in d.items()}
