@@ -99,17 +99,18 @@ LINK_OF = {"L": ("left", "H"), "R": ("right", "H"), "LA": ("left", "S"),
 
 def _window_truth(name, reads, keys):
     """DART's CoG and contact points over a window's samples: their means (the estimate
-    averages the wrench over the same samples)."""
+    averages the wrench over the same samples). A contact point is averaged over the samples
+    at which DART reports that contact (in a long hold Bullet drops a resting contact for a
+    step now and then)."""
     com = mean_wrench([o["object_com"] for o, _ in reads])
     points = {}
     for key in keys:
         arm, link = LINK_OF[key]
-        pts = []
-        for k, (_, dart) in enumerate(reads):
-            if link not in dart[arm]:
-                raise RuntimeError(f"estimation case {name}: DART reports no contact of the "
-                                   f"{arm} arm's link {link} at sample {k} of a window")
-            pts.append(dart[arm][link])
+        pts = [dart[arm][link] for _, dart in reads if link in dart[arm]]
+        if not pts:
+            raise RuntimeError(f"estimation case {name}: DART reports no contact of the "
+                               f"{arm} arm's link {link} in a window of {len(reads)} "
+                               f"samples")
         points[key] = mean_wrench(pts)
     return com, points
 
@@ -179,26 +180,90 @@ def main_cases(quick: bool, seed: int = 7, force_noise=FORCE_NOISE,
             for name, (p, mode) in MAIN_CASES.items()}
 
 
-# N, the same std on every force channel; torque noise = 0.05 m x force noise. The last
-# level is the FT 300's Fx, Fy figure.
-NOISE_LEVELS = (0.0, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.2)
+def worst_errors(r: CaseResult) -> dict:
+    """The worst estimate's CoG error (mm): max and RMS on the paper's z and on its worst
+    axis, over the run's estimates."""
+    errs = r.errors_mm().values()
+    return {"z_max": max(float(e["max"][2]) for e in errs),
+            "z_rms": max(float(e["rms"][2]) for e in errs),
+            "max": max(float(e["max"].max()) for e in errs),
+            "rms": max(float(e["rms"].max()) for e in errs)}
 
 
-def noise_sweep(quick: bool, seed: int = 11) -> dict:
-    """Per case and force-noise level: max and RMS of the worst estimate's error on the
-    paper's z, and on its worst axis (mm)."""
-    levels = NOISE_LEVELS[::2] + (NOISE_LEVELS[-1],) if quick else NOISE_LEVELS
-    seconds = 0.3 if quick else 1.0
+def independent_windows(name: str, params: dict, window: float, count: int, seed: int,
+                        force_noise=FORCE_NOISE, torque_noise=TORQUE_NOISE,
+                        two_point: str = "paper") -> CaseResult:
+    """``count`` estimates, each the mean over ``window`` s of a hold of its own (a fresh
+    plant, seed + k, settled as ``run_case`` settles it): posture (1) is a neutral
+    equilibrium in which the cylinder creeps along the forearms (1.4 mm in the first 2 s,
+    46 mm in 10 s, off the arms after about 13 s), so one long hold cannot give many long
+    windows; holds of their own keep every estimate at the same time after the settle."""
+    runs = [run_case(name, params, max(window, SAMPLE), SAMPLE, seed + k, force_noise,
+                     torque_noise, two_point=two_point, window=window) for k in range(count)]
+
+    def cat(key):
+        return {k: np.concatenate([getattr(r, key)[k] for r in runs]) for k in runs[0].cog}
+    return CaseResult(name, np.concatenate([r.times for r in runs]),
+                      np.concatenate([r.truth for r in runs]), cat("cog"),
+                      np.concatenate([r.mass for r in runs]), cat("contacts"),
+                      cat("true_contacts"))
+
+
+# The averaging windows (s) the window table runs at the headline noise (quick: the first
+# three), and the independent estimates per window (one hold each).
+WINDOWS = (0.0, 0.1, 0.5, 1.0, 2.0, 10.0)
+WINDOW_ESTIMATES = {False: 12, True: 4}
+
+
+def window_sweep(quick: bool, seed: int = 17) -> dict:
+    """Per main case and window, at the headline noise: ``worst_errors`` over K
+    non-overlapping windows, and the window's samples n (both two-point modes see the same
+    noise samples)."""
+    windows = WINDOWS[:3] if quick else WINDOWS
+    K = WINDOW_ESTIMATES[quick]
+    seeds = {"single u=0.10": seed, "single u=0.25": seed + 100}
+    table = {}
+    for name, (p, mode) in MAIN_CASES.items():
+        for i, w in enumerate(windows):
+            r = independent_windows(name, p, w, K, 1000 * (seeds.get(name, seed + 200) + i),
+                                    two_point=mode)
+            n = window_samples(w, 1.0 / SAMPLE)
+            table[(name, w)] = {**worst_errors(r), "n": n, "estimates": len(r.times)}
+    return table
+
+
+def sqrt_law_samples(error_mm: float, n: int, target_mm: float) -> float:
+    """Samples that take an error of white noise from ``error_mm`` at n samples to
+    ``target_mm``: the error falls as 1/sqrt(n), so n' = n (error / target)^2."""
+    return n * (error_mm / target_mm) ** 2
+
+
+# N, the same std on every force channel; torque noise = 0.05 m x force noise, at a 1 s
+# window (100 samples of the plant's 100 Hz). The named levels are datasheet figures (ATI's
+# are resolutions, the smallest change the sensor resolves, taken here as its noise):
+# the FT 300's Fx, Fy noise (above); ATI's Gamma, calibration SI-65-5 (65 N, enough for
+# the 18.6 N each arm carries here), Fx, Fy resolution 1/80 N; ATI's Nano17, calibration
+# SI-12-0.12 (12 N: too small for this load, the finest of ATI's strain-gauge sensors),
+# Fx, Fy resolution 1/320 N (ATI's F/T model pages, www.ati-ia.com/products/ft/).
+NOISE_LEVELS = (0.0, 1 / 320, 0.005, 1 / 80, 0.02, 0.05, 0.1, 0.2, 0.5, 1.2)
+QUICK_NOISE_LEVELS = (0.0, 1 / 80, 0.1, 1.2)
+NOISE_SENSORS = {1.2: SENSOR + " (Fx, Fy noise)",
+                 1 / 80: "ATI Gamma SI-65-5 (Fx, Fy resolution 1/80 N)",
+                 1 / 320: "ATI Nano17 SI-12-0.12 (Fx, Fy resolution 1/320 N)"}
+NOISE_WINDOW = 1.0  # s
+NOISE_ESTIMATES = {False: 10, True: 3}  # independent holds per level
+
+
+def noise_sweep(quick: bool, seed: int = 11, window: float = NOISE_WINDOW) -> dict:
+    """Per case and force-noise level: ``worst_errors`` of K non-overlapping estimates, each
+    the mean over ``window`` s of samples."""
+    levels = QUICK_NOISE_LEVELS if quick else NOISE_LEVELS
+    K = NOISE_ESTIMATES[quick]
     table = {}
     for name, p in CASES.items():
         for i, sf in enumerate(levels):
-            r = run_case(name, p, seconds, SAMPLE, seed + i, sf, 0.05 * sf)
-            errs = r.errors_mm().values()
-            table[(name, sf)] = {
-                "z_max": max(float(e["max"][2]) for e in errs),
-                "z_rms": max(float(e["rms"][2]) for e in errs),
-                "max": max(float(e["max"].max()) for e in errs),
-                "rms": max(float(e["rms"].max()) for e in errs)}
+            r = independent_windows(name, p, window, K, 1000 * (seed + i), sf, 0.05 * sf)
+            table[(name, sf)] = worst_errors(r)
     return table
 
 
@@ -227,7 +292,7 @@ def model_error_sweep(quick: bool, seed: int = 13) -> dict:
 def summary(est: dict) -> dict:
     """The estimation results as plain numbers (mm) for ``estimation.json``: per main case and
     estimate the CoG error on the paper's axes with the headline noise and without, the
-    contact errors, and the noise sweep."""
+    contact errors, the window sweep and the noise sweep."""
     def errs(case):
         return {k: {"max": e["max"].tolist(), "rms": e["rms"].tolist()}
                 for k, e in case.errors_mm().items()}
@@ -237,5 +302,8 @@ def summary(est: dict) -> dict:
                              "contacts": case.contact_errors_mm(),
                              "mass": [float(case.mass.mean()), float(case.mass.std())]}
                       for name, case in est["cases"].items()},
+            "window_sweep": [{"case": c, "window_s": w, **v}
+                             for (c, w), v in est["windows"].items()],
+            "noise_window_s": NOISE_WINDOW,
             "noise_sweep": [{"case": c, "force_noise": s, **v}
                             for (c, s), v in est["noise"].items()]}

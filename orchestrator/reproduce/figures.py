@@ -118,8 +118,34 @@ def cog_figure(case, path: Path) -> Path:
     return _save(fig, path)
 
 
-def noise_figure(table: dict, path: Path) -> Path:
-    """CoG error on the paper's z and on the worst axis against the force-sensor noise."""
+def window_figure(table: dict, path: Path) -> Path:
+    """CoG error on the paper's z (max, RMS) against the averaging window at the headline
+    noise, with the square-root law from one sample and the paper's figures."""
+    fig, ax = plt.subplots(figsize=(6.5, 3.6))
+    cases = list(dict.fromkeys(c for c, _ in table))
+    for i, c in enumerate(cases):
+        rows = sorted((e["n"], e) for cc, w in table for e in [table[(cc, w)]] if cc == c)
+        n = np.array([r[0] for r in rows], float)
+        ax.plot(n / 100, [r[1]["z_max"] for r in rows], "o-", color=f"C{i}",
+                label=f"{c}, max")
+        ax.plot(n / 100, [r[1]["z_rms"] for r in rows], "s:", color=f"C{i}", lw=1,
+                label=f"{c}, RMS")
+        ax.plot(n / 100, rows[0][1]["z_rms"] / np.sqrt(n), "-", color=f"C{i}", lw=0.6,
+                alpha=0.5)
+    ax.axhline(0.2, color="k", ls="--", lw=1, label="paper: 0.2 mm (single contact)")
+    ax.axhline(0.3, color="grey", ls="--", lw=1, label="paper: 0.3 mm (two-point)")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("averaging window [s] (0.01 s: one sample of 100 Hz); thin: RMS / sqrt(n)")
+    ax.set_ylabel("CoG error on paper z, worst estimate [mm]")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=6, ncol=2)
+    return _save(fig, path)
+
+
+def noise_figure(table: dict, path: Path, window: float = 1.0) -> Path:
+    """CoG error on the paper's z and on the worst axis against the force-sensor noise, each
+    estimate the mean over ``window`` s."""
     fig, ax = plt.subplots(figsize=(6.5, 3.6))
     cases = list(dict.fromkeys(c for c, _ in table))
     for i, c in enumerate(cases):
@@ -132,7 +158,7 @@ def noise_figure(table: dict, path: Path) -> Path:
     ax.set_xscale("symlog", linthresh=0.01)
     ax.set_xlim(left=0.0)
     ax.set_yscale("log")
-    ax.set_xlabel("force noise std [N] (torque noise: 0.05 m x this)")
+    ax.set_xlabel(f"force noise std [N] (torque noise: 0.05 m x this), {window:g} s window")
     ax.set_ylabel("CoG error, worst estimate [mm]")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)

@@ -147,7 +147,11 @@ def _sections(out, rows, est, figs, quick):
               "forearm), and the mass from the two sensors' vertical forces; with the "
               f"{estimation.SENSOR}'s noise.",
               tables.contact_table(est["cases"]), []))
-    s.append(("Estimation error against the sensor noise",
+    s.append(("Estimation error against the averaging window",
+              tables.window_note(est["windows"]),
+              tables.window_table(est["windows"], est["cases"], est["noise_free"]),
+              [figs["windows"]]))
+    s.append(("Estimation error against the sensor noise, averaged over a window",
               tables.noise_note(est["noise"]),
               tables.noise_table(est["noise"]), [figs["noise"]]))
     s.append(("Model error",
@@ -221,6 +225,7 @@ def reproduce(out: str | Path = "report", quick: bool = False, workers: int | No
     t_est = time.perf_counter()
     est = {"cases": estimation.main_cases(quick),
            "noise_free": estimation.main_cases(quick, force_noise=0.0, torque_noise=0.0),
+           "windows": estimation.window_sweep(quick),
            "noise": estimation.noise_sweep(quick), "model": estimation.model_error_sweep(quick)}
     est["wall_s"] = time.perf_counter() - t_est
     (out / "estimation.json").write_text(json.dumps(estimation.summary(est), indent=1))
@@ -240,7 +245,9 @@ def reproduce(out: str | Path = "report", quick: bool = False, workers: int | No
                                                   fig_dir / f"anim_{exp}.gif")
     for i, case in enumerate(est["cases"].values()):
         figs[f"cog_{i}"] = figures.cog_figure(case, fig_dir / f"cog_{i}.png")
-    figs["noise"] = figures.noise_figure(est["noise"], fig_dir / "estimation_noise.png")
+    figs["windows"] = figures.window_figure(est["windows"], fig_dir / "estimation_window.png")
+    figs["noise"] = figures.noise_figure(est["noise"], fig_dir / "estimation_noise.png",
+                                         estimation.NOISE_WINDOW)
     figs["model"] = figures.model_error_figure(est["model"], fig_dir / "model_error.png")
     qual = tables.qualitative(rows)
     (out / "qualitative.json").write_text(json.dumps(qual, indent=1))

@@ -220,6 +220,70 @@ def contact_table(cases: dict):
     return header, body
 
 
+def _paper_mm(name: str) -> float:
+    """The paper's max error (mm, on its z) for a case of ``estimation.MAIN_CASES``."""
+    return 0.2 if estimation.MAIN_CASES[name][0]["posture"] == 1 else 0.3
+
+
+def window_table(windows: dict, cases: dict, noise_free: dict):
+    """Per main case and averaging window at the headline noise: the worst estimate's CoG
+    error on the paper's z and worst axis (max / RMS, mm), the square-root law's RMS from
+    the main table's one-sample estimates (``cases``), the noise-free max and the paper's."""
+    header = ["case", "window [s] (samples at 100 Hz)", "estimates",
+              f"{estimation.SENSOR} noise: paper z, max / RMS [mm]",
+              "worst axis, max / RMS [mm]",
+              "paper z RMS by 1/sqrt(n) from the main table's one-sample RMS [mm]",
+              "noise-free (one sample): paper z max [mm]", "paper's max, with noise [mm]"]
+    body = []
+    for (name, w), e in windows.items():
+        one = estimation.worst_errors(cases[name]) if name in cases else None
+        law = f"{one['z_rms'] / e['n'] ** 0.5:.3f}" if one else "-"
+        free = (f"{estimation.worst_errors(noise_free[name])['z_max']:.4f}"
+                if name in noise_free else "-")
+        body.append([name, f"{w:g} ({e['n']})", str(e["estimates"]),
+                     f"{e['z_max']:.3f} / {e['z_rms']:.3f}", f"{e['max']:.3f} / {e['rms']:.3f}",
+                     law, free, estimation.PAPER_MAX_MM[
+                         estimation.MAIN_CASES[name][0]["posture"]]])
+    return header, body
+
+
+def window_note(windows: dict) -> str:
+    """The text above the window table: what is averaged, and the window the paper's figure
+    would need at the headline noise (square-root law from the longest window run)."""
+    e = estimation
+    longest = max(w for _, w in windows)
+    text = (f"Each estimate takes the mean wrench of a window of the sensor's samples (the "
+            f"nursing plant's F/T samples at 100 Hz, as the {e.SENSOR} streams; a window of "
+            f"T s holds n = 100 T samples, 0 s is one raw sample), with the {e.SENSOR}'s "
+            f"noise; each estimate is one window of a hold of its own (the cylinder of "
+            f"the single contact creeps along the forearms in a long hold: 46 mm in 10 s), "
+            f"so each row's estimates are independent draws (their number in the third "
+            f"column: the RMS of K of them is known to about 1/sqrt(2K), 20 % for 12), and "
+            f"DART's truth is averaged over the same samples. White noise's error falls as "
+            f"1/sqrt(n): the sixth column is the "
+            f"one-sample RMS of the table above (its many estimates) divided by sqrt(n), "
+            f"beside the measured one. ")
+    worst = []
+    for name in dict.fromkeys(c for c, _ in windows):
+        if (name, longest) not in windows:
+            continue
+        r = windows[(name, longest)]
+        target = _paper_mm(name)
+        if r["z_max"] <= target:
+            worst.append(f"{name}: reached at {longest:g} s ({r['z_max']:.3f} mm)")
+            continue
+        need = e.sqrt_law_samples(r["z_max"], r["n"], target)
+        worst.append(f"{name}: {r['z_max']:.3g} mm at {longest:g} s, so "
+                     f"({r['z_max']:.3g} / {target:g})^2 x {r['n']} = {need:.3g} samples, "
+                     f"{need / 100:.3g} s ({need / 6000:.3g} min) of holding still")
+    text += (f"At the {e.SENSOR}'s noise no window here reaches the paper's 0.2 mm (single "
+             f"contact) or 0.3 mm (two-point) on z, and no practical one would: by the "
+             f"square-root law from the {longest:g} s row, " + "; ".join(worst) + ", with "
+             "the load and the posture unchanged throughout. The paper's figure needs a "
+             "quieter sensor (next table).")
+    return text
+
+
 def noise_table(table: dict):
     """Per noise level and case: the paper's z, and the worst axis, max / RMS (mm)."""
     cases = list(dict.fromkeys(c for c, _ in table))
@@ -229,7 +293,8 @@ def noise_table(table: dict):
         header += [f"{c}: paper z, max / RMS [mm]", f"{c}: worst axis, max / RMS [mm]"]
     body = []
     for s in levels:
-        row = [f"{s:g}"]
+        label = estimation.NOISE_SENSORS.get(s)
+        row = [f"{s:.4g}" + (f" ({label})" if label else "")]
         for c in cases:
             e = table.get((c, s))
             row += ["-", "-"] if e is None else [f"{e['z_max']:.3f} / {e['z_rms']:.3f}",
@@ -253,18 +318,36 @@ def paper_noise_level(table: dict, target_mm: float = 0.2) -> float | None:
 
 
 def noise_note(table: dict) -> str:
-    """The text above the noise sweep, with the noise level the paper's 0.2 mm implies."""
-    text = ("The same std on every force channel, 0.05 m times it on every torque channel "
-            "(the last level is the FT 300's Fx, Fy figure); the error of the worst estimate "
-            "on the paper's z and on its worst axis.")
+    """The text above the noise sweep, with the noise level at which the paper's 0.2 mm is
+    reached at the sweep's window."""
+    e = estimation
+    T = e.NOISE_WINDOW
+    n = round(T * 100)
+    text = (f"Each estimate the mean over a {T:g} s window ({n} samples at 100 Hz, "
+            f"{e.NOISE_ESTIMATES[False]} independent holds per level in the full run); "
+            f"the same std on every force channel, 0.05 m times it on every torque channel; "
+            f"the error of the worst estimate on the paper's z and on its worst axis. The "
+            f"named levels are datasheet figures: the {e.SENSOR}'s Fx, Fy noise (1.2 N), and "
+            f"ATI's resolutions (the smallest change the sensor resolves, taken as its noise) "
+            f"of its strain-gauge Gamma, calibration SI-65-5 (65 N range, enough for the "
+            f"18.6 N each arm carries here; Fx, Fy 1/80 N = 0.0125 N), and of its Nano17, "
+            f"calibration SI-12-0.12 (12 N range, too small for this load; Fx, Fy 1/320 N = "
+            f"0.0031 N), from ATI's F/T model pages (www.ati-ia.com/products/ft/).")
     level = paper_noise_level(table)
     if level is not None:
-        text += (f" The paper's 0.2 mm on z (single contact) is reached here at a force "
-                 f"noise of about {level:.2g} N, roughly "
-                 f"{round(max(estimation.FORCE_NOISE) / level, -1):.0f} times below the "
-                 f"{estimation.SENSOR}'s {max(estimation.FORCE_NOISE):g} N: "
-                 f"the paper's unstated level must be of that order, or its samples "
-                 f"filtered.")
+        text += (f" At a {T:g} s window the paper's 0.2 mm on z (single contact) is reached "
+                 f"at a force noise of about {level:.2g} N, "
+                 f"{max(e.FORCE_NOISE) / level:.0f} times below the {e.SENSOR}'s "
+                 f"{max(e.FORCE_NOISE):g} N. By the square-root law a noise sigma reaches it "
+                 f"with a window of about {T:g} s x (sigma / {level:.2g} N)^2: "
+                 f"{T * (max(e.FORCE_NOISE) / level) ** 2:.0f} s at 1.2 N.")
+    for sigma, label in sorted(e.NOISE_SENSORS.items()):
+        single = [v["z_max"] for (c, s), v in table.items() if s == sigma
+                  and e.CASES.get(c, {}).get("posture") == 1]
+        if single:
+            verdict = "within" if max(single) <= 0.2 else "above"
+            text += (f" {label.split(' (')[0]}: {max(single):.3f} mm, {verdict} the "
+                     f"paper's 0.2 mm at {T:g} s.")
     return text
 
 

@@ -148,3 +148,20 @@ def test_the_report_page_loads_every_image_in_a_browser(quick, tmp_path):
     seen = check_page(Path(quick["out"]) / "index.html", tmp_path / "report_page.png")
     assert len(seen["images"]) >= 8
     assert not seen["broken"] and not seen["failed"] and not seen["errors"], seen
+
+
+def test_averaging_over_a_window_shrinks_the_estimation_error(quick):
+    """The window table (estimation.json): at the FT 300's noise the paper-z RMS over 0.5 s
+    (50 samples) is below a third of one sample's (the square-root law gives 1/7; the quick
+    run has 4 estimates per window, it reaches 1/4.3 to 1/4.6), and no window reaches the
+    paper's figure; the report says so and cites the strain-gauge sensor it compares."""
+    est = json.loads((Path(quick["out"]) / "estimation.json").read_text())
+    rows = {(r["case"], r["window_s"]): r for r in est["window_sweep"]}
+    for case in {c for c, _ in rows}:
+        assert rows[(case, 0.5)]["n"] == 50
+        assert rows[(case, 0.5)]["z_rms"] < rows[(case, 0.0)]["z_rms"] / 3, case
+        assert rows[(case, 0.5)]["z_max"] > 0.3, case
+    md = (Path(quick["out"]) / "README.md").read_text()
+    for part in ("against the averaging window", "no window here reaches", "ATI Gamma SI-65-5",
+                 "1/80 N"):
+        assert part in md, part

@@ -125,3 +125,22 @@ def test_the_estimation_text_gives_the_sensor_and_the_paper():
     for part in (estimation.SENSOR, "1.2", "0.5 N", "0.02", "0.12 N m", "paper z = Duet +y",
                  "0.2 mm", "0.3 mm", "by construction", "dm_robotics"):
         assert part in text, part
+
+
+def test_the_window_table_and_its_arithmetic():
+    """The square-root law's column is the one-sample RMS over sqrt(n); the note gives the
+    samples the paper's figure needs, n (e / target)^2, from the longest window."""
+    from orchestrator.reproduce import estimation
+    from orchestrator.reproduce.tables import window_note, window_table
+
+    assert estimation.sqrt_law_samples(4.0, 100, 0.2) == pytest.approx(40000.0)
+    name = "single u=0.10"
+    wins = {(name, 0.0): {"z_max": 40.0, "z_rms": 20.0, "max": 40.0, "rms": 20.0, "n": 1,
+                          "estimates": 4},
+            (name, 1.0): {"z_max": 4.0, "z_rms": 2.0, "max": 4.0, "rms": 2.0, "n": 100,
+                          "estimates": 4}}
+    cases = {name: _case(name, (0.0, 0.01, 0.0))}  # one-sample RMS 10 mm on paper z
+    header, body = window_table(wins, cases, {})
+    assert body[1][1] == "1 (100)" and body[1][5] == "1.000"  # 10 / sqrt(100)
+    text = window_note(wins)
+    assert "no window here reaches" in text and "4e+04 samples, 400 s" in text
