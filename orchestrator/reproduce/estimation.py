@@ -4,10 +4,13 @@ over time by the controller's pipeline (controller.held_cylinder), against DART'
 
 Cases: single contact (posture 1) at u = 0.10 m and u = 0.25 m, two-point contact
 (posture 2, theta_1 = 30, theta_2 = 60 deg) with A and B placed from the geometry (eq. 30's
-distance) and with their common distance fitted to the measured moment. Each estimate uses
-one raw sensor sample (no filtering), every ``SAMPLE`` seconds. Each case runs with a real
-wrist sensor's noise and without noise. Also: the error as a function of the sensor noise,
-and with a controller-side model that differs from the plant.
+distance) and with their common distance fitted to the measured moment. An estimate takes the
+mean wrench of a window of the sensor's samples (controller.wrench_window; the window a whole
+number of samples at the plant's ``ft_rate``, 100 Hz as the FT 300 streams); window 0 is one
+raw sample, every ``SAMPLE`` seconds, as the main table has it. Each case runs with a real
+wrist sensor's noise and without noise. Also: the error over the averaging window at that
+noise, over the sensor's noise level at a 1 s window, and with a controller-side model that
+differs from the plant.
 
 Errors are given on the paper's axes (``plant_dart.nursing.paper_axes``): paper x = Duet -z
 (down), paper y = Duet -x (backwards), paper z = Duet +y (shoulder to shoulder, towards the
@@ -22,6 +25,7 @@ import numpy as np
 
 from controller.held_cylinder import estimate_held_cylinder
 from controller.nursing_arm import TABLE1_LENGTHS, NursingArmModel
+from controller.wrench_window import mean_wrench, window_samples
 from plant_dart.nursing import NursingPlant, paper_axes
 
 # The headline F/T noise: a Robotiq FT 300, a 6-axis wrist F/T sensor. Its datasheet's
@@ -89,41 +93,75 @@ class CaseResult:
         return out
 
 
+LINK_OF = {"L": ("left", "H"), "R": ("right", "H"), "LA": ("left", "S"),
+           "LB": ("left", "H"), "RA": ("right", "S"), "RB": ("right", "H")}
+
+
+def _window_truth(name, reads, keys):
+    """DART's CoG and contact points over a window's samples: their means (the estimate
+    averages the wrench over the same samples). A contact point is averaged over the samples
+    at which DART reports that contact (in a long hold Bullet drops a resting contact for a
+    step now and then)."""
+    com = mean_wrench([o["object_com"] for o, _ in reads])
+    points = {}
+    for key in keys:
+        arm, link = LINK_OF[key]
+        pts = [dart[arm][link] for _, dart in reads if link in dart[arm]]
+        if not pts:
+            raise RuntimeError(f"estimation case {name}: DART reports no contact of the "
+                               f"{arm} arm's link {link} in a window of {len(reads)} "
+                               f"samples")
+        points[key] = mean_wrench(pts)
+    return com, points
+
+
 def run_case(name: str, params: dict, seconds: float, sample: float, seed: int,
              force_noise=FORCE_NOISE, torque_noise=TORQUE_NOISE,
              model: NursingArmModel | None = None, settle: float | None = None,
-             two_point: str = "paper") -> CaseResult:
-    """Hold the posture, estimate every ``sample`` s from the noisy sensors, keep the truth.
-    The noise is one std for all channels or three (sensor frame x, y, z); ``settle``
-    defaults to ``SETTLE`` of the posture."""
+             two_point: str = "paper", window: float = 0.0) -> CaseResult:
+    """Hold the posture and estimate from the noisy sensors for ``seconds``, keeping the
+    truth. Each estimate takes the mean wrench over the last ``window`` s of samples (0: the
+    last sample); estimates are ``sample`` s apart, or a window apart when the window is
+    longer (the windows do not overlap, so the estimates' noise is independent). Both are
+    whole numbers of the sensor's samples (ValueError naming them otherwise). The truth is
+    DART's, averaged over the same samples. The noise is one std for all channels or three
+    (sensor frame x, y, z); ``settle`` defaults to ``SETTLE`` of the posture."""
     pl = NursingPlant({**params, "ft_force_noise": force_noise, "ft_torque_noise": torque_noise})
     pl.reset(seed)
+    rate = pl.p.ft_rate
+    n = window_samples(window, rate, "window", "ft_rate")
+    spacing = max(window_samples(sample, rate, "sample", "ft_rate"), n)
+    count = int(round(seconds * rate / spacing))
+    if count < 1:
+        raise ValueError(f"estimation case {name}: {seconds!r} s hold no estimate "
+                         f"{spacing / rate:g} s apart")
     if model is None:
         model = NursingArmModel(elbow_extension=pl.p.elbow_extension)
     posture = pl.p.posture
     pl.step(SETTLE[posture] if settle is None else settle)
+    period = pl.steps_per_sample * pl.p.time_step
     times, truth, mass, cog, contacts, true_contacts = [], [], [], {}, {}, {}
-    link_of = {"L": ("left", "H"), "R": ("right", "H"), "LA": ("left", "S"),
-               "LB": ("left", "H"), "RA": ("right", "S"), "RB": ("right", "H")}
-    for k in range(int(round(seconds / sample))):
-        out = pl.step(sample)
-        est = estimate_held_cylinder(model, posture, out["ft_l"], out["ft_r"], out["q_left"],
+    for k in range(count):
+        reads = []
+        for j in range(spacing):
+            out = pl.step(period)
+            if j >= spacing - n:
+                reads.append((out, {arm: {link: pt for link, pt, _ in pl.contacts(arm)}
+                                    for arm in ("left", "right")}))
+        ft = {s: mean_wrench([o[f"ft_{s}"] for o, _ in reads]) for s in ("l", "r")}
+        est = estimate_held_cylinder(model, posture, ft["l"], ft["r"], out["q_left"],
                                      out["q_right"], gravity=pl.p.gravity,
                                      two_point=two_point)
         if not est.valid:
-            raise RuntimeError(f"estimation case {name}: no contact found at sample {k}")
+            raise RuntimeError(f"estimation case {name}: no contact found at estimate {k}")
+        com, points = _window_truth(name, reads, est.cog)
         times.append(pl.time)
-        truth.append(out["object_com"])
+        truth.append(com)
         mass.append(est.mass)
-        dart = {arm: {link: pt for link, pt, _ in pl.contacts(arm)} for arm in ("left", "right")}
         for key, p in est.cog.items():
             cog.setdefault(key, []).append(p)
             contacts.setdefault(key, []).append(est.contacts[key])
-            arm, link = link_of[key]
-            if link not in dart[arm]:
-                raise RuntimeError(f"estimation case {name}: DART reports no contact of the "
-                                   f"{arm} arm's link {link} at sample {k}")
-            true_contacts.setdefault(key, []).append(dart[arm][link])
+            true_contacts.setdefault(key, []).append(points[key])
 
     def stack(d):
         return {k: np.array(v) for k, v in d.items()}
@@ -142,26 +180,90 @@ def main_cases(quick: bool, seed: int = 7, force_noise=FORCE_NOISE,
             for name, (p, mode) in MAIN_CASES.items()}
 
 
-# N, the same std on every force channel; torque noise = 0.05 m x force noise. The last
-# level is the FT 300's Fx, Fy figure.
-NOISE_LEVELS = (0.0, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.2)
+def worst_errors(r: CaseResult) -> dict:
+    """The worst estimate's CoG error (mm): max and RMS on the paper's z and on its worst
+    axis, over the run's estimates."""
+    errs = r.errors_mm().values()
+    return {"z_max": max(float(e["max"][2]) for e in errs),
+            "z_rms": max(float(e["rms"][2]) for e in errs),
+            "max": max(float(e["max"].max()) for e in errs),
+            "rms": max(float(e["rms"].max()) for e in errs)}
 
 
-def noise_sweep(quick: bool, seed: int = 11) -> dict:
-    """Per case and force-noise level: max and RMS of the worst estimate's error on the
-    paper's z, and on its worst axis (mm)."""
-    levels = NOISE_LEVELS[::2] + (NOISE_LEVELS[-1],) if quick else NOISE_LEVELS
-    seconds = 0.3 if quick else 1.0
+def independent_windows(name: str, params: dict, window: float, count: int, seed: int,
+                        force_noise=FORCE_NOISE, torque_noise=TORQUE_NOISE,
+                        two_point: str = "paper") -> CaseResult:
+    """``count`` estimates, each the mean over ``window`` s of a hold of its own (a fresh
+    plant, seed + k, settled as ``run_case`` settles it): posture (1) is a neutral
+    equilibrium in which the cylinder creeps along the forearms (1.4 mm in the first 2 s,
+    46 mm in 10 s, off the arms after about 13 s), so one long hold cannot give many long
+    windows; holds of their own keep every estimate at the same time after the settle."""
+    runs = [run_case(name, params, max(window, SAMPLE), SAMPLE, seed + k, force_noise,
+                     torque_noise, two_point=two_point, window=window) for k in range(count)]
+
+    def cat(key):
+        return {k: np.concatenate([getattr(r, key)[k] for r in runs]) for k in runs[0].cog}
+    return CaseResult(name, np.concatenate([r.times for r in runs]),
+                      np.concatenate([r.truth for r in runs]), cat("cog"),
+                      np.concatenate([r.mass for r in runs]), cat("contacts"),
+                      cat("true_contacts"))
+
+
+# The averaging windows (s) the window table runs at the headline noise (quick: the first
+# three), and the independent estimates per window (one hold each).
+WINDOWS = (0.0, 0.1, 0.5, 1.0, 2.0, 10.0)
+WINDOW_ESTIMATES = {False: 12, True: 4}
+
+
+def window_sweep(quick: bool, seed: int = 17) -> dict:
+    """Per main case and window, at the headline noise: ``worst_errors`` over K
+    non-overlapping windows, and the window's samples n (both two-point modes see the same
+    noise samples)."""
+    windows = WINDOWS[:3] if quick else WINDOWS
+    K = WINDOW_ESTIMATES[quick]
+    seeds = {"single u=0.10": seed, "single u=0.25": seed + 100}
+    table = {}
+    for name, (p, mode) in MAIN_CASES.items():
+        for i, w in enumerate(windows):
+            r = independent_windows(name, p, w, K, 1000 * (seeds.get(name, seed + 200) + i),
+                                    two_point=mode)
+            n = window_samples(w, 1.0 / SAMPLE)
+            table[(name, w)] = {**worst_errors(r), "n": n, "estimates": len(r.times)}
+    return table
+
+
+def sqrt_law_samples(error_mm: float, n: int, target_mm: float) -> float:
+    """Samples that take an error of white noise from ``error_mm`` at n samples to
+    ``target_mm``: the error falls as 1/sqrt(n), so n' = n (error / target)^2."""
+    return n * (error_mm / target_mm) ** 2
+
+
+# N, the same std on every force channel; torque noise = 0.05 m x force noise, at a 1 s
+# window (100 samples of the plant's 100 Hz). The named levels are datasheet figures (ATI's
+# are resolutions, the smallest change the sensor resolves, taken here as its noise):
+# the FT 300's Fx, Fy noise (above); ATI's Gamma, calibration SI-65-5 (65 N, enough for
+# the 18.6 N each arm carries here), Fx, Fy resolution 1/80 N; ATI's Nano17, calibration
+# SI-12-0.12 (12 N: too small for this load, the finest of ATI's strain-gauge sensors),
+# Fx, Fy resolution 1/320 N (ATI's F/T model pages, www.ati-ia.com/products/ft/).
+NOISE_LEVELS = (0.0, 1 / 320, 0.005, 1 / 80, 0.02, 0.05, 0.1, 0.2, 0.5, 1.2)
+QUICK_NOISE_LEVELS = (0.0, 1 / 80, 0.1, 1.2)
+NOISE_SENSORS = {1.2: SENSOR + " (Fx, Fy noise)",
+                 1 / 80: "ATI Gamma SI-65-5 (Fx, Fy resolution 1/80 N)",
+                 1 / 320: "ATI Nano17 SI-12-0.12 (Fx, Fy resolution 1/320 N)"}
+NOISE_WINDOW = 1.0  # s
+NOISE_ESTIMATES = {False: 10, True: 3}  # independent holds per level
+
+
+def noise_sweep(quick: bool, seed: int = 11, window: float = NOISE_WINDOW) -> dict:
+    """Per case and force-noise level: ``worst_errors`` of K non-overlapping estimates, each
+    the mean over ``window`` s of samples."""
+    levels = QUICK_NOISE_LEVELS if quick else NOISE_LEVELS
+    K = NOISE_ESTIMATES[quick]
     table = {}
     for name, p in CASES.items():
         for i, sf in enumerate(levels):
-            r = run_case(name, p, seconds, SAMPLE, seed + i, sf, 0.05 * sf)
-            errs = r.errors_mm().values()
-            table[(name, sf)] = {
-                "z_max": max(float(e["max"][2]) for e in errs),
-                "z_rms": max(float(e["rms"][2]) for e in errs),
-                "max": max(float(e["max"].max()) for e in errs),
-                "rms": max(float(e["rms"].max()) for e in errs)}
+            r = independent_windows(name, p, window, K, 1000 * (seed + i), sf, 0.05 * sf)
+            table[(name, sf)] = worst_errors(r)
     return table
 
 
@@ -190,7 +292,7 @@ def model_error_sweep(quick: bool, seed: int = 13) -> dict:
 def summary(est: dict) -> dict:
     """The estimation results as plain numbers (mm) for ``estimation.json``: per main case and
     estimate the CoG error on the paper's axes with the headline noise and without, the
-    contact errors, and the noise sweep."""
+    contact errors, the window sweep and the noise sweep."""
     def errs(case):
         return {k: {"max": e["max"].tolist(), "rms": e["rms"].tolist()}
                 for k, e in case.errors_mm().items()}
@@ -200,5 +302,8 @@ def summary(est: dict) -> dict:
                              "contacts": case.contact_errors_mm(),
                              "mass": [float(case.mass.mean()), float(case.mass.std())]}
                       for name, case in est["cases"].items()},
+            "window_sweep": [{"case": c, "window_s": w, **v}
+                             for (c, w), v in est["windows"].items()],
+            "noise_window_s": NOISE_WINDOW,
             "noise_sweep": [{"case": c, "force_noise": s, **v}
                             for (c, s), v in est["noise"].items()]}
