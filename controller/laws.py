@@ -26,6 +26,11 @@ def _admittance() -> ca.Function:
                                              "end_effector_link"))
 
 
+def _grip() -> ca.Function:
+    from .grip import grip_step_function
+    return grip_step_function()
+
+
 def _reference_sample() -> ca.Function:
     from .reference_casadi import reference_sample_function
     return reference_sample_function()
@@ -40,7 +45,7 @@ def _reference_preview() -> ca.Function:
 PREVIEW_HORIZON = 10
 
 #: name -> builder of the symbolic Function (before compilation)
-FUNCTIONS = {"observer_step": _observer, "admittance_step": _admittance,
+FUNCTIONS = {"observer_step": _observer, "admittance_step": _admittance, "grip_step": _grip,
              "reference_sample": _reference_sample, "reference_preview": _reference_preview}
 
 

@@ -18,6 +18,7 @@ _WHERE = {
     "mpc": ("mpc", "MPCComponent"),
     "contact_qp": ("contact_qp", "ContactQPComponent"),
     "admittance": ("admittance", "AdmittanceComponent"),
+    "grip": ("grip", "GripComponent"),
     "empc": ("empc", "EMPCComponent"),
     "constant_wrenches": ("constant", "ConstantWrenches"),
     "estimator": ("estimator", "EstimatorComponent"),
