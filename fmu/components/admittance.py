@@ -11,6 +11,7 @@ from controller.laws import step_function
 from ..component import Component, Variable, as_law_kwargs, law_parameters
 from .buffered_inputs import BufferedInputs
 from .geometry import ArmModels, check_pose
+from .placement import NAMES as PLACEMENT, placement_variables
 
 
 class AdmittanceComponent(BufferedInputs, Component):
@@ -41,16 +42,18 @@ class AdmittanceComponent(BufferedInputs, Component):
         "manipulability_threshold": ("1", "manipulability w0 below which damping starts"),
     }, tunable=("M", "B", "K")) + (
         Variable("velocity_limit_scale", "parameter", 1, "1",
-                 "joint speed limits of the controller's arm model times this", start=1.0),)
+                 "joint speed limits of the controller's arm model times this", start=1.0),
+    ) + placement_variables()
 
     def initialize(self) -> None:
-        self.arms = ArmModels()
+        self.arms = ArmModels({n: self.param(n) for n in PLACEMENT})
         prm = self._params()
         # One compiled function does both arms' step (controller.admittance_step); the
         # parameters sit in its input buffers, the law's memory in its state buffer.
         f = self._f = BufferedFunction(step_function("admittance_step"))
         f.input("base_l")[...] = self.arms.base["l"][:3, 3]
         f.input("base_r")[...] = self.arms.base["r"][:3, 3]
+        f.input("base_pitch")[...] = self.arms.placement["base_pitch"]
         self._set_params(prm)
         self._state = f.input("state")
         self._state_next = f.output("state_next")
@@ -63,7 +66,7 @@ class AdmittanceComponent(BufferedInputs, Component):
         self._out = {"qd_l": np.zeros(7), "qd_r": np.zeros(7), "f_measured": np.zeros(3)}
 
     def _params(self) -> AdmittanceParams:
-        p = as_law_kwargs(self.parameters)
+        p = {k: v for k, v in as_law_kwargs(self.parameters).items() if k not in PLACEMENT}
         scale = float(p.pop("velocity_limit_scale", self.param("velocity_limit_scale")))
         if not (np.isfinite(scale) and scale > 0):
             raise ValueError(f"admittance velocity_limit_scale must be positive, got {scale}")

@@ -20,6 +20,7 @@ from controller.contact_qp import ContactQP, ContactQPParams
 
 from ..component import Component, Variable, as_law_kwargs, law_parameters
 from .geometry import ArmModels, check_pose, geometry_parameters, grasp_function
+from .placement import NAMES as PLACEMENT, placement_variables
 
 
 class ContactQPComponent(Component):
@@ -58,11 +59,11 @@ class ContactQPComponent(Component):
         "backend": ("1", "QP solver: 'daqp' or 'proxsuite'"),
         "tolerance": ("N", "demand residual below which phase 1 counts as exact"),
     # fallback may be None, which has no FMI form: it goes in an FMU's JSON parameters
-    }, skip=("fallback",), tunable=("mu", "margin", "f_lower", "f_upper"))
+    }, skip=("fallback",), tunable=("mu", "margin", "f_lower", "f_upper")) + placement_variables()
 
     def initialize(self) -> None:
         self.pad_size = tuple(self.param("pad_size"))
-        self.arms = ArmModels()
+        self.arms = ArmModels({n: self.param(n) for n in PLACEMENT})
         self._geometry = geometry_parameters(self.arms, self.pad_size)
         self.qp = self._qp()
         self._out = {"wrench_des_l": np.zeros(6), "wrench_des_r": np.zeros(6),
@@ -71,7 +72,8 @@ class ContactQPComponent(Component):
     def _qp(self) -> ContactQP:
         """The law for the parameters, and the compiled grasp rows of its structure."""
         p = as_law_kwargs(self.parameters)
-        p.pop("pad_size", None)
+        for n in ("pad_size", *PLACEMENT):
+            p.pop(n, None)
         law = ContactQP(ContactQPParams(**p))
         lp = law.p
         if lp.moment_rows:

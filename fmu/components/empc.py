@@ -16,6 +16,7 @@ from controller.spatial import quat_to_matrix
 
 from ..component import Component, Variable, as_law_kwargs, bind_period_parameter
 from .geometry import ArmModels, check_pose, desired_readings, grasp_in_box
+from .placement import NAMES as PLACEMENT, placement_variables
 from .reference import HORIZON
 
 
@@ -38,10 +39,11 @@ class EMPCComponent(Component):
         Variable("solved", "output", 1, "1", "1 when the QP reported an optimum"),
         Variable("unsolved", "output", 1, "1",
                  "1 when this step's QP was not solved and the last solved outputs were kept"),
-    )
+    ) + placement_variables()
 
     def accepts_any_parameter(self) -> bool:
-        return True  # "mpc" and "contact" tables of MPCParams / ContactQPParams fields
+        return True  # "mpc" and "contact" tables of MPCParams / ContactQPParams fields,
+        # and the declared placement
 
     def initialize(self) -> None:
         p = self.parameters
@@ -49,7 +51,7 @@ class EMPCComponent(Component):
         cp = dict(p.get("contact", {}))
         self.pad_size = tuple(cp.pop("pad_size", (0.08, 0.05)))
         self.empc = EMPC(MPCParams(**mp), ContactQPParams(**cp))
-        self.arms = ArmModels()
+        self.arms = ArmModels({n: self.param(n) for n in PLACEMENT})
         self._out = {"f_body": self.empc.mpc.u_prev.copy(), "wrench_des_l": np.zeros(6),
                      "wrench_des_r": np.zeros(6), "solved": np.ones(1), "unsolved": np.zeros(1)}
 

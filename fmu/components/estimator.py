@@ -15,6 +15,7 @@ from controller.cog_estimation import estimate_cog
 
 from ..component import Component, Variable
 from .geometry import ArmModels
+from .placement import NAMES as PLACEMENT, placement_variables
 
 
 class EstimatorComponent(Component):
@@ -31,10 +32,10 @@ class EstimatorComponent(Component):
         Variable("cog_xy", "output", 2, "m", "estimated CoG, horizontal position (world)"),
         Variable("min_normal", "parameter", 1, "N", "below this squeeze nothing is estimated",
                  start=0.5),
-    )
+    ) + placement_variables()
 
     def initialize(self) -> None:
-        self.arms = ArmModels()
+        self.arms = ArmModels({n: self.param(n) for n in PLACEMENT})
         self.min_normal = float(self.param("min_normal"))
         self._out = {"contact_l": np.zeros(3), "contact_r": np.zeros(3),
                      "mass": np.zeros(1), "cog_xy": np.zeros(2)}

@@ -19,7 +19,8 @@ from controller.kinematics import gen3_urdf_path, load_chain
 from controller.qp import DAQPSolver
 from controller.spatial import quat_to_matrix
 
-DEFAULT_BASES = {"l": (0.0, 0.40, 0.10), "r": (0.0, -0.40, 0.10)}
+from .placement import base_pose, check_placement, pitch_matrix_sx
+
 PAD_OFFSET = 0.0775  # m, flange face to the pad's contact face along the flange z axis
 
 
@@ -42,17 +43,14 @@ def pose(box_pose) -> np.ndarray:
 
 
 class ArmModels:
-    """Both arms' kinematics (the controller's URDF) placed at their base positions."""
+    """Both arms' kinematics (the controller's URDF) placed at their bases: position and
+    pitch from ``placement`` (fmu.components.placement; None: the default placement)."""
 
-    def __init__(self, bases: dict | None = None, pad_offset: float = PAD_OFFSET):
+    def __init__(self, placement: dict | None = None, pad_offset: float = PAD_OFFSET):
         self.chain = load_chain(gen3_urdf_path(), "base_link", "end_effector_link")
         self.kin = {s: self.chain.fast() for s in ("l", "r")}
-        bases = bases or DEFAULT_BASES
-        self.base = {}
-        for s in ("l", "r"):
-            T = np.eye(4)
-            T[:3, 3] = bases[s]
-            self.base[s] = T
+        self.placement = check_placement("arm model", placement or {})
+        self.base = {s: base_pose(self.placement, s) for s in ("l", "r")}
         self.pad_offset = pad_offset
 
     def sensor(self, side: str, q) -> np.ndarray:
@@ -111,14 +109,15 @@ def pose_checks_sx(box_pose, others) -> ca.SX:
 
 
 #: the ``geometry`` input of :func:`grasp_function`: pad size (2), the left and right arm
-#: base positions (3 + 3), the pad offset (1)
-GEOMETRY_SIZE = 9
+#: base positions (3 + 3), the pad offset (1), the bases' pitch about world y (1)
+GEOMETRY_SIZE = 10
 
 
 def geometry_parameters(arms: ArmModels, pad_size) -> np.ndarray:
     """The ``geometry`` input of :func:`grasp_function` for these arms and pads."""
     return np.concatenate([np.asarray(pad_size, float), arms.base["l"][:3, 3],
-                           arms.base["r"][:3, 3], [arms.pad_offset]])
+                           arms.base["r"][:3, 3], [arms.pad_offset],
+                           [arms.placement["base_pitch"]]])
 
 
 def _inverse_pose_sx(box_pose):
@@ -127,12 +126,14 @@ def _inverse_pose_sx(box_pose):
     return ca.vertcat(ca.horzcat(Rt, -ca.mtimes(Rt, box_pose[:3])), ca.DM([[0, 0, 0, 1]]))
 
 
-def _pad_sx(T_bw, fk, q, base, offset, size):
+def _pad_sx(T_bw, fk, q, base, pitch, offset, size):
     """One pad in {b}: its corners, axes (x, y, z: rows, 4 each) and the sensor pose T_bs,
-    as :meth:`ArmModels.sensor`, :meth:`ArmModels.pad` and controller.contact_qp.pad_corners
-    compute them (casadi)."""
+    as :meth:`ArmModels.sensor` (T_ws = T_wb T_bs with T_wb = [R_y(pitch), base]),
+    :meth:`ArmModels.pad` and controller.contact_qp.pad_corners compute them (casadi)."""
     T = fk(q)[0]
-    Ts = ca.vertcat(ca.horzcat(T[:3, :3], T[:3, 3] + base), T[3, :])
+    Rb = pitch_matrix_sx(pitch)
+    Ts = ca.vertcat(ca.horzcat(ca.mtimes(Rb, T[:3, :3]), base + ca.mtimes(Rb, T[:3, 3])),
+                    T[3, :])
     T_bs = ca.mtimes(T_bw, Ts)
     Tp = ca.vertcat(ca.horzcat(Ts[:3, :3], Ts[:3, 3] + offset * Ts[:3, 2]), Ts[3, :])
     Tp = ca.mtimes(T_bw, Tp)
@@ -171,7 +172,7 @@ def grasp_function(reserve: bool, moment_rows: bool) -> ca.Function:
     q_l, q_r = ca.SX.sym("q_l", 7), ca.SX.sym("q_r", 7)
     geo, fr = ca.SX.sym("geometry", GEOMETRY_SIZE), ca.SX.sym("friction", 5)
     T_bw = _inverse_pose_sx(box_pose)
-    pads = [_pad_sx(T_bw, fk, q, geo[i:i + 3], geo[8], geo[:2])
+    pads = [_pad_sx(T_bw, fk, q, geo[i:i + 3], geo[9], geo[8], geo[:2])
             for q, i in ((q_l, 2), (q_r, 5))]
     points = ca.vertcat(pads[0][0], pads[1][0])
     t_o, t_t, normals = (ca.vertcat(pads[0][1][k], pads[1][1][k]) for k in range(3))

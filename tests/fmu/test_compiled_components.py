@@ -25,7 +25,7 @@ from controller.observer import NESO, ESOParams
 from controller.reference import Ramp, RampSum
 from controller.spatial import quat_to_matrix
 from fmu.components.admittance import AdmittanceComponent
-from fmu.components.geometry import DEFAULT_BASES
+from fmu.components.geometry import ArmModels
 from fmu.components.observer import TOOL_MASS, ObserverComponent
 from fmu.components.reference import ReferenceComponent
 
@@ -69,9 +69,10 @@ class NumpyObserver:
 class NumpyAdmittance:
     """Both arms' step in numpy: FK, eq. 22 twist, eq. 23-24, eq. 25, speed limits."""
 
-    def __init__(self, p: AdmittanceParams):
+    def __init__(self, p: AdmittanceParams, bases=None):
         self.p = p
         self.adm = {s: Admittance(p) for s in "lr"}
+        self.bases = bases or {s: ArmModels().base[s] for s in "lr"}  # T_wb per arm
 
     def step(self, inp):
         R_wb = quat_to_matrix(inp["box_pose"][3:])
@@ -80,12 +81,15 @@ class NumpyAdmittance:
         for s in "lr":
             q = inp[f"q_{s}"]
             T, J = CHAIN.fk(q), CHAIN.jacobian(q)
-            R_ws, p_ws = T[:3, :3], T[:3, 3] + np.asarray(DEFAULT_BASES[s])
+            T_ws = self.bases[s] @ T
+            R_ws, p_ws = T_ws[:3, :3], T_ws[:3, 3]
             f_w -= R_ws @ inp[f"ft_{s}"][:3]
             td = sensor_reference_twist(R_wb.T @ inp["v_ref"], np.zeros(3), R_wb.T @ R_ws,
                                         R_wb.T @ (p_ws - p_wb))
             tw = self.adm[s].step(inp[f"ft_{s}"], inp[f"wrench_des_{s}"], td)
-            qd = damped_pinv_velocity(J, np.concatenate([R_ws @ tw[:3], R_ws @ tw[3:]]),
+            R_bw = self.bases[s][:3, :3].T  # J is in the arm's base frame: world twist rotated
+            qd = damped_pinv_velocity(J, np.concatenate([R_bw @ R_ws @ tw[:3],
+                                                         R_bw @ R_ws @ tw[3:]]),
                                       self.p.damping_max, self.p.manipulability_threshold)
             out[f"qd_{s}"] = qd / max(1.0, np.max(np.abs(qd) / self.p.joint_velocity_limits))
         out["f_measured"] = R_wb.T @ f_w
@@ -119,6 +123,33 @@ def test_the_admittance_step_equals_numpy_on_experiment_a():
             c.tune({"B": [150.0] * 6})
             for a in ref.adm.values():
                 a._B = np.full(6, 150.0)
+
+
+def test_the_admittance_step_with_pitched_bases_equals_numpy():
+    """A placement with a pitch: the bases' rotation enters the forward kinematics, the
+    measured force and the pseudo-inverse's twist (the numpy path rotates world twists back
+    into each base frame)."""
+    scene = {"base_offset": 0.42, "base_x": 0.02, "base_z": 0.12, "base_pitch": 0.15}
+    c = component(AdmittanceComponent, scene)
+    a = scene["base_pitch"]
+    bases = {}
+    for s, y in (("l", 0.42), ("r", -0.42)):
+        T = np.eye(4)
+        T[:3, :3] = [[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]]
+        T[:3, 3] = (0.02, y, 0.12)
+        bases[s] = T
+    ref = NumpyAdmittance(AdmittanceParams(joint_velocity_limits=tuple(CHAIN.velocity_limits)),
+                          bases)
+    flat = component(AdmittanceComponent)
+    moved = False
+    for i in range(0, 400):
+        inp = inputs_of("admittance", i)
+        for comp in (c, flat):
+            comp.set_inputs(inp)
+            comp.do_step(DATA["t"][i], 1e-3)
+        _close(c.get_outputs(), ref.step(inp), f"step {i}")
+        moved |= np.max(np.abs(c.get_outputs()["qd_l"] - flat.get_outputs()["qd_l"])) > 1e-6
+    assert moved  # the pitch changes the commands
 
 
 def test_the_reference_equals_the_numpy_ramps():
