@@ -109,22 +109,26 @@ def observer_law() -> NativeLaw:
 
 
 def admittance_law() -> NativeLaw:
-    """Both arms' admittance with inner velocity loop (eq. 21-25), the arm bases and joint
-    speed limits (times velocity_limit_scale) of the component's arm model."""
+    """Both arms' admittance with inner velocity loop (eq. 21-25), the joint speed limits
+    (times velocity_limit_scale) of the component's arm model and the arm bases from the
+    placement parameters (fmu.components.placement)."""
     from fmu.components.admittance import _INPUTS, AdmittanceComponent
     from fmu.components.geometry import ArmModels
+    from fmu.components.placement import NAMES as PLACEMENT
+    from fmu.components.placement import base_positions_sx
 
     arms = ArmModels()
     variables = AdmittanceComponent.variables
     prm_names = ("M", "B", "K", "period", "damping_max", "manipulability_threshold",
-                 "velocity_limit_scale")
+                 "velocity_limit_scale", *PLACEMENT)
     s = _symbols(variables, _INPUTS + prm_names)
     state = ca.SX.sym("state", 24)
-    args = {n: s[n] for n in _INPUTS + prm_names[:-1]}
+    args = {n: s[n] for n in _INPUTS + prm_names[:6]}
+    base_l, base_r = base_positions_sx(s["base_offset"], s["base_x"], s["base_z"])
     r = symbolic("admittance_step")(
         state=state, **args,
         velocity_limits=s["velocity_limit_scale"] * ca.DM(arms.chain.velocity_limits),
-        base_l=ca.DM(arms.base["l"][:3, 3]), base_r=ca.DM(arms.base["r"][:3, 3]))
+        base_l=base_l, base_r=base_r, base_pitch=s["base_pitch"])
     outs = {"state_next": _poison(r["pose_ok"], r["state_next"]), "qd_l": r["qd_l"],
             "qd_r": r["qd_r"], "f_measured": r["f_measured"], "guards": 1 - r["pose_ok"]}
     step = ca.Function("admittance_native", [state, *s.values()], list(outs.values()),
@@ -134,7 +138,8 @@ def admittance_law() -> NativeLaw:
         (_all(ca.vertcat(M > 0, B >= 0, K >= 0)),
          "admittance M must be positive, B and K non-negative"),
         (_all(B * dt / M < 2), "admittance: B dt / M >= 2 makes the discrete loop unstable"),
-        (s["velocity_limit_scale"] > 0, "admittance velocity_limit_scale must be positive")])
+        (s["velocity_limit_scale"] > 0, "admittance velocity_limit_scale must be positive"),
+        (s["base_offset"] > 0, "admittance base_offset must be positive")])
     return NativeLaw(
         name="admittance", step=step,
         roles={"state": ("state", "state"), **{n: ("input", n) for n in _INPUTS},

@@ -36,8 +36,10 @@ from controller.observer import ramp_lag
 from controller.qp import KKT_TOL, DAQPSolver
 from controller.spatial import finite_sx
 from fmu.components.contact_qp import ContactQPComponent
-from fmu.components.geometry import STACKED, ArmModels, geometry_parameters, grasp_function
+from fmu.components.geometry import PAD_OFFSET, STACKED, grasp_function
 from fmu.components.mpc import MPCComponent, measured_qp_function
+from fmu.components.placement import NAMES as PLACEMENT
+from fmu.components.placement import base_positions_sx
 from fmu.components.reference import HORIZON
 
 from .laws import POSE_GUARD
@@ -225,13 +227,13 @@ RULE_NAMES = ("mu", "disturbance_rate", "observer_lag", "command_delay", "mass",
 def _contact_check() -> ca.Function:
     """ContactQPParams' rules (mu, mass > 0; rates, lag, delay >= 0; margin in (0, 1];
     0 <= f_lower < f_upper), a positive reserve and no moment rows (module docstring)."""
-    s = {n: _sym(ContactQPComponent.variables, n) for n in RULE_NAMES}
+    s = {n: _sym(ContactQPComponent.variables, n) for n in (*RULE_NAMES, "base_offset")}
     reserve, margin = _reserve_rule(s)
     rules = [s["mu"] > 0, s["disturbance_rate"] >= 0, s["observer_lag"] >= 0,
              s["command_delay"] >= 0, s["mass"] > 0, reserve > 0,
              ca.logic_and(margin > 0, margin <= 1),
              ca.logic_and(s["f_lower"] >= 0, s["f_lower"] < s["f_upper"]),
-             s["moment_rows"] == 0]
+             s["moment_rows"] == 0, s["base_offset"] > 0]
     return ca.Function("contact_qp_native_check", list(s.values()), rules, list(s),
                        [f"rule_{i}" for i in range(len(rules))])
 
@@ -243,7 +245,8 @@ CONTACT_MESSAGES = (
     "the native contact_qp needs a positive reserve (reserve > 0, or < 0 with the reserve "
     "rule's disturbance_rate > 0)", "contact_qp margin must be in (0, 1] (0: the rule's)",
     "contact_qp needs 0 <= f_lower < f_upper",
-    "contact_qp: moment_rows needs a 6-value demand; this component's f_body has 3")
+    "contact_qp: moment_rows needs a 6-value demand; this component's f_body has 3",
+    "contact_qp base_offset must be positive")
 
 
 def _phases(g: dict, d, eps, tol):
@@ -273,11 +276,12 @@ def contact_step() -> ca.Function:
     last solved ones (the state ``last``, 12)."""
     V = ContactQPComponent.variables
     names = ("f_body", "box_pose", "q_l", "q_r", "pad_size", *RULE_NAMES[:-1], "mu",
-             "ls_regularization", "tolerance")
+             "ls_regularization", "tolerance", *PLACEMENT)
     s = {n: _sym(V, n) for n in dict.fromkeys(names)}
     last = ca.MX.sym("last", 12)
     reserve, margin = _reserve_rule(s)
-    geo = ca.vertcat(s["pad_size"], geometry_parameters(ArmModels(), (0.0, 0.0))[2:])
+    base_l, base_r = base_positions_sx(s["base_offset"], s["base_x"], s["base_z"])
+    geo = ca.vertcat(s["pad_size"], base_l, base_r, PAD_OFFSET, s["base_pitch"])
     friction = ca.vertcat(s["mu"], margin * s["mu"], s["f_lower"], s["f_upper"], reserve)
     out = grasp_function(True, False)(s["f_body"], s["box_pose"], s["q_l"], s["q_r"], geo,
                                       friction)
