@@ -7,7 +7,12 @@ optionally order), ``[components.NAME]`` (kind or fmu, period, visible, latency,
 an FMU component also ``isolate`` (true: run it in a child process of its own, for an
 FMU that crashes its host) and ``max_unpacked_mb`` (the most it may unpack to, default
 1024 MiB); ``[[connections]]`` (from, to, delay), ``[scenario]`` (events for the
-plant) and ``[record]`` (signals, period). ``[simulation] mode`` names a file of
+plant), ``[record]`` (signals, period) and ``[scene]`` (where the arms stand: base_offset,
+base_x, base_z, base_pitch; fmu.components.placement). The scene is stated once: every
+component that declares the four placement parameters (the plant and each controller
+component with kinematics, in-process or as an FMU) gets them from ``[scene]``, the
+controller's components unless their own parameters give them (a deliberately wrong model);
+the plant's parameters may not give them. ``[simulation] mode`` names a file of
 ``configs/modes/`` whose components and connections are merged in (the experiment's own
 tables win for parameters; connections are joined). Every failure is a :class:`ConfigError`
 whose message names the file, the field and what was expected.
@@ -24,9 +29,11 @@ from pathlib import Path
 
 from fmu.component import scalar_units
 from fmu.components import BUILTIN
+from fmu.components.placement import NAMES as PLACEMENT
+from fmu.components.placement import check_placement
 from fmu.importer.archive import FMUError, group_variables, model_description
 
-SECTIONS = {"simulation", "components", "connections", "scenario", "record"}
+SECTIONS = {"simulation", "components", "connections", "scenario", "record", "scene"}
 SIMULATION_KEYS = {"stop_time", "base_step", "seed", "output", "mode", "order"}
 COMPONENT_KEYS = {"kind", "fmu", "period", "visible", "latency", "parameters", "isolate",
                   "max_unpacked_mb"}
@@ -163,7 +170,7 @@ def mode_path(mode, src: str) -> Path:
 
 def _check_tables(data: dict, src: str) -> None:
     """The sections that must be tables (or an array of tables) are, before any merging."""
-    for k in ("simulation", "components", "scenario", "record"):
+    for k in ("simulation", "components", "scenario", "record", "scene"):
         if k in data and not isinstance(data[k], dict):
             raise ConfigError(f"{src}: [{k}] must be a table, got {data[k]!r}")
     if "connections" in data and not (isinstance(data["connections"], list)
@@ -256,10 +263,26 @@ def master_events(cfg: RunConfig) -> list[dict]:
             if isinstance(e, dict) and e.get("type") in MASTER_EVENTS]
 
 
+def scene(cfg: RunConfig) -> dict:
+    """The run's placement of the arms: ``[scene]`` with the defaults filled in (checked by
+    :func:`validate`)."""
+    return check_placement(f"{cfg.source}: [scene]", cfg.data.get("scene", {}))
+
+
+def takes_placement(comp: dict) -> bool:
+    """True when a component table's component declares the four placement parameters."""
+    declared = {n for n, v in variables_of(comp).items() if v.causality == "parameter"}
+    return declared.issuperset(PLACEMENT)
+
+
 def component_parameters(cfg: RunConfig, comp: dict) -> dict:
     """A component's parameters as it is set up: the plant also gets the run's seed and the
-    scenario's events (but the master's own) unless its table gives them."""
+    scenario's events (but the master's own) unless its table gives them; a component that
+    declares the placement parameters gets ``[scene]``'s unless its table gives them."""
     params = dict(comp.get("parameters", {}))
+    if takes_placement(comp):
+        for k, v in scene(cfg).items():
+            params.setdefault(k, v)
     if is_plant(comp):
         params.setdefault("seed", int(cfg.sim.get("seed", 0)))
         events = cfg.data.get("scenario", {}).get("events", [])
@@ -330,6 +353,7 @@ def validate(cfg: RunConfig, inputs_connected: bool = True) -> None:
     comps = d.get("components")
     if not isinstance(comps, dict) or not comps:
         raise ConfigError(f"{src}: no [components.NAME] tables")
+    _check_scene(cfg)
     for name, c in comps.items():
         where = f"{src}: [components.{name}]"
         if not isinstance(c, dict):
@@ -368,6 +392,12 @@ def validate(cfg: RunConfig, inputs_connected: bool = True) -> None:
             raise ConfigError(f"{where} visible: expected 'period' or 'next_tick'")
         if not isinstance(c.get("parameters", {}), dict):
             raise ConfigError(f"{where} parameters: must be a table")
+        if is_plant(c):
+            for k in PLACEMENT:
+                if k in c.get("parameters", {}):
+                    raise ConfigError(f"{where} parameters.{k}: the arms' placement is stated "
+                                      f"once, in [scene] (scene.{k}), not in the plant's "
+                                      "parameters")
         binder = period_binder(c)
         params = component_parameters(cfg, c)
         if binder is not None:
@@ -413,6 +443,16 @@ def validate(cfg: RunConfig, inputs_connected: bool = True) -> None:
                                                              rec["period"]), base)
     for sig in _names(f"{src}: [record] signals", rec.get("signals", [])):
         _endpoint(cfg, sig, f"{src}: [record] signals", "output")
+
+
+def _check_scene(cfg: RunConfig) -> None:
+    """``[scene]`` has only the placement's keys, each a finite number, base_offset > 0."""
+    where = f"{cfg.source}: [scene]"
+    _known_keys(where, cfg.data.get("scene", {}), set(PLACEMENT))
+    try:
+        scene(cfg)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
 
 
 def _endpoint(cfg: RunConfig, text, where: str, causality: str):

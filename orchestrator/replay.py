@@ -165,6 +165,7 @@ def _scene(run: Path):
 
     cfg = tomllib.loads((run / "config.toml").read_text())
     params = dict(cfg.get("components", {}).get("plant", {}).get("parameters", {}))
+    params.update(cfg.get("scene", {}))  # where the arms stand ([scene])
     params.pop("seed", None)
     params["events"] = []  # the scene, not the scenario
     return Plant({k: tuple(v) if isinstance(v, list) else v for k, v in params.items()})

@@ -208,3 +208,39 @@ def test_errors_inside_a_mode_file_name_the_mode_file(tmp_path, monkeypatch):
     with pytest.raises(ConfigError, match=r"broken.toml: \[\[connections\]\] #\d+ to: mpc has "
                                           "no input 'f_ee'"):
         load(EXP_A, mode="broken")
+
+
+def test_the_scene_places_the_plant_and_every_component_with_kinematics():
+    """[scene] once: the plant and each controller component that has kinematics get it;
+    a component's own placement parameter wins (a deliberately wrong model)."""
+    from orchestrator.config import component_parameters
+
+    cfg = load(EXP_A, mode="empc_neso_ac",
+               overrides=["scene.base_pitch=0.15", "scene.base_x=0.01",
+                          "components.admittance.parameters.base_pitch=0.0"])
+    comps = cfg.data["components"]
+    got = {n: component_parameters(cfg, c) for n, c in comps.items()}
+    for name in ("plant", "empc"):
+        assert got[name]["base_pitch"] == 0.15 and got[name]["base_x"] == 0.01
+        assert got[name]["base_offset"] == 0.40 and got[name]["base_z"] == 0.10
+    assert got["admittance"]["base_pitch"] == 0.0 and got["admittance"]["base_x"] == 0.01
+    for name in ("reference", "observer"):
+        assert "base_pitch" not in got[name]
+    plain = load(EXP_A)
+    assert component_parameters(plain, plain.data["components"]["contact_qp"])[
+        "base_pitch"] == 0.0
+
+
+@pytest.mark.parametrize("override, match", [
+    ("components.plant.parameters.base_pitch=0.15",
+     r"\[components.plant\] parameters.base_pitch: .*in \[scene\] \(scene.base_pitch\)"),
+    ("components.plant.parameters.base_offset=0.5", r"parameters.base_offset: .*\[scene\]"),
+    ("scene.base_offset=0.0", r"\[scene\] base_offset must be positive"),
+    ("scene.base_z=inf", r"\[scene\] base_z must be a finite number"),
+    ('scene.base_x="left"', r"\[scene\] base_x must be a finite number"),
+    ("scene.yaw=0.1", r"\[scene\]: unknown key 'yaw'"),
+    ("scene=1", r"\[scene\] must be a table"),
+])
+def test_bad_scene_fields_are_named(override, match):
+    with pytest.raises(ConfigError, match=match):
+        load(EXP_A, overrides=[override])
