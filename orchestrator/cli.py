@@ -302,6 +302,10 @@ def main(argv=None) -> int:
 
         plot_run(out)
     print(f"results in {out}/" + ("" if args.no_plots else " (plots: index.html)"))
+    if s.get("model_mismatch"):
+        from .mismatch import mismatch_line
+
+        print(mismatch_line(s["model_mismatch"]))
     # the verdict last, where a user's eye lands
     print(f"{args.config} [{cfg.sim.get('mode')}]: box {verdict}; max slip "
           f"{s['max_slip_mm']:.1f} mm, rms tracking error from t0 {track}, "

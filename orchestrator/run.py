@@ -28,6 +28,7 @@ from fmu.importer.isolated import IsolatedFMU
 
 from .config import ConfigError, RunConfig, component_parameters, master_events, period_binder
 from .master import ComponentError, Connection, Master, Slot
+from .mismatch import model_mismatch
 from .progress import Progress
 from .recorder import Recorder, write_csv, write_mat
 from .run_folder import RunFolder
@@ -359,6 +360,8 @@ def _write_results(cfg, master, out: Path, wall: float, track: dict) -> dict:
                "rms_true_disturbance_n": track.get("rms_true"),
                "rtf": reached / wall if wall > 0 else None, "wall_s": wall,
                "mode": sim.get("mode"),
+               "model_mismatch": model_mismatch(cfg, {n: sl.component
+                                                      for n, sl in master.slots.items()}),
                "saturated_qps": len(track["saturated"]),
                "unsolved_qps": len(track["unsolved"]), **extra, "components": comps}
     if "realtime" in track:

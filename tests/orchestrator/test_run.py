@@ -78,3 +78,54 @@ def test_the_observer_finds_a_constant_push_on_the_held_box(tmp_path):
     for side in ("l", "r"):
         fx = t.column(f"plant.ft_{side}[1]").to_numpy()
         assert abs(fx[start] - fx[int(abs(time - 0.95).argmin())]).max() < 1.5
+
+
+def _mismatch(mode, overrides):
+    from orchestrator.config import load
+    from orchestrator.mismatch import model_mismatch
+    from orchestrator.run import build_master
+
+    cfg = load(EXP_A, mode, overrides)
+    return model_mismatch(cfg, {n: s.component for n, s in build_master(cfg).slots.items()})
+
+
+def test_the_default_models_agree_with_the_plant():
+    assert _mismatch("mpc_neso_ac", []) == {}
+    assert _mismatch("empc_neso_ac", ["scene.base_pitch=0.15"]) == {}
+
+
+def test_a_changed_plant_mass_and_mu_are_named_with_every_model_that_differs():
+    got = _mismatch("mpc_neso_ac", ["components.plant.parameters.box_mass=0.45",
+                                    "components.plant.parameters.mu=0.14"])
+    assert got == {"box_mass_kg": {"plant": 0.45, "controller": {
+                       "observer": 0.28, "mpc": 0.28, "contact_qp": 0.28}},
+                   "mu": {"plant": 0.14, "controller": {"contact_qp": 0.18}}}
+    got = _mismatch("empc_neso_ac", ["components.plant.parameters.box_mass=0.45",
+                                     "components.empc.parameters.contact.mass=0.45",
+                                     "components.empc.parameters.contact.mu=0.2"])
+    assert got == {"box_mass_kg": {"plant": 0.45, "controller": {
+                       "observer": 0.28, "empc.mpc": 0.28}},
+                   "mu": {"plant": 0.18, "controller": {"empc.contact": 0.2}}}
+
+
+def test_a_components_own_wrong_base_shows_under_arm_bases():
+    got = _mismatch("mpc_neso_ac", ["scene.base_pitch=0.15",
+                                    "components.admittance.parameters.base_pitch=0.0",
+                                    "components.admittance.parameters.base_offset=0.41"])
+    scene = {"base_offset": 0.40, "base_x": 0.0, "base_z": 0.10, "base_pitch": 0.15}
+    assert got == {"arm_bases": {"plant": scene, "controller": {
+        "admittance": {**scene, "base_pitch": 0.0, "base_offset": 0.41}}}}
+
+
+def test_duet_run_prints_the_mismatch_before_the_verdict(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(EXP_A),
+                        "--set", "simulation.stop_time=0.05", "--set",
+                        "components.plant.parameters.box_mass=0.45", "--out",
+                        str(tmp_path / "r"), "--no-progress", "--no-plots"], cwd=ROOT,
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.strip().splitlines()
+    assert "box held" in lines[-1]
+    assert lines[-2].startswith("model mismatch") and "box_mass_kg plant 0.45" in lines[-2]
+    summary = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert set(summary["model_mismatch"]) == {"box_mass_kg"}
