@@ -11,7 +11,8 @@ from controller.laws import step_function
 from ..component import Component, Variable, as_law_kwargs, law_parameters
 from .buffered_inputs import BufferedInputs
 from .geometry import ArmModels, check_pose
-from .placement import NAMES as PLACEMENT, placement_variables
+from .placement import NAMES as PLACEMENT
+from .placement import placement_variables
 
 
 class AdmittanceComponent(BufferedInputs, Component):

@@ -20,7 +20,8 @@ from controller.contact_qp import ContactQP, ContactQPParams
 
 from ..component import Component, Variable, as_law_kwargs, law_parameters
 from .geometry import ArmModels, check_pose, geometry_parameters, grasp_function
-from .placement import NAMES as PLACEMENT, placement_variables
+from .placement import NAMES as PLACEMENT
+from .placement import placement_variables
 
 
 class ContactQPComponent(Component):

@@ -16,7 +16,8 @@ from controller.spatial import quat_to_matrix
 
 from ..component import Component, Variable, as_law_kwargs, bind_period_parameter
 from .geometry import ArmModels, check_pose, desired_readings, grasp_in_box
-from .placement import NAMES as PLACEMENT, placement_variables
+from .placement import NAMES as PLACEMENT
+from .placement import placement_variables
 from .reference import HORIZON
 
 

@@ -15,7 +15,8 @@ from controller.cog_estimation import estimate_cog
 
 from ..component import Component, Variable
 from .geometry import ArmModels
-from .placement import NAMES as PLACEMENT, placement_variables
+from .placement import NAMES as PLACEMENT
+from .placement import placement_variables
 
 
 class EstimatorComponent(Component):
