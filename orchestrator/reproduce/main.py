@@ -131,6 +131,12 @@ def _sections(out, rows, est, figs, quick):
                   "damping never acts in these runs (the manipulability stays above its "
                   "threshold: damping_max = 0 gives the same run bit for bit).",
                   tables.tracking_table(rows), []))
+    if not quick:
+        s.append(("The arms placed otherwise",
+                  "Mode mpc_neso_ac in experiment A with the arms' bases moved through the "
+                  "run's [scene] table, which places the plant's arms and the controller's "
+                  "arm model alike (contact QP, admittance, estimator, EMPC).",
+                  tables.placement_table(rows), []))
     s.append(("Computation time per control loop",
               "Wall time of the MPC step plus the contact QP step (mode mpc_neso_ac) and of "
               "the EMPC step (mode empc_neso_ac), measured in the main runs above over the "

@@ -119,6 +119,25 @@ def tracking_table(rows: list[dict]):
     return header, body
 
 
+def placement_table(rows: list[dict]):
+    """Experiment A, proposed controller: tracking and estimate error of each placement of
+    the arms ([scene]), the controller's kinematics placed as the plant's."""
+    from .transport import PLACEMENTS
+
+    header = ["placement of the arms", "outcome", "RMS tracking error from t0 [mm]",
+              "disturbance estimate error, RMS [N]"]
+    body = []
+    for label in ("default: bases at (0, +-0.40, 0.10) m, no pitch", *PLACEMENTS):
+        r = next((r for r in rows if r["experiment"] == "A" and r["mode"] == "mpc_neso_ac"
+                  and ((r["group"] == "main" and not r["label"]) if label.startswith(
+                      "default") else (r["group"] == "placement" and r["label"] == label))),
+                 None)
+        if r is not None:
+            body.append([label, outcome(r), _f(r.get("rms_tracking_error_mm")),
+                         _f(r.get("rms_disturbance_error_n"), "{:.2f}")])
+    return header, body
+
+
 def _lookup(rows, exp, mode, group, value):
     """The row of one parameter value; at the default value, the mode's (first) main run."""
     if value == DEFAULTS[group]:

@@ -141,12 +141,24 @@ def jobs(quick: bool) -> list[Job]:
     for i, (label, over) in enumerate(TRACKING.items()):
         if over:  # the first is the main run
             out.append(Job("A", PARAMETER_MODE, "tracking", label, float(i), over))
+    out += placement_jobs()
     pushes = _experiment_a_pushes()
     for i, (label, ev) in enumerate(FAULTS.items()):
         out.append(Job("A", PARAMETER_MODE, "faults", label, float(i),
                        (f"scenario.events={toml_value(pushes + [ev])}",),
                        "failed" if ev["type"] == "component_fault" else "completed"))
     return out
+
+
+# Experiment A, proposed controller, with the arms' bases placed otherwise ([scene]): the
+# controller's kinematics follow the scene, so tracking and the estimate should stay close
+PLACEMENTS = {"bases pitched 0.15 rad about world y": ("scene.base_pitch=0.15",)}
+
+
+def placement_jobs() -> list[Job]:
+    """The runs of the placement table (the default placement is the main run)."""
+    return [Job("A", PARAMETER_MODE, "placement", label, float(i + 1), over)
+            for i, (label, over) in enumerate(PLACEMENTS.items())]
 
 
 def true_disturbance(table: dict, gravity: float = G) -> np.ndarray:

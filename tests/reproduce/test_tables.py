@@ -125,3 +125,27 @@ def test_the_estimation_text_gives_the_sensor_and_the_paper():
     for part in (estimation.SENSOR, "1.2", "0.5 N", "0.02", "0.12 N m", "paper z = Duet +y",
                  "0.2 mm", "0.3 mm", "by construction", "dm_robotics"):
         assert part in text, part
+
+
+def test_the_placement_table_gives_both_placements_of_experiment_a():
+    """The full reproduction runs experiment A at the pitched placement (a valid run
+    configuration), and the table puts it beside the main run, each with its own figures."""
+    from orchestrator.config import load
+    from orchestrator.reproduce.tables import placement_table
+    from orchestrator.reproduce.transport import CONFIGS, EXPERIMENTS
+
+    mine = [j for j in jobs(False) if j.group == "placement"]
+    assert [j.overrides for j in mine] == [("scene.base_pitch=0.15",)]
+    assert not [j for j in jobs(True) if j.group == "placement"]
+    cfg = load(CONFIGS / EXPERIMENTS["A"], mine[0].mode, list(mine[0].overrides))
+    assert cfg.data["scene"] == {"base_pitch": 0.15}
+    base = {"experiment": "A", "mode": "mpc_neso_ac", "status": "completed", "held": True,
+            "dropped_at": None, "max_slip_mm": 0.7}
+    rows = [{**base, "group": "main", "label": "", "rms_tracking_error_mm": 34.6,
+             "rms_disturbance_error_n": 0.378},
+            {**base, "mode": "mpc_ac", "group": "main", "label": "",
+             "rms_tracking_error_mm": 1.0, "rms_disturbance_error_n": 9.0},
+            {**base, "group": "placement", "label": mine[0].label,
+             "rms_tracking_error_mm": 20.8, "rms_disturbance_error_n": 0.381}]
+    _, body = placement_table(rows)
+    assert [b[2:] for b in body] == [["34.6", "0.38"], ["20.8", "0.38"]]

@@ -47,3 +47,25 @@ def test_experiment_a_runs_with_the_native_fmus(in_process, tmp_path, version):
     assert list(got) == list(ref) and len(got["time"]) == 151
     box = [c for c in ref if c.startswith("plant.box_pos")]
     assert max(np.max(np.abs(got[c] - ref[c])) for c in box) <= 1e-6
+
+
+def test_the_native_fmus_take_the_scene_and_a_wrong_base_is_reported(tmp_path):
+    """[scene] reaches the native admittance and contact QP as their placement parameters:
+    with pitched bases their run equals the in-process one; a base the contact QP's own
+    parameters give shows under model_mismatch, read from the FMU's parameters."""
+    fmus = tmp_path / "fmus"
+    build_native_fmus(2, fmus, kinds=("admittance", "contact_qp"), log=lambda _m: None)
+    over = [STOP, "scene.base_pitch=0.15", "components.contact_qp.parameters.base_x=0.005"]
+    want = run(load(EXPERIMENT_A, overrides=over), tmp_path / "inproc", progress=False)
+    cfg = load(EXPERIMENT_A, overrides=over, fmu_dir=fmus)
+    assert sorted(n for n, c in cfg.data["components"].items() if "fmu" in c) == [
+        "admittance", "contact_qp"]
+    got = run(cfg, tmp_path / "native", progress=False)
+    ref, sig = _signals(tmp_path / "inproc"), _signals(tmp_path / "native")
+    box = [c for c in ref if c.startswith("plant.box_pos")]
+    assert got["held"] and want["held"]
+    assert max(np.max(np.abs(sig[c] - ref[c])) for c in box) <= 1e-6
+    scene = {"base_offset": 0.40, "base_x": 0.0, "base_z": 0.10, "base_pitch": 0.15}
+    expected = {"arm_bases": {"plant": scene, "controller": {
+        "contact_qp": {**scene, "base_x": 0.005}}}}
+    assert got["model_mismatch"] == want["model_mismatch"] == expected
