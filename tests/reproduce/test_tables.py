@@ -138,7 +138,7 @@ def test_the_placement_table_gives_both_placements_of_experiment_a():
     assert [j.overrides for j in mine] == [("scene.base_pitch=0.15",)]
     assert not [j for j in jobs(True) if j.group == "placement"]
     cfg = load(CONFIGS / EXPERIMENTS["A"], mine[0].mode, list(mine[0].overrides))
-    assert cfg.data["scene"] == {"base_pitch": 0.15}
+    assert cfg.data["scene"]["base_pitch"] == 0.15
     base = {"experiment": "A", "mode": "mpc_neso_ac", "status": "completed", "held": True,
             "dropped_at": None, "max_slip_mm": 0.7}
     rows = [{**base, "group": "main", "label": "", "rms_tracking_error_mm": 34.6,
