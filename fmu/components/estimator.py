@@ -24,6 +24,8 @@ from controller.wrench_window import WrenchWindow, window_samples
 
 from ..component import Component, Variable
 from .geometry import ArmModels
+from .placement import NAMES as PLACEMENT
+from .placement import placement_variables
 
 
 class EstimatorComponent(Component):
@@ -44,10 +46,10 @@ class EstimatorComponent(Component):
                  "(0: one sample; a whole number of sensor samples)", start=0.0),
         Variable("sensor_rate", "parameter", 1, "Hz", "rate of the F/T samples the inputs "
                  "carry", start=1000.0),
-    )
+    ) + placement_variables()
 
     def initialize(self) -> None:
-        self.arms = ArmModels()
+        self.arms = ArmModels({n: self.param(n) for n in PLACEMENT})
         self.min_normal = float(self.param("min_normal"))
         self.sensor_rate = float(self.param("sensor_rate"))
         n = window_samples(float(self.param("window")), self.sensor_rate, "estimator "
