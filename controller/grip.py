@@ -17,7 +17,7 @@ with R_k the sensor's orientation and a the tool's acceleration (world): the adm
 makes the tool follow the reference velocity with the lag T = M / B (Table I: 5 ms), so
 a = (v_ref - v_tool) / T with v_tool the lagged reference (eq. G0; the reference's own
 steps, 30 mm/s at the lift's start, would otherwise read as 30 m/s^2). The reflex acts on
-f_k low-passed with the time constant ``smoothing`` (10 ms): a slip builds over tens of
+f_k low-passed with the time constant ``smoothing`` (5 ms): a slip builds over tens of
 milliseconds, a single contact sample's spike does not. The
 controller's friction model is the contact QP's pyramid |f_x|, |f_y| <= mu n (per axis), so
 the pad's utilisation is rho_k = t_k / (mu n_k); the reflex acts when it comes within the
@@ -31,22 +31,35 @@ force: equal and opposite, it moves nothing):
 
     dN* = min(max(0, max_k (N_req,k - N_qp,k)), N_max - max_k N_qp,k)    (eq. G2)
 
-with N_max = ``grip_max``. The added squeeze follows dN* through a first-order filter, fast
-on the way up and slow on the way back (the QP takes the load over at its next updates,
-and the squeeze returns to the QP's value when the margin is back):
+with N_max = ``grip_max``. The added squeeze follows dN* through a first-order filter, faster
+on the way up than on the way back (the squeeze returns to the QP's value when the margin is
+back):
 
     dN <- dN + k dt (dN* - dN),   k = k_up if dN* > dN else k_down       (eq. G3)
 
-and both desired readings get dN more normal force: w_k,z = w_qp,k,z - dN (the pad's centre
-lies on the sensor's z axis, so no moment changes).
+and both desired readings get dN more normal force (the pad's centre lies on the sensor's
+z axis, so no moment changes), with a boost on the pad's normal-force error while the
+reflex acts:
+
+    w_k,z = w_qp,k,z - dN - g K_b max(0, N_qp,k + dN - n_k),  g = min(1, dN / 1 N)  (eq. G4)
+
+(n_k smoothed as above).
 
 Gain and stability. While a pad sticks, t_k is set by the load it carries, not by the
 squeeze, so eq. G1 does not feed back on the normal force it asks for: the reflex is the
 filter G3 on a measured signal, stable for 0 < k dt < 2 and monotone (no overshoot) for
 k dt <= 1. Downstream, the admittance turns the desired normal force into a pad force
 through M s^2 + B s + k_pad (Table I's M = 1, B = 200 with the pads' 5 kN/m: poles at -29 and
--171 1/s), so the squeeze cannot follow faster than about 29 1/s; k_up = 50 1/s (20 ms)
-keeps the reflex near that and k_up dt = 0.05 far inside the bound. While a pad slides,
+-171 1/s), so on its own the squeeze follows no faster than about 29 1/s: a 300 g weight
+dropped in at once then slides the box 10 mm before the pads hold it. The boost of eq. G4
+turns the loop into (1 + K_b) k_pad / (M s^2 + B s + (1 + K_b) k_pad), damping ratio
+zeta = B / (2 sqrt(M (1 + K_b) k_pad)); K_b = 3 gives zeta = 0.71 and omega_n = 141 rad/s, the
+fastest rise without more than 4 % overshoot, so K_b <= B^2 / (2 M k_pad) - 1 = 3 is the
+bound (with the 5 ms smoothing's lag the loop has a little less damping than that). The boost
+acts only while the reflex adds squeeze and only to press harder: an always-on boost on the
+raw reading drove the pads unstable in a run without any disturbance (the plant's state broke
+at 4.7 s); gated, on the smoothed reading, no run of the report did. k_up = 200 1/s (5 ms,
+k_up dt = 0.2) keeps the reflex itself faster than the loop it drives. While a pad slides,
 t_k = mu n_k, so N_req,k = n_k / rho_on grows with the squeeze it gets (loop gain 1 / rho_on
 > 1): the squeeze rises until the pad sticks again, or up to N_max, which is the bound that
 matters then. The way back needs no slowness of its own: dN* is computed from the load the

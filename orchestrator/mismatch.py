@@ -8,10 +8,10 @@ any FMU declaring these names are read as the in-process components are):
 * ``box_mass_kg``: the plant's ``box_mass`` against the model mass of the observer, the MPC,
   the contact QP (its reserve rule's nominal load) and the EMPC (``mpc.mass``,
   ``contact.mass``);
-* ``mu``: the plant's pad friction ``mu`` against the contact QP's and the EMPC's
-  (``contact.mu``);
+* ``mu``: the plant's pad friction ``mu`` against the contact QP's, the grip reflex's and the
+  EMPC's (``contact.mu``);
 * ``arm_bases``: the plant's placement ([scene]) against each component that declares the
-  placement parameters (contact QP, admittance, estimator, EMPC), as the four numbers
+  placement parameters (contact QP, admittance, grip reflex, estimator, EMPC), as the four numbers
   base_offset, base_x, base_z, base_pitch.
 
 Each entry is ``{"plant": value, "controller": {COMPONENT: value}}`` with only the components
@@ -27,7 +27,7 @@ from fmu.components.placement import NAMES as PLACEMENT
 
 #: component kind -> the parameter holding its box-mass model, its mu
 MASS_OF = {"observer": "mass", "mpc": "mass", "contact_qp": "mass"}
-MU_OF = {"contact_qp": "mu"}
+MU_OF = {"contact_qp": "mu", "grip": "mu"}
 
 
 def _kind(table: dict, comp) -> str | None:

@@ -25,6 +25,8 @@ from controller.laws import step_function
 from ..component import Component, Variable, as_law_kwargs, law_parameters
 from .buffered_inputs import BufferedInputs
 from .geometry import ArmModels
+from .placement import NAMES as PLACEMENT
+from .placement import placement_variables
 
 _INPUTS = ("wrench_qp_l", "wrench_qp_r", "ft_l", "ft_r", "v_ref")
 
@@ -59,11 +61,12 @@ class GripComponent(BufferedInputs, Component):
         "smoothing": ("s", "time constant of the measured pad forces' low-pass"),
         "boost": ("1", "gain on the normal-force error handed to the admittance (eq. G4)"),
         "period": ("s", "loop period of the reflex"),
-    })
+    }) + placement_variables()
 
     def initialize(self) -> None:
-        self.p = GripParams(**as_law_kwargs(self.parameters))
-        self.arms = ArmModels()
+        p = as_law_kwargs(self.parameters)
+        self.arms = ArmModels({n: self.param(n) for n in PLACEMENT})
+        self.p = GripParams(**{k: v for k, v in p.items() if k not in PLACEMENT})
         f = self._f = BufferedFunction(step_function("grip_step"))
         for name in ("mu", "rho_on", "k_up", "k_down", "grip_max", "tool_mass", "tool_lag",
                      "smoothing", "boost", "period"):
