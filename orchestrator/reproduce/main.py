@@ -19,7 +19,7 @@ from multiprocessing import get_context
 from pathlib import Path
 
 from ..replay import write_animation
-from . import estimation, figures, removal, sensitivity, tables
+from . import estimation, figures, removal, sensitivity, tables, unknown_load
 from .diagnosis import diagnosis_text, reserve_rule_text
 from .transport import jobs, run_job
 
@@ -88,7 +88,9 @@ def _sections(out, rows, est, figs, quick):
           "counts as dropped when it slips 20 mm on a pad. Mode `ac` runs with the paper's "
           "literal desired normal force mu m g / 2 and with m g / (2 mu); "
           "`mpc_neso_ac_literal` is the proposed controller with the observer wired as the "
-          "paper writes it (on the MPC's commanded force instead of the wrist F/T). Slip "
+          "paper writes it (on the MPC's commanded force instead of the wrist F/T); "
+          "`mpc_neso_ac_grip` adds the grip reflex, beyond the paper (controller/grip.py). "
+          "Slip "
           "covers the time the box was held; the tracking error, the smallest friction "
           "reserve (margin to slip of either pad's total force under the plant's friction "
           "model) and the disturbance estimate error the held time from the reference's "
@@ -119,6 +121,8 @@ def _sections(out, rows, est, figs, quick):
         s.append(("The friction reserve's design rate r (modes mpc_ac, mpc_neso_ac)",
                   sensitivity.rate_note(rows), sensitivity.rate_table(rows),
                   [figs[k] for k in ("rate",) if k in figs]))
+        s.append(("An unknown load (modes mpc_neso_ac, mpc_neso_ac_grip)",
+                  unknown_load.load_note(rows), unknown_load.load_table(rows), []))
         s.append(("Experiment B with weights removed (mode mpc_neso_ac)",
                   removal.removal_note(), removal.removal_table(out, rows),
                   [figs[k] for k in ("removal_B",) if k in figs]))

@@ -14,7 +14,9 @@ PAPER_OUTCOME = {
     ("A", "mpc_neso_ac"): "held", ("B", "mpc_neso_ac"): "held",
     ("A", "empc_neso_ac"): "(timing baseline)", ("B", "empc_neso_ac"): "(timing baseline)",
     ("A", "mpc_neso_ac_literal"): "held (the paper's wiring)",
-    ("B", "mpc_neso_ac_literal"): "held (the paper's wiring)"}
+    ("B", "mpc_neso_ac_literal"): "held (the paper's wiring)",
+    ("A", "mpc_neso_ac_grip"): "(beyond the paper)",
+    ("B", "mpc_neso_ac_grip"): "(beyond the paper)"}
 PAPER_LOOP_MS = {"A": (76.4, 857.0), "B": (77.1, 901.0)}  # MPC + QP, EMPC
 LIFT_END = 1.0  # s: the box is squeezed and lifted before the transport starts
 

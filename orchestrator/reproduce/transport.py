@@ -32,7 +32,8 @@ from ..run import run
 
 CONFIGS = MODES_DIR.parent
 EXPERIMENTS = {"A": "experiment_a.toml", "B": "experiment_b.toml"}
-MODES = ("ac", "mpc_ac", "mpc_neso_ac", "empc_neso_ac", "mpc_neso_ac_literal")
+MODES = ("ac", "mpc_ac", "mpc_neso_ac", "empc_neso_ac", "mpc_neso_ac_literal",
+         "mpc_neso_ac_grip")
 G = 9.81
 BOX_MASS, MU = MPCParams().mass, ContactQPParams().mu  # the controller's nominal box
 AC_NORMALS = {"mu m g/2 (literal)": 0.0,  # 0: the component's default, mu m g / 2
@@ -168,6 +169,9 @@ def jobs(quick: bool) -> list[Job]:
                    0.0, (f"scenario.events={toml_value(_removal_events())}",
                          f"simulation.stop_time={REMOVAL_STOP}")))
     out += placement_jobs()
+    from .unknown_load import load_jobs  # its cases build on this module's Job
+
+    out += load_jobs()
     pushes = _experiment_a_pushes()
     for i, (label, ev) in enumerate(FAULTS.items()):
         out.append(Job("A", PARAMETER_MODE, "faults", label, float(i),
@@ -229,6 +233,9 @@ def run_job(job: Job, out: str) -> dict:
             "held", "dropped_at", "max_slip_mm", "rms_tracking_error_mm", "rtf",
             "min_friction_reserve_n", "rms_disturbance_error_n", "rms_true_disturbance_n",
             "unsolved_qps", "clipped_commands", "time_reached_s")})
+        row.update({k: summary.get(k) for k in (
+            "liftoff_at_s", "liftoff_slip_mm", "mean_squeeze_n", "model_mismatch")})
+        row["torque_nearest"] = (summary.get("joint_torques") or {}).get("nearest")
         row["dist_rms_N"] = summary["rms_disturbance_error_n"]  # from t0 to the drop or end
         row.update(loop_times_ms(run_dir, summary["dropped_at"]))
         row["events"] = cfg.data.get("scenario", {}).get("events", [])

@@ -216,3 +216,35 @@ def test_the_placement_table_gives_both_placements_of_experiment_a():
              "rms_tracking_error_mm": 20.8, "rms_disturbance_error_n": 0.381}]
     _, body = placement_table(rows)
     assert [b[2:] for b in body] == [["34.6", "0.38"], ["20.8", "0.38"]]
+
+
+def _load_row(label, mode, held, slip, squeeze, dropped_at=None, events=()):
+    return {"group": "load", "label": label, "mode": mode, "status": "completed",
+            "held": held, "dropped_at": dropped_at, "events": list(events),
+            "max_slip_mm": slip, "liftoff_at_s": 0.8, "liftoff_slip_mm": slip / 2,
+            "mean_squeeze_n": squeeze,
+            "torque_nearest": {"arm": "right", "joint": 2, "torque_nm": 35.3,
+                               "fraction_of_limit": 0.905}}
+
+
+def test_the_unknown_load_note_reads_its_figures_from_the_rows():
+    from orchestrator.reproduce import unknown_load as ul
+
+    w300 = [{"type": "mass", "mass": 0.3, "start": 3.0}]
+    rows = [_load_row("A, box 0.8 kg", "mpc_neso_ac", True, 6.2, 34.5),
+            _load_row("A, box 0.8 kg", "mpc_neso_ac_grip", True, 2.1, 34.5),
+            _load_row("B, first weight 300 g", "mpc_neso_ac", False, 20.0, 11.9, 3.13, w300),
+            _load_row("B, first weight 300 g", "mpc_neso_ac_grip", True, 2.2, 22.5, None, w300),
+            _load_row("A, no disturbance", "mpc_neso_ac", True, 0.7, 10.0),
+            _load_row("A, no disturbance", "mpc_neso_ac_grip", True, 0.7, 10.1)]
+    text = ul.load_note(rows)
+    assert "lifts and holds every heavier box here; the most slip at lift-off is 3.1 mm" in text
+    assert "First weight 300 g (2.94 N, above the reserve R = 1.52 N)" in text
+    assert "the grip reflex held with 2.2 mm of slip" in text
+    assert "slides the box off in 0.13 s" in text
+    assert "changes the mean squeeze by +1.00 %" in text
+    assert "joint 2 at 90 %" in text
+    header, body = ul.load_table(rows)
+    assert len(body) == 6 and body[2][2].startswith("dropped at 3.13 s")
+    assert body[0][-1] == "right joint 2: 35.3 N m (90 %)"
+    assert len(ul.load_jobs()) == 2 * len(ul.CASES)
