@@ -28,6 +28,10 @@ CASES = {
         [{"type": "mass", "mass": 0.2, "start": 3.0}]),)),
     "B, first weight 300 g": ("B", ("scenario.events=" + toml_value(
         [{"type": "mass", "mass": 0.3, "start": 3.0}]),)),
+    # the explanation's test: a reserve above the step (R = r (lag + Ts)) holds it
+    "B, first weight 300 g, r = 8 N/s": ("B", ("scenario.events=" + toml_value(
+        [{"type": "mass", "mass": 0.3, "start": 3.0}]),
+        "components.contact_qp.parameters.disturbance_rate=8.0")),
     "A, 4 N push rising at 8 N/s": ("A", ("scenario.events=" + toml_value([_PUSH]),)),
     "A, no disturbance": ("A", ("scenario.events=[]",)),
 }
@@ -122,6 +126,7 @@ def load_note(rows: list[dict]) -> str:
                 f"{RESERVE:.2f} N): MPC + NESO + AC {_outcome(p)}, the grip reflex "
                 f"{_outcome(g)} with {g['max_slip_mm']:.1f} mm of slip.")
     p = _row(rows, "B, first weight 300 g", "mpc_neso_ac")
+    big = _row(rows, "B, first weight 300 g, r = 8 N/s", "mpc_neso_ac")
     if p and p.get("status") == "completed" and not p["held"]:
         parts.append(
             "The proposed controller drops a first weight above R because nothing of it "
@@ -131,6 +136,13 @@ def load_note(rows: list[dict]) -> str:
             f"excess over the reserve slides the box off in {p['dropped_at'] - 3.0:.2f} s. In "
             "experiment B the same controller holds because the 50 g and 100 g come first "
             "and the reserve grows with the load the QP plans for.")
+        if big and big.get("status") == "completed":
+            r8 = ContactQPParams(disturbance_rate=8.0).reserve
+            parts.append(f"The test of that explanation: with the design rate r = 8 N/s "
+                         f"(R = {r8:.2f} N, above the 2.94 N step) the same controller "
+                         f"{_outcome(big)} the 300 g step"
+                         + (f" ({big['max_slip_mm']:.1f} mm of slip)." if big["held"]
+                            else ", so the reserve is not the whole story."))
     q = _ratio(_row(rows, "A, no disturbance", "mpc_neso_ac"),
                _row(rows, "A, no disturbance", "mpc_neso_ac_grip"))
     if q is not None:

@@ -235,6 +235,7 @@ def test_the_unknown_load_note_reads_its_figures_from_the_rows():
             _load_row("A, box 0.8 kg", "mpc_neso_ac_grip", True, 2.1, 34.5),
             _load_row("B, first weight 300 g", "mpc_neso_ac", False, 20.0, 11.9, 3.13, w300),
             _load_row("B, first weight 300 g", "mpc_neso_ac_grip", True, 2.2, 22.5, None, w300),
+            _load_row("B, first weight 300 g, r = 8 N/s", "mpc_neso_ac", True, 1.0, 15.0),
             _load_row("A, no disturbance", "mpc_neso_ac", True, 0.7, 10.0),
             _load_row("A, no disturbance", "mpc_neso_ac_grip", True, 0.7, 10.1)]
     text = ul.load_note(rows)
@@ -244,7 +245,9 @@ def test_the_unknown_load_note_reads_its_figures_from_the_rows():
     assert "slides the box off in 0.13 s" in text
     assert "changes the mean squeeze by +1.00 %" in text
     assert "joint 2 at 90 %" in text
+    assert "(R = 3.05 N, above the 2.94 N step) the same controller held the 300 g step " \
+           "(1.0 mm of slip)" in text
     header, body = ul.load_table(rows)
-    assert len(body) == 6 and body[2][2].startswith("dropped at 3.13 s")
+    assert len(body) == 7 and body[2][2].startswith("dropped at 3.13 s")
     assert body[0][-1] == "right joint 2: 35.3 N m (90 %)"
     assert len(ul.load_jobs()) == 2 * len(ul.CASES)
