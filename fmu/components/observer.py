@@ -40,6 +40,11 @@ N_t = 0, so min(d_z, 0) is the box's true missing load exactly when it rises.
 * ``"camera"``: z3 is held at 0 until the release (the first reproduction's gate): a box
   more than about 0.155 kg over the model then never rises at the model's squeeze.
 
+The one-sided reading needs the force the pads really apply: on the commanded force (the
+paper-literal wiring) the balance would read the MPC's own command back as a load and
+ratchet it up, so with ``force_input = "commanded"`` the rule is the camera's whatever
+``release_rule`` says (the native law does the same).
+
 Either way the release comes when the camera has seen the box ``release_height`` above where
 it first saw it (0 releases at once); from then on eq. 7 runs unchanged, from the z3 the
 rule left (continuous: the box leaves the table when the pads carry its weight).
@@ -86,8 +91,8 @@ class ObserverComponent(BufferedInputs, Component):
                  "mass between the F/T sensors and the pads, both arms (measured input)",
                  start=TOOL_MASS),
         Variable("release_rule", "parameter", 1, "1",
-                 "before the release: 'one_sided' (learn a load the pads lack, never the "
-                 "table's support) or 'camera' (learn nothing)",
+                 "before the release: 'one_sided' (the load the pads lack, read off the "
+                 "measured force; never the table's support) or 'camera' (nothing)",
                  start="one_sided", type="string"),
         Variable("release_height", "parameter", 1, "m",
                  "rise of the box above its first camera position that releases the estimate",
@@ -125,7 +130,8 @@ class ObserverComponent(BufferedInputs, Component):
         for name, value in (("beta", self.p.beta), ("alpha", self.p.alpha),
                             ("delta", self.p.delta), ("mass", observed),
                             ("box_mass", self.p.mass), ("release_height", release_height),
-                            ("one_sided", float(rule == "one_sided")),
+                            ("one_sided", float(rule == "one_sided"
+                                                and self.force_input == "measured")),
                             ("period", self.p.period)):
             f.input(name)[...] = value
         self._z, self._pose = f.input("z"), f.input("box_pose")

@@ -46,9 +46,10 @@ from .bundle import (
 from .host import BUILDING
 from .libraries import probe
 
-#: the components the design card lists as FMUs (constant_wrenches is built on request)
+#: the components the design card lists as FMUs, and the grip reflex (constant_wrenches is
+#: built on request)
 KINDS = ("plant", "reference", "observer", "mpc", "contact_qp", "empc", "admittance",
-         "estimator")
+         "estimator", "grip")
 #: the chains the modes' timing needs in an export (fmu.components.chain), built with them
 CHAINS = ("chain__mpc__contact_qp", "chain__empc")
 DEFAULT_OUT = {2: Path("build/fmus/fmi2"), 3: Path("build/fmus/fmi3")}

@@ -72,7 +72,8 @@ def observer_law() -> NativeLaw:
         z=z_in, box_pose=pose, f_applied=s["f_applied"], released=released, z_first=zf_in,
         beta=s["beta"], alpha=s["alpha"], delta=s["delta"], mass=observed,
         box_mass=s["mass"], release_height=s["release_height"],
-        one_sided=s["release_rule"] == 0, period=s["period"])
+        one_sided=ca.logic_and(s["release_rule"] == 0, s["force_input"] == 0),
+        period=s["period"])
     ok = ca.logic_and(r["pose_ok"], r["force_ok"])
     names_in = ["z", "started", "released", "z_first", *s]
     outs = {"z_next": _poison(ok, r["z_next"]), "started_next": ca.SX(1),

@@ -59,3 +59,10 @@ def test_after_the_release_eq_7_runs_from_the_one_sided_estimate():
 def test_a_bad_release_rule_is_named():
     with pytest.raises(ValueError, match="release_rule"):
         _observer(release_rule="sometimes")
+
+
+def test_on_the_commanded_force_the_rule_is_the_cameras():
+    """The paper-literal wiring has no measured force to read the load off: the MPC's own
+    command would come back as a load, so nothing is learnt before the release."""
+    out = _hold(_observer(force_input="commanded"), [0.0, 0.0, 4.0])
+    np.testing.assert_array_equal(out["f_e_world"], np.zeros(3))

@@ -418,6 +418,11 @@ class ReferencePlant:
                 Tp = self._T_pad[s]
                 reserve = p.mu * max(fn, 0.0) - max(abs(f @ Tp[:3, 0]), abs(f @ Tp[:3, 1]))
             out[f"friction_reserve_{s}"] = np.array([reserve])
+            out[f"squeeze_{s}"] = np.array([max(fn, 0.0)])
+            sk = self.arms["left" if s == "l" else "right"]
+            # gravity and Coriolis read apart, less the constraints' joint forces (J'F)
+            tau = sk.getGravityForces() + sk.getCoriolisForces() - sk.getConstraintForces()
+            out[f"joint_torque_{s}"] = np.asarray(tau)[:7].copy()
         out["dropped"] = np.array([0.0 if self.dropped_at is None else 1.0])
         out["external_force"] = self._ext.copy()
         out["added_mass"] = np.array([self._mass_added])
