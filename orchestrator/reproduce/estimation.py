@@ -126,6 +126,17 @@ def run_case(name: str, params: dict, seconds: float, sample: float, seed: int,
     whole numbers of the sensor's samples (ValueError naming them otherwise). The truth is
     DART's, averaged over the same samples. The noise is one std for all channels or three
     (sensor frame x, y, z); ``settle`` defaults to ``SETTLE`` of the posture."""
+    return run_modes(name, params, seconds, sample, seed, force_noise, torque_noise, model,
+                     settle, (two_point,), window)[two_point]
+
+
+def run_modes(name: str, params: dict, seconds: float, sample: float, seed: int,
+              force_noise=FORCE_NOISE, torque_noise=TORQUE_NOISE,
+              model: NursingArmModel | None = None, settle: float | None = None,
+              modes=("paper",), window: float = 0.0) -> dict:
+    """``run_case`` for several two-point modes of one hold: mode -> CaseResult. The modes
+    only differ in how the estimate reads the same wrench, so they share the plant's run
+    (its samples and noise): each mode's result is the one ``run_case`` gives for it."""
     pl = NursingPlant({**params, "ft_force_noise": force_noise, "ft_torque_noise": torque_noise})
     pl.reset(seed)
     rate = pl.p.ft_rate
@@ -140,7 +151,7 @@ def run_case(name: str, params: dict, seconds: float, sample: float, seed: int,
     posture = pl.p.posture
     pl.step(SETTLE[posture] if settle is None else settle)
     period = pl.steps_per_sample * pl.p.time_step
-    times, truth, mass, cog, contacts, true_contacts = [], [], [], {}, {}, {}
+    times, series = [], {m: ([], [], {}, {}, {}) for m in modes}
     for k in range(count):
         reads = []
         for j in range(spacing):
@@ -149,35 +160,55 @@ def run_case(name: str, params: dict, seconds: float, sample: float, seed: int,
                 reads.append((out, {arm: {link: pt for link, pt, _ in pl.contacts(arm)}
                                     for arm in ("left", "right")}))
         ft = {s: mean_wrench([o[f"ft_{s}"] for o, _ in reads]) for s in ("l", "r")}
-        est = estimate_held_cylinder(model, posture, ft["l"], ft["r"], out["q_left"],
-                                     out["q_right"], gravity=pl.p.gravity,
-                                     two_point=two_point)
-        if not est.valid:
-            raise RuntimeError(f"estimation case {name}: no contact found at estimate {k}")
-        com, points = _window_truth(name, reads, est.cog)
         times.append(pl.time)
-        truth.append(com)
-        mass.append(est.mass)
-        for key, p in est.cog.items():
-            cog.setdefault(key, []).append(p)
-            contacts.setdefault(key, []).append(est.contacts[key])
-            true_contacts.setdefault(key, []).append(points[key])
+        for mode, (truth, mass, cog, contacts, true_contacts) in series.items():
+            est = estimate_held_cylinder(model, posture, ft["l"], ft["r"], out["q_left"],
+                                         out["q_right"], gravity=pl.p.gravity,
+                                         two_point=mode)
+            if not est.valid:
+                raise RuntimeError(f"estimation case {name}: no contact found at estimate "
+                                   f"{k}")
+            com, points = _window_truth(name, reads, est.cog)
+            truth.append(com)
+            mass.append(est.mass)
+            for key, p in est.cog.items():
+                cog.setdefault(key, []).append(p)
+                contacts.setdefault(key, []).append(est.contacts[key])
+                true_contacts.setdefault(key, []).append(points[key])
 
     def stack(d):
         return {k: np.array(v) for k, v in d.items()}
-    return CaseResult(name, np.array(times), np.array(truth), stack(cog), np.array(mass),
-                      stack(contacts), stack(true_contacts))
+    return {mode: CaseResult(name, np.array(times), np.array(truth), stack(cog), np.array(mass),
+                             stack(contacts), stack(true_contacts))
+            for mode, (truth, mass, cog, contacts, true_contacts) in series.items()}
+
+
+def shared_holds(cases: dict = MAIN_CASES) -> dict:
+    """The main cases grouped by the hold they need: the first case's name of each group ->
+    (plant parameters, {case name: two-point mode}); the two two-point cases share one."""
+    groups = {}
+    for name, (p, mode) in cases.items():
+        first = next((f for f, (q, _) in groups.items() if q == p), name)
+        groups.setdefault(first, (p, {}))[1][name] = mode
+    return groups
 
 
 def main_cases(quick: bool, seed: int = 7, force_noise=FORCE_NOISE,
                torque_noise=TORQUE_NOISE) -> dict:
-    """The main cases (``MAIN_CASES``) at one noise level; both two-point modes see the same
-    noise samples."""
+    """The main cases (``MAIN_CASES``) at one noise level; both two-point modes read the
+    same hold (``run_modes``)."""
     seconds = 0.5 if quick else 2.0
     seeds = {"single u=0.10": seed, "single u=0.25": seed + 1}
-    return {name: run_case(name, p, seconds, SAMPLE, seeds.get(name, seed + 2), force_noise,
-                           torque_noise, two_point=mode)
-            for name, (p, mode) in MAIN_CASES.items()}
+    out = {}
+    for first, (p, names) in shared_holds().items():
+        runs = run_modes(first, p, seconds, SAMPLE, seeds.get(first, seed + 2), force_noise,
+                         torque_noise, modes=tuple(dict.fromkeys(names.values())))
+        out.update({name: _renamed(runs[mode], name) for name, mode in names.items()})
+    return {name: out[name] for name in MAIN_CASES}
+
+
+def _renamed(r: CaseResult, name: str) -> CaseResult:
+    return CaseResult(name, r.times, r.truth, r.cog, r.mass, r.contacts, r.true_contacts)
 
 
 def worst_errors(r: CaseResult) -> dict:
@@ -192,44 +223,70 @@ def worst_errors(r: CaseResult) -> dict:
 
 def independent_windows(name: str, params: dict, window: float, count: int, seed: int,
                         force_noise=FORCE_NOISE, torque_noise=TORQUE_NOISE,
-                        two_point: str = "paper") -> CaseResult:
-    """``count`` estimates, each the mean over ``window`` s of a hold of its own (a fresh
-    plant, seed + k, settled as ``run_case`` settles it): posture (1) is a neutral
-    equilibrium in which the cylinder creeps along the forearms (1.4 mm in the first 2 s,
-    46 mm in 10 s, off the arms after about 13 s), so one long hold cannot give many long
-    windows; holds of their own keep every estimate at the same time after the settle."""
-    runs = [run_case(name, params, max(window, SAMPLE), SAMPLE, seed + k, force_noise,
-                     torque_noise, two_point=two_point, window=window) for k in range(count)]
+                        modes=("paper",), per_hold: int = 1) -> dict:
+    """``count`` estimates, each the mean over ``window`` s of samples, ``per_hold`` of them
+    (consecutive, not overlapping) from each hold of a fresh plant (seed + k for the k-th
+    hold, settled as ``run_case`` settles it): mode -> CaseResult (``run_modes``). Posture
+    (1) is a neutral equilibrium in which the cylinder creeps along the forearms (1.4 mm in
+    the first 2 s, 46 mm in 10 s, off the arms after about 13 s), so one long hold cannot
+    give many long windows; with ``per_hold`` 1 every estimate has a hold of its own and is
+    taken at the same time after the settle. The noise of non-overlapping windows is
+    independent either way; the truth is averaged over each window's own samples."""
+    if per_hold < 1 or count < 1:
+        raise ValueError(f"estimation case {name}: count {count!r} and per_hold {per_hold!r} "
+                         f"must be >= 1")
+    spacing = max(window, SAMPLE)
+    runs = [run_modes(name, params, min(per_hold, count - k0) * spacing, SAMPLE, seed + k,
+                      force_noise, torque_noise, modes=modes, window=window)
+            for k, k0 in enumerate(range(0, count, per_hold))]
 
-    def cat(key):
-        return {k: np.concatenate([getattr(r, key)[k] for r in runs]) for k in runs[0].cog}
-    return CaseResult(name, np.concatenate([r.times for r in runs]),
-                      np.concatenate([r.truth for r in runs]), cat("cog"),
-                      np.concatenate([r.mass for r in runs]), cat("contacts"),
-                      cat("true_contacts"))
+    def cat(mode, key):
+        return {k: np.concatenate([getattr(r[mode], key)[k] for r in runs])
+                for k in runs[0][mode].cog}
+    return {m: CaseResult(name, np.concatenate([r[m].times for r in runs]),
+                          np.concatenate([r[m].truth for r in runs]), cat(m, "cog"),
+                          np.concatenate([r[m].mass for r in runs]), cat(m, "contacts"),
+                          cat(m, "true_contacts"))
+            for m in modes}
 
 
-# The averaging windows (s) the window table runs at the headline noise (quick: the first
-# three), and the independent estimates per window (one hold each).
+# The averaging windows (s) the window table runs at the headline noise, and the
+# estimates per window. The full run gives each estimate a hold of its own (its windows
+# reach 10 s, over which posture (1)'s cylinder creeps); the quick run takes its 4
+# estimates as consecutive windows of one hold, at most 4 x 0.5 s = 2 s long (1.4 mm of
+# creep), which skips 3 of 4 settles (posture (2)'s takes 1 s).
 WINDOWS = (0.0, 0.1, 0.5, 1.0, 2.0, 10.0)
+QUICK_WINDOWS = (0.0, 0.1, 0.5)
 WINDOW_ESTIMATES = {False: 12, True: 4}
+WINDOW_PER_HOLD = {False: 1, True: 4}
 
 
 def window_sweep(quick: bool, seed: int = 17) -> dict:
     """Per main case and window, at the headline noise: ``worst_errors`` over K
-    non-overlapping windows, and the window's samples n (both two-point modes see the same
-    noise samples)."""
-    windows = WINDOWS[:3] if quick else WINDOWS
-    K = WINDOW_ESTIMATES[quick]
+    non-overlapping windows, the window's samples n, the estimates and the holds they come
+    from (both two-point modes read the same holds)."""
+    windows = QUICK_WINDOWS if quick else WINDOWS
+    K, per_hold = WINDOW_ESTIMATES[quick], WINDOW_PER_HOLD[quick]
     seeds = {"single u=0.10": seed, "single u=0.25": seed + 100}
     table = {}
-    for name, (p, mode) in MAIN_CASES.items():
+    for first, (p, names) in shared_holds().items():
         for i, w in enumerate(windows):
-            r = independent_windows(name, p, w, K, 1000 * (seeds.get(name, seed + 200) + i),
-                                    two_point=mode)
+            runs = independent_windows(first, p, w, K, 1000 * (seeds.get(first, seed + 200) + i),
+                                       modes=tuple(dict.fromkeys(names.values())),
+                                       per_hold=per_hold)
             n = window_samples(w, 1.0 / SAMPLE)
-            table[(name, w)] = {**worst_errors(r), "n": n, "estimates": len(r.times)}
-    return table
+            for name, mode in names.items():
+                table[(name, w)] = {**worst_errors(runs[mode]), "n": n,
+                                    "estimates": len(runs[mode].times),
+                                    "holds": -(-K // per_hold)}
+    return {key: table[key] for key in sorted(table, key=lambda k: (list(MAIN_CASES).index(
+        k[0]), k[1]))}
+
+
+# The longest still hold counted as practical when the window note says whether a window
+# reaches the paper's figure: a minute of the held person (or the paper's cylinder) kept
+# still in the arms. A judgement, not a measurement; the note gives every case's figure.
+PRACTICAL_HOLD_S = 60.0
 
 
 def sqrt_law_samples(error_mm: float, n: int, target_mm: float) -> float:
@@ -246,24 +303,28 @@ def sqrt_law_samples(error_mm: float, n: int, target_mm: float) -> float:
 # SI-12-0.12 (12 N: too small for this load, the finest of ATI's strain-gauge sensors),
 # Fx, Fy resolution 1/320 N (ATI's F/T model pages, www.ati-ia.com/products/ft/).
 NOISE_LEVELS = (0.0, 1 / 320, 0.005, 1 / 80, 0.02, 0.05, 0.1, 0.2, 0.5, 1.2)
-QUICK_NOISE_LEVELS = (0.0, 1 / 80, 0.1, 1.2)
+QUICK_NOISE_LEVELS = (0.0, 1 / 80, 1.2)
 NOISE_SENSORS = {1.2: SENSOR + " (Fx, Fy noise)",
                  1 / 80: "ATI Gamma SI-65-5 (Fx, Fy resolution 1/80 N)",
                  1 / 320: "ATI Nano17 SI-12-0.12 (Fx, Fy resolution 1/320 N)"}
 NOISE_WINDOW = 1.0  # s
-NOISE_ESTIMATES = {False: 10, True: 3}  # independent holds per level
+# Estimates per noise level, each from a hold of its own: 10 in the full run, one in the
+# quick run (its table shows the levels' order of magnitude, not their spread). Without
+# noise every hold is the same (the seed only draws the noise), so that level takes one.
+NOISE_ESTIMATES = {False: 10, True: 1}
 
 
 def noise_sweep(quick: bool, seed: int = 11, window: float = NOISE_WINDOW) -> dict:
     """Per case and force-noise level: ``worst_errors`` of K non-overlapping estimates, each
-    the mean over ``window`` s of samples."""
+    the mean over ``window`` s of samples, and K."""
     levels = QUICK_NOISE_LEVELS if quick else NOISE_LEVELS
-    K = NOISE_ESTIMATES[quick]
     table = {}
     for name, p in CASES.items():
         for i, sf in enumerate(levels):
-            r = independent_windows(name, p, window, K, 1000 * (seed + i), sf, 0.05 * sf)
-            table[(name, sf)] = worst_errors(r)
+            K = NOISE_ESTIMATES[quick] if sf > 0 else 1
+            r = independent_windows(name, p, window, K, 1000 * (seed + i), sf,
+                                    0.05 * sf)["paper"]
+            table[(name, sf)] = {**worst_errors(r), "estimates": K}
     return table
 
 
