@@ -251,40 +251,90 @@ def window_table(windows: dict, cases: dict, noise_free: dict):
     return header, body
 
 
+def _span(values, unit: str) -> str:
+    """'a-b unit' over values (or 'a unit' for one), three significant figures."""
+    lo, hi = min(values), max(values)
+    return f"{lo:.3g} {unit}" if f"{lo:.3g}" == f"{hi:.3g}" else f"{lo:.3g}-{hi:.3g} {unit}"
+
+
+def window_verdicts(windows: dict) -> dict:
+    """Per case of the window sweep: whether a window of the sweep reaches the paper's figure
+    on z (``reached_s``: the shortest that does, else None) and, if none does, the hold the
+    square-root law gives from the longest window (``need_samples``, ``need_s``), and whether
+    it is within ``estimation.PRACTICAL_HOLD_S`` (``practical``)."""
+    e = estimation
+    rate = 1.0 / e.SAMPLE
+    longest = max(w for _, w in windows)
+    out = {}
+    for name in dict.fromkeys(c for c, _ in windows):
+        target = _paper_mm(name)
+        rows = sorted((w, v) for (c, w), v in windows.items() if c == name)
+        reached = [w for w, v in rows if v["z_max"] <= target]
+        if reached:
+            out[name] = {"target": target, "reached_s": reached[0], "practical": True}
+            continue
+        r = windows.get((name, longest))
+        if r is None:
+            continue
+        need = e.sqrt_law_samples(r["z_max"], r["n"], target)
+        out[name] = {"target": target, "reached_s": None, "z_max": r["z_max"], "n": r["n"],
+                     "need_samples": need, "need_s": need / rate,
+                     "practical": need / rate <= e.PRACTICAL_HOLD_S}
+    return out
+
+
 def window_note(windows: dict) -> str:
-    """The text above the window table: what is averaged, and the window the paper's figure
-    would need at the headline noise (square-root law from the longest window run)."""
+    """The text above the window table: what is averaged, and per case whether the paper's
+    figure is reached at the headline noise, by a window of the sweep or (square-root law
+    from the longest window) by a practical hold, all from the sweep's numbers."""
     e = estimation
     longest = max(w for _, w in windows)
+    own = all(v.get("holds", v["estimates"]) == v["estimates"] for v in windows.values())
+    how = ("each estimate is one window of a hold of its own (the cylinder of the single "
+           "contact creeps along the forearms in a long hold: 46 mm in 10 s), so each row's "
+           "estimates are independent draws" if own else
+           "each row's estimates are consecutive windows of one hold (this short run's "
+           "holds last at most 2 s, 1.4 mm of the single contact's creep), not overlapping, "
+           "so their noise is independent")
     text = (f"Each estimate takes the mean wrench of a window of the sensor's samples (the "
             f"nursing plant's F/T samples at 100 Hz, as the {e.SENSOR} streams; a window of "
             f"T s holds n = 100 T samples, 0 s is one raw sample), with the {e.SENSOR}'s "
-            f"noise; each estimate is one window of a hold of its own (the cylinder of "
-            f"the single contact creeps along the forearms in a long hold: 46 mm in 10 s), "
-            f"so each row's estimates are independent draws (their number in the third "
-            f"column: the RMS of K of them is known to about 1/sqrt(2K), 20 % for 12), and "
-            f"DART's truth is averaged over the same samples. White noise's error falls as "
-            f"1/sqrt(n): the sixth column is the "
+            f"noise; {how} (their number in the third column: the RMS of K of them is known "
+            f"to about 1/sqrt(2K), 20 % for 12), and DART's truth is averaged over the same "
+            f"samples. White noise's error falls as 1/sqrt(n): the sixth column is the "
             f"one-sample RMS of the table above (its many estimates) divided by sqrt(n), "
             f"beside the measured one. ")
-    worst = []
-    for name in dict.fromkeys(c for c, _ in windows):
-        if (name, longest) not in windows:
+    verdicts = window_verdicts(windows)
+    parts = []
+    for name, v in verdicts.items():
+        if v["reached_s"] is not None:
+            parts.append(f"{name}: reached at {v['reached_s']:g} s")
             continue
-        r = windows[(name, longest)]
-        target = _paper_mm(name)
-        if r["z_max"] <= target:
-            worst.append(f"{name}: reached at {longest:g} s ({r['z_max']:.3f} mm)")
-            continue
-        need = e.sqrt_law_samples(r["z_max"], r["n"], target)
-        worst.append(f"{name}: {r['z_max']:.3g} mm at {longest:g} s, so "
-                     f"({r['z_max']:.3g} / {target:g})^2 x {r['n']} = {need:.3g} samples, "
-                     f"{need / 100:.3g} s ({need / 6000:.3g} min) of holding still")
-    text += (f"At the {e.SENSOR}'s noise no window here reaches the paper's 0.2 mm (single "
-             f"contact) or 0.3 mm (two-point) on z, and no practical one would: by the "
-             f"square-root law from the {longest:g} s row, " + "; ".join(worst) + ", with "
-             "the load and the posture unchanged throughout. The paper's figure needs a "
-             "quieter sensor (next table).")
+        parts.append(f"{name}: {v['z_max']:.3g} mm at {longest:g} s, so "
+                     f"({v['z_max']:.3g} / {v['target']:g})^2 x {v['n']} = "
+                     f"{v['need_samples']:.3g} samples, {v['need_s']:.3g} s "
+                     f"({v['need_s'] / 60:.3g} min) of holding still")
+    if all(v["reached_s"] is None for v in verdicts.values()):
+        text += (f"At the {e.SENSOR}'s noise no window here reaches the paper's 0.2 mm "
+                 f"(single contact) or 0.3 mm (two-point) on z. ")
+    text += ("The paper's figure on z, case by case (by the square-root law from the "
+             f"{longest:g} s row for a case none of whose windows does, with the load and the "
+             "posture unchanged throughout): " + "; ".join(parts) + ". ")
+    P = e.PRACTICAL_HOLD_S
+    near = {n: v for n, v in verdicts.items() if v["practical"]}
+    far = {n: v for n, v in verdicts.items() if not v["practical"]}
+    held = [v["need_s"] for v in near.values() if v["reached_s"] is None] + [
+        max(v["reached_s"], e.SAMPLE) for v in near.values() if v["reached_s"] is not None]
+    if near and far:
+        text += (f"So within a practical hold (at most {P:g} s) the paper's figure is reached "
+                 f"for {' and '.join(near)} ({_span(held, 's')} of holding), but not for "
+                 f"{' and '.join(far)} ({_span([v['need_s'] / 60 for v in far.values()], 'min')}"
+                 f"), which would need a quieter sensor (next table).")
+    elif far:
+        text += (f"No practical hold (at most {P:g} s) reaches it in any case: the paper's "
+                 f"figure needs a quieter sensor (next table).")
+    else:
+        text += f"Every case reaches it within a practical hold (at most {P:g} s)."
     return text
 
 
@@ -328,7 +378,9 @@ def noise_note(table: dict) -> str:
     T = e.NOISE_WINDOW
     n = round(T * 100)
     text = (f"Each estimate the mean over a {T:g} s window ({n} samples at 100 Hz, "
-            f"{e.NOISE_ESTIMATES[False]} independent holds per level in the full run); "
+            f"{e.NOISE_ESTIMATES[False]} independent holds per level in the full run "
+            f"({_span([v.get('estimates', 1) for v in table.values()], 'in this one')}), "
+            f"one without noise, where every hold is the same); "
             f"the same std on every force channel, 0.05 m times it on every torque channel; "
             f"the error of the worst estimate on the paper's z and on its worst axis. The "
             f"named levels are datasheet figures: the {e.SENSOR}'s Fx, Fy noise (1.2 N), and "

@@ -153,15 +153,25 @@ def test_the_report_page_loads_every_image_in_a_browser(quick, tmp_path):
 def test_averaging_over_a_window_shrinks_the_estimation_error(quick):
     """The window table (estimation.json): at the FT 300's noise the paper-z RMS over 0.5 s
     (50 samples) is below a third of one sample's (the square-root law gives 1/7; the quick
-    run has 4 estimates per window, it reaches 1/4.3 to 1/4.6), and no window reaches the
-    paper's figure; the report says so and cites the strain-gauge sensor it compares."""
+    run's 4 estimates per window reach 1/3.6 to 1/12.5), and no window reaches the paper's
+    figure. The note gives each case's hold by the square-root law from the 0.5 s row,
+    (z_max / paper)^2 x 50 samples at 100 Hz, and says which are within a minute; it cites
+    the strain-gauge sensor it compares."""
     est = json.loads((Path(quick["out"]) / "estimation.json").read_text())
     rows = {(r["case"], r["window_s"]): r for r in est["window_sweep"]}
-    for case in {c for c, _ in rows}:
+    md = (Path(quick["out"]) / "README.md").read_text()
+    near, far = [], []
+    for case in dict.fromkeys(c for c, _ in rows):
         assert rows[(case, 0.5)]["n"] == 50
         assert rows[(case, 0.5)]["z_rms"] < rows[(case, 0.0)]["z_rms"] / 3, case
-        assert rows[(case, 0.5)]["z_max"] > 0.3, case
-    md = (Path(quick["out"]) / "README.md").read_text()
+        paper = 0.2 if case.startswith("single") else 0.3
+        assert rows[(case, 0.5)]["z_max"] > paper, case
+        hold = (rows[(case, 0.5)]["z_max"] / paper) ** 2 * 50 / 100
+        assert f"{hold:.3g} s" in md, (case, hold)
+        (near if hold <= 60 else far).append(case)
+    assert near and far  # the quick run has both kinds
+    assert f"reached for {' and '.join(near)} (" in md
+    assert f"but not for {' and '.join(far)} (" in md
     for part in ("against the averaging window", "no window here reaches", "ATI Gamma SI-65-5",
                  "1/80 N"):
         assert part in md, part

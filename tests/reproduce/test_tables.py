@@ -192,3 +192,17 @@ def test_the_window_table_and_its_arithmetic():
     assert body[1][1] == "1 (100)" and body[1][5] == "1.000"  # 10 / sqrt(100)
     text = window_note(wins)
     assert "no window here reaches" in text and "4e+04 samples, 400 s" in text
+    assert "No practical hold (at most 60 s) reaches it in any case" in text
+    # a two-point case at 0.6 mm over 1 s needs (0.6 / 0.3)^2 x 100 = 400 samples, 4 s:
+    # within a practical hold, and the note says which case is which
+    tp = "two-point, A and B by eq. 30's geometry"
+    wins[(tp, 1.0)] = {**wins[(name, 1.0)], "z_max": 0.6}
+    text = window_note(wins)
+    assert "400 samples, 4 s" in text
+    assert (f"the paper's figure is reached for {tp} (4 s of holding), but not for {name} "
+            f"(6.67 min)") in text
+    assert "No practical hold" not in text
+    # a window that reaches it is named, and no square-root law is applied to that case
+    wins[(tp, 0.0)] = {**wins[(name, 0.0)], "z_max": 0.25}
+    text = window_note(wins)
+    assert f"{tp}: reached at 0 s" in text and "no window here reaches" not in text
