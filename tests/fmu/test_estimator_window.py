@@ -87,3 +87,68 @@ def test_a_step_that_is_not_whole_samples_is_refused():
     with pytest.raises(ValueError, match="sensor_rate"):
         step(est, wrenches(est), 0, h=1e-3)  # 0.1 sample
     step(est, wrenches(est), 0, h=0.01)  # one sample
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_the_fmus_state_carries_the_windows_samples(fmus, version):
+    """The estimator FMU with a window of 5 samples, fed a wrench that changes every step:
+    saved mid-run, 8 steps on, restored (from the state and from its serialized bytes, in
+    this instance and in one restored before anything was computed), the same 8 steps
+    repeat bit for bit. The window's samples are what is restored: an instance that starts
+    at the save point with an empty window gives other estimates until its window has
+    refilled, and every FMU run gives the in-process component's outputs."""
+    import json
+
+    from .fmi_host import Host
+
+    ref = make(window=0.005)
+    seq = [wrenches(ref, 6.0 + 0.3 * k, 2.0 + 0.1 * (k % 3), 0.004 * (k % 5 - 2))
+           for k in range(20)]
+    k0 = 7
+    sizes = {"contact_l": 3, "contact_r": 3, "mass": 1, "cog_xy": 2}
+    outs = [f"{n}[{i + 1}]" if size > 1 else n for n, size in sizes.items()
+            for i in range(size)]
+    names = ("contact_l", "contact_r", "mass", "cog_xy")
+    expect = np.array([np.concatenate([o[n] for n in names])
+                       for o in (step(ref, w, k) for k, w in enumerate(seq))])
+
+    def run(host, ks):
+        rows = []
+        for k in ks:
+            host.set({f"{n}[{i + 1}]": x for n, v in {**Q, **seq[k]}.items()
+                      for i, x in enumerate(v)})
+            host.step(k * 1e-3, 1e-3)
+            rows.append(host.get(outs))
+        return np.array(rows)
+
+    def start(name, restore=None):
+        host = Host(fmus[version] / "estimator.fmu", name)
+        host.enter_initialization()
+        host.set({"window": 0.005})
+        if restore is not None:
+            host.set_state(host.deserialize(restore))
+        host.fmu.exitInitializationMode()
+        return host
+
+    host = start("saved")
+    before = run(host, range(k0))
+    state = host.get_state()
+    blob = host.serialize(state)
+    saved = json.loads(blob.decode("utf-8"))["component"]["law"]["l"]["samples"]
+    assert saved["shape"] == [5, 6]  # the window's samples, as an array
+    first = run(host, range(k0, 20))
+    host.set_state(state)
+    again = run(host, range(k0, 20))
+    host.set_state(host.deserialize(blob))
+    third = run(host, range(k0, 20))
+    other = start("other", blob)
+    moved = run(other, range(k0, 20))
+    fresh = start("fresh")
+    empty = run(fresh, range(k0, 20))
+    for x in (host, other, fresh):
+        x.free()
+    np.testing.assert_array_equal(np.vstack([before, first]), expect)
+    for rows in (again, third, moved):
+        np.testing.assert_array_equal(rows, first)
+    assert not np.allclose(empty[:4], first[:4], rtol=0, atol=1e-9)  # an empty window differs
+    np.testing.assert_array_equal(empty[5:], first[5:])  # until it holds the same 5 samples
