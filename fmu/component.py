@@ -16,14 +16,15 @@ the MPC, the EMPC: :attr:`Component.period_parameter` names the law's parameter 
 takes n = h / P internal steps in ``do_step(t, h)``, the k-th at t + k P with the inputs
 held, when h is a whole multiple of P within 1 ns (Duet's master hands h = t(n+p) - t(n)
 from integer nanoseconds, so h is a multiple up to rounding); any other h is a ValueError
-(:meth:`Component.substeps`). The others have no period of their own and take any h > 0:
-the reference is a function of time (evaluated at t + h), the contact QP, the estimator
-and the constant source are memoryless maps of their inputs (n evaluations of the same
-inputs give one evaluation's result), and the plant integrates over h at its own DART time
-step (plant_dart.Plant.step checks h against it). A component's ``period`` in a run
-configuration and its law's period parameter are one value: :meth:`Component.bind_period`
-makes the first the source of the second and refuses a configuration that gives both
-differently.
+(:meth:`Component.substeps`). The others have no period of their own: the reference is a
+function of time (evaluated at t + h), the contact QP and the constant source are memoryless
+maps of their inputs (n evaluations of the same inputs give one evaluation's result), and
+these take any h > 0; the estimator averages the held inputs over its window and takes an h
+of a whole number of its sensor_rate samples (fmu.components.estimator); the plant
+integrates over h at its own DART time step (plant_dart.Plant.step checks h against it). A
+component's ``period`` in a run configuration and its law's period parameter are one value:
+:meth:`Component.bind_period` makes the first the source of the second and refuses a
+configuration that gives both differently.
 
 State. :meth:`Component.get_state` returns everything the next step depends on (the law's
 memory, the inputs last set, the outputs, the parameters) as a copy; :meth:`Component.set_state`

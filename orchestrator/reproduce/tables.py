@@ -377,9 +377,10 @@ def noise_note(table: dict) -> str:
     e = estimation
     T = e.NOISE_WINDOW
     n = round(T * 100)
+    per_level = [v.get("estimates", 1) for (_c, s), v in table.items() if s > 0] or [1]
     text = (f"Each estimate the mean over a {T:g} s window ({n} samples at 100 Hz, "
             f"{e.NOISE_ESTIMATES[False]} independent holds per level in the full run "
-            f"({_span([v.get('estimates', 1) for v in table.values()], 'in this one')}), "
+            f"({_span(per_level, 'in this one')}), "
             f"one without noise, where every hold is the same); "
             f"the same std on every force channel, 0.05 m times it on every torque channel; "
             f"the error of the worst estimate on the paper's z and on its worst axis. The "

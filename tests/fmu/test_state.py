@@ -99,7 +99,7 @@ def test_save_step_restore_step_repeats_the_run(fmus, version, kind):
         np.testing.assert_array_equal(again, first)
         np.testing.assert_array_equal(third, first)
         np.testing.assert_array_equal(moved, first)
-    if kind not in ("contact_qp", "estimator", "reference"):  # (memoryless ones)
+    if kind not in ("contact_qp", "estimator", "reference"):  # (memoryless; estimator: window 0)
         assert not np.array_equal(first[0], first[-1])  # the run went somewhere
     caps = host.capabilities()  # and the model description says so
     assert caps["get_set"] and caps["serialize"]
