@@ -59,7 +59,8 @@ def observer_law() -> NativeLaw:
 
     variables = ObserverComponent.variables
     s = _symbols(variables, ("box_pose", "f_applied", "force_input", "tool_mass",
-                             "release_rule", "release_height", "beta", "alpha", "delta", "mass", "period"))
+                             "release_rule", "release_height", "beta", "alpha", "delta",
+                             "mass", "period"))
     z, started = ca.SX.sym("z", 3, 3), ca.SX.sym("started")
     released, z_first = ca.SX.sym("released"), ca.SX.sym("z_first")
     pose = s["box_pose"]

@@ -25,8 +25,11 @@ def _reading(t, n):
     return np.array([0.0, -t, -n, 0.0, 0.0, 0.0])
 
 
-def step(state, t=(1.0, 1.0), n=(12.0, 12.0), qp=(12.0, 12.0), v_ref=np.zeros(3),
-         params=P, R=np.eye(3)):
+STILL, UPRIGHT = np.zeros(3), np.eye(3)
+
+
+def step(state, t=(1.0, 1.0), n=(12.0, 12.0), qp=(12.0, 12.0), v_ref=STILL,
+         params=P, R=UPRIGHT):
     args = dict(dn=state["dn"], v_tool=state["v_tool"], f_l=state["f_l"], f_r=state["f_r"],
                 wrench_qp_l=_qp(qp[0]), wrench_qp_r=_qp(qp[1]), ft_l=_reading(t[0], n[0]),
                 ft_r=_reading(t[1], n[1]), v_ref=v_ref, R_l=R, R_r=R, mu=params.mu,
