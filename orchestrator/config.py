@@ -23,6 +23,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +33,8 @@ from fmu.components import BUILTIN
 from fmu.components.placement import NAMES as PLACEMENT
 from fmu.components.placement import check_placement
 from fmu.importer.archive import FMUError, group_variables, model_description
+
+from . import numbers
 
 SECTIONS = {"simulation", "components", "connections", "scenario", "record", "scene"}
 SIMULATION_KEYS = {"stop_time", "base_step", "seed", "output", "mode", "order"}
@@ -142,8 +145,9 @@ def load(path: str | Path, mode: str | None = None, overrides: list[str] = (),
         node[keys[-1]] = value
     _check_tables(data, str(path))
     sim = data.get("simulation", {})
-    mode = mode or sim.get("mode")
-    if mode:
+    if mode is None:  # (an empty name is refused by mode_path, not taken for none)
+        mode = sim.get("mode")
+    if mode is not None:
         mpath = mode_path(mode, str(path))
         mdata = _read(mpath)
         _check_mode(mdata, mpath, sim)
@@ -195,7 +199,12 @@ def _check_mode(mdata: dict, mpath: Path, sim: dict) -> None:
 
 
 def _is_time(v) -> bool:
-    return not isinstance(v, bool) and isinstance(v, int | float) and math.isfinite(v) and v > 0
+    """A base step the master can take (checked with its name by :func:`validate`)."""
+    try:
+        _multiple("", numbers.positive_time("", v), numbers.MIN_STEP_S)
+    except ValueError:
+        return False
+    return True
 
 
 def use_fmus(data: dict, fmu_dir: Path, src: str) -> None:
@@ -213,15 +222,11 @@ def use_fmus(data: dict, fmu_dir: Path, src: str) -> None:
 
 
 def _positive_time(where: str, v) -> float:
-    if not _is_time(v):
-        raise ConfigError(f"{where}: expected a positive time in seconds, got {v!r}")
-    return float(v)
+    return numbers.positive_time(where, v, error=ConfigError)
 
 
 def _nonnegative_time(where: str, v) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v < 0:
-        raise ConfigError(f"{where}: expected a time >= 0 s, got {v!r}")
-    return float(v)
+    return numbers.nonnegative_time(where, v, error=ConfigError)
 
 
 def _names(where: str, v) -> list[str]:
@@ -342,11 +347,12 @@ def validate(cfg: RunConfig, inputs_connected: bool = True) -> None:
         if k not in sim:
             raise ConfigError(f"{src}: [simulation] {k} is missing")
     base = _positive_time(f"{src}: [simulation] base_step", sim["base_step"])
+    if not _is_time(base):
+        raise ConfigError(f"{src}: [simulation] base_step: {base!r} s is not a whole number "
+                          "of nanoseconds (the master's clock counts them)")
     stop = _positive_time(f"{src}: [simulation] stop_time", sim["stop_time"])
     _multiple(f"{src}: [simulation] stop_time", stop, base)
-    seed = sim.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int):
-        raise ConfigError(f"{src}: [simulation] seed must be an integer, got {seed!r}")
+    numbers.seed(f"{src}: [simulation] seed", sim.get("seed", 0), error=ConfigError)
     if "output" in sim and not isinstance(sim["output"], str):
         raise ConfigError(f"{src}: [simulation] output must be a path string, got "
                           f"{sim['output']!r}")
@@ -356,6 +362,9 @@ def validate(cfg: RunConfig, inputs_connected: bool = True) -> None:
     _check_scene(cfg)
     for name, c in comps.items():
         where = f"{src}: [components.{name}]"
+        if not NAME.fullmatch(name):
+            raise ConfigError(f"{where}: a component name is letters, digits and _ (not "
+                              "starting with a digit), so that NAME.signal can be wired")
         if not isinstance(c, dict):
             raise ConfigError(f"{where}: must be a table")
         _known_keys(where, c, COMPONENT_KEYS)
@@ -365,16 +374,14 @@ def validate(cfg: RunConfig, inputs_connected: bool = True) -> None:
             if not isinstance(c["fmu"], str):
                 raise ConfigError(f"{where} fmu: expected a path string, got {c['fmu']!r}")
             try:
-                model_description(Path(c["fmu"]))
+                group_variables(model_description(Path(c["fmu"])))
             except FMUError as exc:
                 raise ConfigError(f"{where} fmu: {exc}") from None
             if not isinstance(c.get("isolate", False), bool):
                 raise ConfigError(f"{where} isolate: expected true or false, got "
                                   f"{c['isolate']!r}")
-            mb = c.get("max_unpacked_mb", 1024)
-            if isinstance(mb, bool) or not isinstance(mb, int | float) or not mb > 0:
-                raise ConfigError(f"{where} max_unpacked_mb: expected a size > 0 (MiB), got "
-                                  f"{mb!r}")
+            numbers.number(f"{where} max_unpacked_mb", c.get("max_unpacked_mb", 1024), 0.0,
+                           2**20, lo_open=True, what="a size in MiB", error=ConfigError)
         elif c["kind"] not in BUILTIN:
             raise ConfigError(f"{where} kind: {c['kind']!r} is not one of "
                               f"{', '.join(sorted(BUILTIN))}")
@@ -398,6 +405,9 @@ def validate(cfg: RunConfig, inputs_connected: bool = True) -> None:
                     raise ConfigError(f"{where} parameters.{k}: the arms' placement is stated "
                                       f"once, in [scene] (scene.{k}), not in the plant's "
                                       "parameters")
+        _check_parameter_types(where, c)
+        if is_plant(c):
+            _check_plant_step(where, c)
         binder = period_binder(c)
         params = component_parameters(cfg, c)
         if binder is not None:
@@ -409,12 +419,16 @@ def validate(cfg: RunConfig, inputs_connected: bool = True) -> None:
             try:  # the component's own checks of names and values (no world, no solver)
                 BUILTIN[c["kind"]].check_parameters(params)
             except ValueError as exc:
+                if is_plant(c) and str(exc).startswith("plant event") and \
+                        "events" not in c.get("parameters", {}):  # they are the scenario's
+                    raise ConfigError(f"{src}: [scenario] events: {exc}") from None
                 raise ConfigError(f"{where} parameters: {exc}") from None
     _validate_connections(cfg, base, inputs_connected)
     order = _names(f"{src}: [simulation] order", sim.get("order", []))
     for n in order:
         if n not in comps:
             raise ConfigError(f"{src}: [simulation] order names unknown component {n!r}")
+    _no_repeats(f"{src}: [simulation] order", order)
     for k in d.get("scenario", {}):
         if k not in SCENARIO_KEYS:
             raise ConfigError(f"{src}: [scenario] unknown key {k!r}; expected events")
@@ -436,13 +450,53 @@ def validate(cfg: RunConfig, inputs_connected: bool = True) -> None:
     if "period" in rec and "rate" in rec:
         raise ConfigError(f"{src}: [record] give period (s) or rate (Hz), not both")
     if "rate" in rec:
-        hz = _positive_time(f"{src}: [record] rate", rec["rate"])
+        hz = numbers.number(f"{src}: [record] rate", rec["rate"], 1.0 / numbers.MAX_TIME_S,
+                            1.0 / numbers.MIN_STEP_S, what="a rate in Hz", error=ConfigError)
         _multiple(f"{src}: [record] rate ({hz:g} Hz)", 1.0 / hz, base)
     if "period" in rec:
         _multiple(f"{src}: [record] period", _positive_time(f"{src}: [record] period",
                                                              rec["period"]), base)
-    for sig in _names(f"{src}: [record] signals", rec.get("signals", [])):
+    recorded = _names(f"{src}: [record] signals", rec.get("signals", []))
+    for sig in recorded:
         _endpoint(cfg, sig, f"{src}: [record] signals", "output")
+    _no_repeats(f"{src}: [record] signals", recorded)
+
+
+#: a component's name: what ``NAME.signal`` in a connection can name
+NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+def _no_repeats(where: str, names: list[str]) -> None:
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ConfigError(f"{where}: {', '.join(map(repr, twice))} listed more than once")
+
+
+def _check_parameter_types(where: str, comp: dict) -> None:
+    """A parameter given for a declared real or integer variable is a number (or a list of
+    numbers), never a boolean (TOML's ``true`` would pass as 1); the ranges are the
+    component's own checks."""
+    declared = {n: v for n, v in variables_of(comp).items() if v.causality == "parameter"}
+    for k, v in comp.get("parameters", {}).items():
+        var = declared.get(k)
+        if var is None or var.type not in ("real", "integer"):
+            continue
+        for x in v if isinstance(v, list) else [v]:
+            if isinstance(x, bool):
+                raise ConfigError(f"{where} parameters.{k}: expected a number, got {v!r}")
+
+
+def _check_plant_step(where: str, comp: dict) -> None:
+    """The plant steps its world in steps of ``time_step``: its period must be a whole
+    number of them (else it fails at its first step)."""
+    h = comp.get("parameters", {}).get("time_step")
+    if h is None or isinstance(h, bool) or not isinstance(h, int | float) or not h > 0:
+        return  # absent, or refused with its name by the plant's own checks
+    n = comp["period"] / h
+    if round(n) < 1 or abs(n - round(n)) > 1e-9 * max(1.0, n):
+        raise ConfigError(f"{where} parameters.time_step: {h!r} s does not divide the plant's "
+                          f"period {comp['period']!r} s (the world steps a whole number of "
+                          "time steps per plant step)")
 
 
 def _check_scene(cfg: RunConfig) -> None:

@@ -185,8 +185,12 @@ def _parse(events: list):
                 if ev.get("value", "hold") not in ("hold", "zero"):
                     raise ValueError(f"plant event {i}: value must be 'hold' or 'zero', got "
                                      f"{ev.get('value')!r}")
-            faults.append(SensorFault(kind, start, _time(ev, "duration", i), sides,
-                                      ev.get("value", "hold")))
+            duration = _time(ev, "duration", i)
+            if kind == "camera_loss" and start == 0 and duration > 0:
+                raise ValueError(f"plant event {i}: a camera_loss from t = 0 loses the "
+                                 "camera's first frame, and the controller would have no box "
+                                 "pose at all; start it after the first frame")
+            faults.append(SensorFault(kind, start, duration, sides, ev.get("value", "hold")))
         elif kind == "force":
             d = ev.get("direction", ())
             if not (isinstance(d, list | tuple) and len(d) == 3 and all(map(_number, d))) \
