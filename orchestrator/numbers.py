@@ -44,8 +44,9 @@ def number(where: str, v, lo: float | None = None, hi: float | None = None, *,
     if ok and hi is not None:
         ok = v < hi if hi_open else v <= hi
     if not ok:
-        raise error(f"{where}: expected {kind} {_bounds(lo, hi, lo_open, hi_open)}, "
-                    f"got {v!r}")
+        span = ("(finite)" if lo is None and hi is None
+                else _bounds(lo, hi, lo_open, hi_open))
+        raise error(f"{where}: expected {kind} {span}, got {v!r}")
     return int(v) if integer else float(v)
 
 

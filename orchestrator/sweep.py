@@ -53,9 +53,18 @@ from pathlib import Path
 
 import numpy as np
 
+from . import numbers
 from .config import ConfigError, toml_value
 
 SWEEP_KEYS = {"base", "modes", "seed", "metrics", "set", "timeout"}
+#: what a sweep may collect from each run: the figures of its summary.json
+#: (orchestrator.run._write_results; a test runs one and checks every name is there)
+METRICS = ("status", "time_reached_s", "held", "dropped_at", "max_slip_mm",
+           "rms_tracking_error_mm", "max_friction_cone_violation", "min_friction_reserve_n",
+           "min_friction_reserve_at_s", "rms_disturbance_error_n", "rms_true_disturbance_n",
+           "liftoff_at_s", "liftoff_slip_mm", "mean_squeeze_n", "rtf", "wall_s", "mode",
+           "saturated_qps", "unsolved_qps", "clipped_commands", "limit_hits")
+MAX_POINTS = 10**6  #: the most draws of a [random] sweep
 DEFAULT_METRICS = ("held", "dropped_at", "max_slip_mm", "rms_tracking_error_mm",
                    "max_friction_cone_violation", "rtf")
 
@@ -111,9 +120,12 @@ def load_sweep(path: str | Path) -> Sweep:
     """Read and check a sweep file; every problem is a ConfigError naming the field."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read the sweep file ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not a UTF-8 text file (byte {exc.start}: "
+                          f"{exc.reason})") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: TOML syntax error: {exc}") from None
     for k in data:
@@ -126,23 +138,28 @@ def load_sweep(path: str | Path) -> Sweep:
         if k not in SWEEP_KEYS:
             raise ConfigError(f"{path}: [sweep] unknown key {k!r}; expected "
                               f"{', '.join(sorted(SWEEP_KEYS))}")
+    if not isinstance(sw["base"], str) or not sw["base"]:
+        raise ConfigError(f"{path}: [sweep] base must be the path of a run configuration, "
+                          f"got {sw['base']!r}")
     base = (path.parent / sw["base"]).resolve()
     if not base.exists():
         raise ConfigError(f"{path}: [sweep] base {sw['base']!r}: no file {base}")
     modes = sw.get("modes", [None])
     if not isinstance(modes, list) or not modes:
         raise ConfigError(f"{path}: [sweep] modes must be a non-empty list")
-    seed = sw.get("seed", 0)
-    if not isinstance(seed, int) or isinstance(seed, bool):
-        raise ConfigError(f"{path}: [sweep] seed must be an integer, got {seed!r}")
+    seed = numbers.seed(f"{path}: [sweep] seed", sw.get("seed", 0), error=ConfigError)
     metrics = sw.get("metrics", list(DEFAULT_METRICS))
     for name in ("metrics", "set"):
         v = sw.get(name, [])
         if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
             raise ConfigError(f"{path}: [sweep] {name} must be a list of strings, got {v!r}")
+    unknown = [m for m in metrics if m not in METRICS]
+    if unknown:
+        raise ConfigError(f"{path}: [sweep] metrics: unknown {', '.join(map(repr, unknown))}; "
+                          f"a metric is one of {', '.join(METRICS)}")
     timeout = sw.get("timeout")
-    if timeout is not None and not (isinstance(timeout, int | float) and timeout > 0):
-        raise ConfigError(f"{path}: [sweep] timeout must be a positive number of seconds")
+    if timeout is not None:
+        timeout = numbers.positive_time(f"{path}: [sweep] timeout", timeout, error=ConfigError)
     grid, rnd = data.get("grid"), data.get("random")
     if (grid is None) == (rnd is None):
         raise ConfigError(f"{path}: give exactly one of [grid] or [random]")
@@ -154,12 +171,16 @@ def load_sweep(path: str | Path) -> Sweep:
         combos = [dict(zip(varied, c, strict=True)) for c in itertools.product(*grid.values())]
     else:
         rnd = dict(rnd)
-        n = rnd.pop("samples", None)
-        if not isinstance(n, int) or n < 1:
-            raise ConfigError(f"{path}: [random] samples must be a positive integer")
+        if "samples" not in rnd:
+            raise ConfigError(f"{path}: [random] samples (how many draws) is missing")
+        n = numbers.number(f"{path}: [random] samples", rnd.pop("samples"), 1, MAX_POINTS,
+                           integer=True, error=ConfigError)
         for k, v in rnd.items():
-            if (not isinstance(v, list) or len(v) != 2 or
-                    not all(isinstance(x, int | float) for x in v) or not v[0] < v[1]):
+            if not isinstance(v, list) or len(v) != 2:
+                raise ConfigError(f"{path}: [random] {k!r} must be [low, high] with low < high")
+            lo, hi = (numbers.number(f"{path}: [random] {k!r} {end}", x, error=ConfigError)
+                      for end, x in zip(("low", "high"), v, strict=True))
+            if not lo < hi:
                 raise ConfigError(f"{path}: [random] {k!r} must be [low, high] with low < high")
         varied = list(rnd)
         rng = np.random.default_rng(seed)
@@ -263,6 +284,10 @@ class Results:
                 continue
             try:
                 row = json.loads(line)
+                if not isinstance(row, dict) or not isinstance(row.get("status"), str):
+                    raise ConfigError(f"{self.jsonl}: line {i + 1} is not a result row (a "
+                                      "JSON object with a status); the results file is "
+                                      "damaged (move it away to start over)")
             except json.JSONDecodeError:
                 if i == len(lines) - 1:  # cut short by a kill: drop it and repair the file
                     self.jsonl.write_text("".join(line + "\n" for line in lines[:i]))
@@ -319,7 +344,11 @@ def run_sweep(sweep: Sweep, out: str | Path, workers: int | None = None,
     """
     check_points(sweep)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"--out {out}: cannot be the sweep's folder ({exc.strerror}"
+                          + (": a file is in the way" if out.exists() else "") + ")") from None
     fd = _lock(out)
     try:
         ids = {p.point_id for p in sweep.points}
