@@ -208,10 +208,11 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     if args.command == "plot":
         from .plots import plot_run
+        from .run_files import RunFileError
 
         try:
             files = plot_run(args.run_dir)
-        except FileNotFoundError as exc:
+        except (FileNotFoundError, RunFileError) as exc:  # no recording, a damaged file
             print(f"duet: {exc}", file=sys.stderr)
             return 2
         print(f"wrote {len(files)} files into {args.run_dir}/ (open index.html)")
@@ -220,12 +221,12 @@ def main(argv=None) -> int:
         from .plots import plot_run
         from .replay import write_replay
 
-        try:
+        try:  # ValueError: what the recording lacks, a damaged file of the folder
             path = write_replay(args.run_dir)
+            plot_run(args.run_dir)  # index.html shows the animation
         except (FileNotFoundError, ValueError) as exc:
             print(f"duet: replay: {exc}", file=sys.stderr)
             return 2
-        plot_run(args.run_dir)  # index.html shows the animation
         print(f"wrote {path} and replay.gif (open the recording with: rerun {path})")
         return 0
     if args.command == "build-fmus":

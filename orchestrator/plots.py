@@ -13,7 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .recorder import read_recording  # noqa: E402
+from .run_files import read_json, read_signals_table, read_toml  # noqa: E402
 
 #: what the run's figures draw (duet plot reads only these columns)
 PLOTTED = ("reference.p_ref", "plant.box_pos", "plant.external_force", "observer.f_e_world",
@@ -24,7 +24,7 @@ PLOTTED = ("reference.p_ref", "plant.box_pos", "plant.external_force", "observer
 def read_signals(run_dir: str | Path, signals=None) -> dict:
     """A run's signals (signals.parquet, or the stream of a run that did not finish) as
     {column: numpy array}; only ``time`` and ``signals`` when given."""
-    table = read_recording(run_dir, signals)
+    table = read_signals_table(run_dir, signals)  # RunFileError naming a damaged file
     return {n: c.to_numpy() for n, c in zip(table.column_names, table.columns, strict=True)}
 
 
@@ -51,14 +51,8 @@ def plot_run(run_dir: str | Path) -> list[Path]:
     # FileNotFoundError naming the folder when it holds no recording
     t = read_signals(run, PLOTTED)
     time = t["time"]
-    summary = json.loads((run / "summary.json").read_text()) if (run / "summary.json").exists() \
-        else {}
-    events = []
-    cfg_path = run / "config.toml"
-    if cfg_path.exists():
-        import tomllib
-
-        events = tomllib.loads(cfg_path.read_text()).get("scenario", {}).get("events", [])
+    summary = read_json(run / "summary.json")
+    events = read_toml(run / "config.toml").get("scenario", {}).get("events", [])
     written, missing = [], []
     drop = summary.get("dropped_at")
     alt = {}  # figure -> alt text
@@ -149,8 +143,8 @@ def plot_run(run_dir: str | Path) -> list[Path]:
     else:
         missing.append("slip")
     timing_path = run / "timing.json"
-    if timing_path.exists():
-        timing = json.loads(timing_path.read_text())["components"]
+    timing = read_json(timing_path).get("components") if timing_path.exists() else None
+    if timing:
         fig, axes = plt.subplots(len(timing), 1, figsize=(8, 1.8 * len(timing)), squeeze=False)
         for ax, (name, tm) in zip(axes[:, 0], timing.items(), strict=True):
             us = np.asarray(tm["step_us"])

@@ -22,7 +22,6 @@ and the reference; ``[record]`` records them by default at 100 Hz).
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +29,7 @@ import numpy as np
 from controller.spatial import quat_to_matrix
 
 from .plots import columns, read_signals
+from .run_files import RunFileError, read_toml
 
 FORCE_SCALE = 0.05  # m per N
 MAX_RATE = 50.0  # Hz: frames of a replay (the recording's rows, thinned to this at most)
@@ -84,6 +84,8 @@ def write_replay(run_dir: str | Path, out: str | Path | None = None,
     plant = _scene(run)
     size = np.asarray(plant.p.box_size, float)
     path = Path(out) if out else run / "replay.rrd"
+    if path.is_dir():
+        raise ValueError(f"{path}: is a folder, where the recording goes (move it away)")
     rec = rr.RecordingStream("duet", recording_id=f"duet-{run.name}")
     rec.save(str(path))
     time = t["time"]
@@ -163,7 +165,10 @@ def _scene(run: Path):
     """The run's plant scene (its configured parameters, without the scenario)."""
     from plant_dart.plant import Plant
 
-    cfg = tomllib.loads((run / "config.toml").read_text())
+    if not (run / "config.toml").exists():
+        raise RunFileError(f"{run / 'config.toml'}: missing; a replay needs the run's plant "
+                           "scene")
+    cfg = read_toml(run / "config.toml")
     params = dict(cfg.get("components", {}).get("plant", {}).get("parameters", {}))
     params.update(cfg.get("scene", {}))  # where the arms stand ([scene])
     params.pop("seed", None)

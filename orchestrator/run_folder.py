@@ -24,6 +24,17 @@ class FolderError(ValueError):
     """The output folder cannot take this run; the message says why."""
 
 
+def _target(out: str | Path) -> Path:
+    """The folder a run writes: absolute (``.`` has a name, so its lock is ``.NAME.lock``
+    beside it) and, when ``out`` is a symbolic link, the folder it points to (the run
+    replaces what the link shows; the link stays)."""
+    p = Path(os.path.abspath(out))
+    try:
+        return p.resolve() if p.is_symlink() else p
+    except OSError:
+        return p  # (a name too long: refused by RunFolder with its reason)
+
+
 def holds_run(path: Path) -> bool:
     return path.is_dir() and any((path / f).exists() for f in RUN_FILES)
 
@@ -33,7 +44,7 @@ class RunFolder:
     ``f.completed = True`` when the run completed."""
 
     def __init__(self, out: str | Path, overwrite: bool = False):
-        self.path = Path(out)
+        self.path = _target(out)
         self.overwrite = overwrite
         self.completed = False
         self._aside: Path | None = None
@@ -41,8 +52,11 @@ class RunFolder:
 
     def __enter__(self) -> RunFolder:
         p = self.path
-        if p.exists() and not p.is_dir():
-            raise FolderError(f"output {p} exists and is not a folder")
+        try:
+            if p.exists() and not p.is_dir():
+                raise FolderError(f"output {p} exists and is not a folder")
+        except OSError as exc:  # a name too long, a folder that cannot be looked into
+            raise FolderError(f"output {p}: {exc.strerror}") from None
         try:
             p.parent.mkdir(parents=True, exist_ok=True)
             lock = p.parent / f".{p.name}.lock"
@@ -61,6 +75,12 @@ class RunFolder:
                 raise FolderError(f"output {p} holds a run already; choose another --out or "
                                   "give --overwrite (the old run is kept until the new one "
                                   "completes)")
+            here = Path.cwd().resolve()
+            if here == p or p in here.parents:
+                self._release()
+                raise FolderError(f"output {p} is the current folder or holds it; replacing "
+                                  "it would move it away from under the command: run from "
+                                  "outside it or choose another --out")
             self._aside = p.with_name(p.name + ".previous")
             if self._aside.exists():
                 shutil.rmtree(self._aside)
