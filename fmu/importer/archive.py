@@ -14,6 +14,7 @@ an :class:`FMUError` naming the FMU.
 
 from __future__ import annotations
 
+import math
 import re
 import shutil
 import tempfile
@@ -132,8 +133,12 @@ def _description(path: str, mtime: float):
     from fmpy import read_model_description
 
     check_archive(Path(path))
-    with zipfile.ZipFile(path) as z:
-        text = z.read("modelDescription.xml")
+    try:
+        with zipfile.ZipFile(path) as z:
+            text = z.read("modelDescription.xml")
+    except (zipfile.BadZipFile, OSError, EOFError) as exc:  # a CRC error, a cut archive
+        raise FMUError(f"FMU {path}: modelDescription.xml cannot be read from the archive "
+                       f"({exc}); the file is damaged") from None
     try:
         version = ET.fromstring(text).get("fmiVersion")
     except ET.ParseError as exc:
@@ -186,19 +191,33 @@ def group_variables(md) -> tuple[list[Variable], dict[str, list]]:
                       for sv in svs)
         start = ()
         if first.causality != "output" and all(sv.start is not None for sv in svs):
-            if typ == "real":
-                start = tuple(float(sv.start) for sv in svs)
-            elif typ == "integer":
-                start = int(first.start)
-            elif typ == "boolean":
-                start = str(first.start).lower() in ("true", "1")
-            else:
-                start = str(first.start)
+            try:
+                start = _start(typ, svs)
+            except ValueError:
+                raise FMUError(f"{md.modelName}: variable {base!r} has a start value that "
+                               f"is not a finite {typ} number "
+                               f"({', '.join(repr(sv.start) for sv in svs)})") from None
         out.append(Variable(base, first.causality, len(svs), units[0],
                             first.description or "", start=start, type=typ, units=units,
                             tunable=first.variability == "tunable"))
         scal[base] = svs
     return out, scal
+
+
+def _start(typ: str, svs: list):
+    """The declared start of a variable's scalars, as its type (ValueError if it is not, or
+    a real one is not finite)."""
+    first = svs[0]
+    if typ == "real":
+        start = tuple(float(sv.start) for sv in svs)
+        if not all(map(math.isfinite, start)):
+            raise ValueError("not finite")
+        return start
+    if typ == "integer":
+        return int(first.start)
+    if typ == "boolean":
+        return str(first.start).lower() in ("true", "1")
+    return str(first.start)
 
 
 def split_parameters(variables: list[Variable], params: dict,
