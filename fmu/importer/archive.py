@@ -14,7 +14,6 @@ an :class:`FMUError` naming the FMU.
 
 from __future__ import annotations
 
-import math
 import re
 import shutil
 import tempfile
@@ -195,7 +194,7 @@ def group_variables(md) -> tuple[list[Variable], dict[str, list]]:
                 start = _start(typ, svs)
             except ValueError:
                 raise FMUError(f"{md.modelName}: variable {base!r} has a start value that "
-                               f"is not a finite {typ} number "
+                               f"is not a {typ} number "
                                f"({', '.join(repr(sv.start) for sv in svs)})") from None
         out.append(Variable(base, first.causality, len(svs), units[0],
                             first.description or "", start=start, type=typ, units=units,
@@ -205,14 +204,10 @@ def group_variables(md) -> tuple[list[Variable], dict[str, list]]:
 
 
 def _start(typ: str, svs: list):
-    """The declared start of a variable's scalars, as its type (ValueError if it is not, or
-    a real one is not finite)."""
+    """The declared start of a variable's scalars, as its type (ValueError if it is not)."""
     first = svs[0]
     if typ == "real":
-        start = tuple(float(sv.start) for sv in svs)
-        if not all(map(math.isfinite, start)):
-            raise ValueError("not finite")
-        return start
+        return tuple(float(sv.start) for sv in svs)
     if typ == "integer":
         return int(first.start)
     if typ == "boolean":
