@@ -132,6 +132,8 @@ def load(path: str | Path, mode: str | None = None, overrides: list[str] = (),
     """
     path = Path(path)
     data = _read(path)
+    written = data.get("simulation") if isinstance(data.get("simulation"), dict) else {}
+    written = {k: written.get(k) for k in ("mode", "output")}  # as the file gives them
     for item in overrides:
         keys, value = parse_override(item)
         node = data
@@ -149,11 +151,23 @@ def load(path: str | Path, mode: str | None = None, overrides: list[str] = (),
         _check_mode(mdata, mpath, sim)
         data = _merge(mdata, data)
         data.setdefault("simulation", {})["mode"] = mode
+        _mode_in_output(data["simulation"], written)
     if fmu_dir is not None:
         use_fmus(data, Path(fmu_dir), str(path))
     cfg = RunConfig(data, str(path))
     validate(cfg)
     return cfg
+
+
+def _mode_in_output(sim: dict, written: dict) -> None:
+    """A mode other than the file's own (``--mode``, ``--set simulation.mode``) goes into the
+    default output folder, ``runs/experiment_a`` becoming ``runs/experiment_a-mpc_ac``, so
+    that one configuration's runs in several modes do not meet in one folder. An output
+    that an override gave (``--set simulation.output``) is kept as given, as ``--out`` is."""
+    if sim.get("mode") == written["mode"] or sim.get("output") != written["output"]:
+        return
+    if written["output"] is None or isinstance(written["output"], str):
+        sim["output"] = f"{written['output'] or 'runs/latest'}-{sim['mode']}"
 
 
 def known_modes() -> list[str]:
