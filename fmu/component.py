@@ -180,6 +180,8 @@ def scalar_units(var: Variable) -> list[str]:
 class Component(ABC):
     """Base class of every in-process component (see the module docstring)."""
 
+    #: the name configurations give it (``kind = ...``, fmu.components.BUILTIN)
+    kind: str = ""
     #: declared variables; subclasses set this (a class attribute or in __init__)
     variables: tuple[Variable, ...] = ()
     #: the period it runs at in the papers (an FMU's default experiment step), s
@@ -215,8 +217,10 @@ class Component(ABC):
         if known or self.accepts_any_parameter():
             unknown = sorted(set(params) - known) if not self.accepts_any_parameter() else []
             if unknown:
-                raise ValueError(f"{type(self).__name__}: unknown parameter(s) "
-                                 f"{', '.join(unknown)}")
+                raise ValueError(f"{self.kind or type(self).__name__}: unknown parameter(s) "
+                                 f"{', '.join(unknown)}; its parameters are "
+                                 f"{', '.join(sorted(known))} (duet describe "
+                                 f"{self.kind or 'KIND'})")
         self.parameters = params
 
     def param(self, name: str):

@@ -74,6 +74,9 @@ def _parser() -> argparse.ArgumentParser:
     q.add_argument("--native", action="store_true",
                    help="native FMUs of the controller's laws (generated C, no Python inside; "
                    "default folders build/fmus/native-fmi2 and native-fmi3)")
+    q.add_argument("--component", metavar="FILE.py",
+                   help="the FMU of a component of one's own (a file duet describe --template "
+                   "wrote and you filled), packaged as Duet's; named after the file")
     q = sub.add_parser("sweep", help="many runs of one configuration (on Ray)")
     q.add_argument("sweep_file", help="the sweep file (TOML: [sweep] and [grid] or [random])")
     q.add_argument("--workers", type=int, help="Ray workers (default: the cores); 1: in "
@@ -94,6 +97,14 @@ def _parser() -> argparse.ArgumentParser:
     q.add_argument("--readme", metavar="README.md",
                    help="also rewrite this README's Results section (between its markers)")
     q.add_argument("--no-progress", action="store_true", help="no progress on stderr")
+    q = sub.add_parser("describe", help="what can be configured: component kinds (variables, "
+                       "parameters, periods), modes, or a configuration's components")
+    q.add_argument("target", nargs="?", metavar="KIND | MODE | CONFIG",
+                   help="a component kind, a mode or a run configuration (default: list all)")
+    q.add_argument("--json", action="store_true", help="print JSON instead of tables")
+    q.add_argument("--template", metavar="KIND",
+                   help="write a Python component with KIND's variables to fill (--out)")
+    q.add_argument("--out", help="folder for the --template file")
     q = sub.add_parser("export", help="write the system for another co-simulation tool")
     q.add_argument("config", help="the run configuration (TOML) to export")
     q.add_argument("--format", choices=("osp", "ssp"), required=True,
@@ -167,9 +178,13 @@ def _build_fmus(args) -> int:
                 mine = paths[i * n:(i + 1) * n]
                 print(f"FMI {v}.0: {len(mine)} native FMUs up to date in {mine[0].parent}/")
             return 0
+        if args.component and (args.native or args.kind):
+            print("duet: build-fmus --component builds that file's FMU alone (no --kind, no "
+                  "--native)", file=sys.stderr)
+            return 2
         for v in versions:
             paths = build_fmus(v, args.out, kinds=tuple(args.kind or KINDS + CHAINS),
-                               force=args.force)
+                               force=args.force, user=args.component)
             if paths:
                 print(f"FMI {v}.0: {len(paths)} FMUs up to date in {paths[0].parent}/")
     except (ValueError, RuntimeError) as exc:  # RuntimeError: no C compiler, or it failed
@@ -180,6 +195,33 @@ def _build_fmus(args) -> int:
               f"{exc.filename})", file=sys.stderr)
         return 2
     return 0
+
+
+def _describe(args) -> int:
+    from .describe import main as describe
+
+    if args.template:
+        from .template import write_template
+
+        if args.target or not args.out:
+            print("duet: describe --template KIND needs --out DIR and no other target",
+                  file=sys.stderr)
+            return 2
+        try:
+            path, build, use = write_template(args.template, args.out)
+        except (ValueError, OSError) as exc:
+            print(f"duet: describe --template: {exc}", file=sys.stderr)
+            return 2
+        print(f"wrote {path}: fill in its do_step, then build it into an FMU with\n  {build}\n"
+              f"and run it in place of {args.template}, e.g.\n  {use}")
+        return 0
+    try:
+        code, text = describe(args.target, args.json, load)
+    except ConfigError as exc:
+        print(f"duet: configuration error: {exc}", file=sys.stderr)
+        return 2
+    print(text, file=sys.stdout if code == 0 else sys.stderr)
+    return code
 
 
 def _reproduce(args) -> int:
@@ -234,6 +276,8 @@ def main(argv=None) -> int:
         return _sweep(args)
     if args.command == "reproduce":
         return _reproduce(args)
+    if args.command == "describe":
+        return _describe(args)
     try:
         cfg = load(args.config, args.mode, args.set, getattr(args, "fmus", None))
     except ConfigError as exc:

@@ -19,6 +19,8 @@ class AdmittanceComponent(BufferedInputs, Component):
     """Desired and measured wrenches, joint positions and the reference velocity in; joint
     velocity commands of both arms out (eq. 21-25)."""
 
+    kind = "admittance"
+
     period_parameter = "period"  # AdmittanceParams.period
 
     variables = (

@@ -201,5 +201,6 @@ def chain_class(kinds: tuple[str, ...]) -> type:
     doc = (f"Duet components {', '.join(kinds)} stepped in this order at the base step, with "
            "Duet's master's visibility rules (a chain).\n\n" + (ChainComponent.__doc__ or ""))
     return type(chain_kind(kinds), (ChainComponent,),
-                {"members": tuple(kinds), "variables": own + members, "__doc__": doc,
+                {"members": tuple(kinds), "kind": chain_kind(kinds), "variables": own + members,
+                 "__doc__": doc,
                  "__module__": __name__})

@@ -18,6 +18,8 @@ class ConstantWrenches(Component):
     m g / (2 mu), the value it probably meant (set ``normal``).
     """
 
+    kind = "constant_wrenches"
+
     variables = (
         Variable("wrench_des_l", "output", 6, "N|N.m", "desired left F/T reading"),
         Variable("wrench_des_r", "output", 6, "N|N.m", "desired right F/T reading"),

@@ -31,6 +31,8 @@ class ContactQPComponent(Component):
     (the wrench the environment exerts on the tool), i.e. minus eq. 21's A_k f_k.
     """
 
+    kind = "contact_qp"
+
     default_period = 0.1  # 10 Hz
     variables = (
         Variable("f_body", "input", 3, "N", "desired contact force on the box, {b}",

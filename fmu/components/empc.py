@@ -7,6 +7,8 @@ and ``unsolved`` 1.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from controller.contact_qp import ContactQPParams
@@ -24,6 +26,8 @@ from .reference import HORIZON
 class EMPCComponent(Component):
     """State estimate, f_e, preview, box pose and joint positions in; desired sensor wrenches
     and the first-stage body force out."""
+
+    kind = "empc"
 
     default_period = 0.1  # 10 Hz
     variables = (
@@ -45,6 +49,29 @@ class EMPCComponent(Component):
     def accepts_any_parameter(self) -> bool:
         return True  # "mpc" and "contact" tables of MPCParams / ContactQPParams fields,
         # and the declared placement
+
+    @staticmethod
+    def tables() -> dict[str, set[str]]:
+        """The names each parameter table takes (MPCParams' fields; ContactQPParams' and
+        the pads' size)."""
+        return {"mpc": {f.name for f in dataclasses.fields(MPCParams)},
+                "contact": {f.name for f in dataclasses.fields(ContactQPParams)} | {"pad_size"}}
+
+    def setup(self, parameters: dict | None = None) -> None:
+        params = dict(parameters or {})
+        top = set(self.tables()) | set(PLACEMENT)
+        problems = [f"{k} (its parameters are {', '.join(sorted(top))})"
+                    for k in sorted(set(params) - top)]
+        for table, known in self.tables().items():
+            given = params.get(table, {})
+            if not isinstance(given, dict):
+                problems.append(f"{table} (a table of {', '.join(sorted(known))})")
+                continue
+            problems += [f"{table}.{k} ({table} takes {', '.join(sorted(known))})"
+                         for k in sorted(set(given) - known)]
+        if problems:
+            raise ValueError(f"empc: unknown parameter(s) {'; '.join(problems)}")
+        super().setup(params)
 
     def initialize(self) -> None:
         p = self.parameters

@@ -31,6 +31,8 @@ from .placement import placement_variables
 class EstimatorComponent(Component):
     """F/T wrenches and joint positions in; contact points, mass and CoG out."""
 
+    kind = "estimator"
+
     variables = (
         Variable("ft_l", "input", 6, "N|N.m", "left wrench, sensor frame"),
         Variable("ft_r", "input", 6, "N|N.m", "right wrench, sensor frame"),

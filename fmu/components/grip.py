@@ -35,6 +35,8 @@ class GripComponent(BufferedInputs, Component):
     """The contact QP's desired readings, the wrist F/T, the joints and the reference
     velocity in; the desired readings with the reflex's squeeze out (eq. G1-G3)."""
 
+    kind = "grip"
+
     period_parameter = "period"
 
     variables = (

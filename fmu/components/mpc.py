@@ -29,6 +29,8 @@ from .reference import HORIZON
 class MPCComponent(Component):
     """State estimate, f_e and the reference preview in; the desired body force out."""
 
+    kind = "mpc"
+
     default_period = 0.1  # 10 Hz
     period_parameter = "ts"  # the MPC's sampling time Ts is its period
     variables = (

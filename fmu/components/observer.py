@@ -72,6 +72,8 @@ TOOL_MASS = 0.98
 class ObserverComponent(BufferedInputs, Component):
     """Measured box pose and the pads' force in; f_e, position, velocity estimates out."""
 
+    kind = "observer"
+
     period_parameter = "period"  # ESOParams.period, eq. 7's h
 
     variables = (

@@ -56,6 +56,8 @@ class PlantComponent(Component):
     plant_dart.events) is given in an FMU's JSON ``parameters``.
     """
 
+    kind = "plant"
+
     variables = tuple(
         [Variable(n, "input", size, unit, desc) for n, (size, unit, desc) in INPUTS.items()]
         + [Variable(n, "output", size, unit, desc) for n, (size, unit, desc) in OUTPUTS.items()]

@@ -33,6 +33,8 @@ def _speed_to_end(distance: float, duration: float, accel: float) -> float:
 class ReferenceComponent(Component):
     """Outputs the reference position, velocity and the (N+1) x 6 preview, flattened."""
 
+    kind = "reference"
+
     variables = (
         Variable("p_ref", "output", 3, "m", "reference box position, world"),
         Variable("v_ref", "output", 3, "m/s", "reference box velocity, world"),

@@ -45,6 +45,7 @@ from .bundle import (
 )
 from .host import BUILDING
 from .libraries import probe
+from .user import USER_PACKAGE
 
 #: the components the design card lists as FMUs, and the grip reflex (constant_wrenches is
 #: built on request)
@@ -74,12 +75,12 @@ if _OLD is not None and _os.path.dirname(_os.path.abspath(_OLD.__path__[0])) != 
 from {package}.fmu.export.fmi{version} import {adapter}  # noqa: E402
 from {package}.fmu.export.slave import hold_namespace  # noqa: E402
 
-hold_namespace(globals())  # works around a reference-count bug of the wrapper
+{user_import}hold_namespace(globals())  # works around a reference-count bug of the wrapper
 
 
 class {kind}({adapter}, {base}):
     component_kind = {kind!r}
-    bundle_fingerprint = {fingerprint!r}
+{user_class}    bundle_fingerprint = {fingerprint!r}
 '''
 
 
@@ -163,21 +164,35 @@ def _carry_libraries(package: Path, libraries: dict[str, Path]) -> list[Path]:
 
 
 def build_fmus(version: int = 2, out: Path | None = None, kinds=KINDS + CHAINS, force: bool = False,
-               log=print, libraries=probe) -> list[Path]:
+               log=print, libraries=probe, user: Path | None = None) -> list[Path]:
     """Build (or keep, when up to date) ``NAME.fmu`` for each kind in ``out``;
     ``libraries(kind)`` names the compiled libraries (name -> file) the FMU of ``kind``
-    carries (default: those its component loads, :func:`fmu.export.libraries.probe`)."""
+    carries (default: those its component loads, :func:`fmu.export.libraries.probe`).
+
+    ``user``: a Python file of one's own that defines one component class (``duet describe
+    --template`` writes one): its FMU ``STEM.fmu`` is built instead, packaged as Duet's are,
+    the file bundled as ``fmu.components.user.STEM`` (:mod:`fmu.export.user`)."""
     import casadi
 
     if version not in (2, 3):
         raise ValueError(f"--fmi must be 2 or 3, got {version!r}")
+    user_cls = None
+    if user is not None:
+        from .user import check_user_file
+
+        user, user_cls = check_user_file(Path(user))
+        kinds = (user.stem,)
+        if libraries is probe:
+            libraries = lambda _kind: probe(str(user))  # noqa: E731 - the file's own loads
     for k in kinds:
-        if k not in BUILTIN:
+        if k not in BUILTIN and user is None:
             raise ValueError(f"no component kind {k!r}; known: {', '.join(BUILTIN)}")
     out = Path(out or DEFAULT_OUT[version])
     out.mkdir(parents=True, exist_ok=True)
     roots = package_roots()
     fp = fingerprint_of(roots)
+    if user is not None:  # the file is part of what the FMU is built from
+        fp = hashlib.sha256(fp.encode() + user.read_bytes()).hexdigest()[:16]
     pyproject = roots[0].parent / "pyproject.toml"
     if version == 2:
         from pythonfmu import FmuBuilder
@@ -190,6 +205,10 @@ def build_fmus(version: int = 2, out: Path | None = None, kinds=KINDS + CHAINS, 
         tmp = Path(tmp)
         staged = tmp / "src"
         _stage_packages(staged)
+        if user is not None:
+            from .user import stage_user_file
+
+            stage_user_file(user, staged)
         todo = [k for k in kinds if force or not up_to_date(out / f"{k}.fmu", fp)]
         # the probes are fresh Pythons: one per core at a time
         found = dict(zip(todo, parallel(lambda k: _libraries_of(k, libraries, fp), todo),
@@ -210,9 +229,15 @@ def build_fmus(version: int = 2, out: Path | None = None, kinds=KINDS + CHAINS, 
             carried = [work / package / LIBRARY_DIR / p.name for p in carried]
             # The script's module name is the FMU's own too (pythonfmu imports it by name).
             script = work / f"{package}_fmi{version}_{kind}.py"
+            user_import = user_class = ""
+            if user is not None:  # the user's module, bundled beside Duet's components
+                user_import = (f"from {package}.{USER_PACKAGE}.{user.stem} import "
+                               f"{user_cls.__name__} as _Component  # noqa: E402\n\n")
+                user_class = "    component_class = _Component\n"
             script.write_text(_SCRIPT.format(kind=kind, version=version, lib=lib, base=base,
                                              adapter=adapter, fingerprint=bundle_fp,
-                                             package=package))
+                                             package=package, user_import=user_import,
+                                             user_class=user_class))
             members = member_kinds(kind) or (kind,)
             reqs = REQUIREMENTS + (PLANT_REQUIREMENTS if "plant" in members else ())
             (work / "requirements.txt").write_text(

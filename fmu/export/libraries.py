@@ -67,10 +67,17 @@ def probe(kind: str) -> dict[str, Path]:
 
 
 def main(argv: list[str]) -> int:
-    """``python -m fmu.export.libraries KIND``: print the libraries KIND uses, one line."""
+    """``python -m fmu.export.libraries KIND|FILE.py``: print the libraries KIND (or the
+    component a user's file defines) uses, one line."""
     from ..components import BUILTIN
 
-    print(MARK + json.dumps(used_by(BUILTIN[argv[0]])), flush=True)
+    if argv[0].endswith(".py"):
+        from .user import check_user_file
+
+        cls = check_user_file(Path(argv[0]))[1]
+    else:
+        cls = BUILTIN[argv[0]]
+    print(MARK + json.dumps(used_by(cls)), flush=True)
     return 0
 
 

@@ -76,9 +76,10 @@ class Scalar:
     variable: str  # the component variable it belongs to ("" for the JSON parameter)
 
 
-def scalars(kind: str) -> list[Scalar]:
-    """The FMI scalars of component ``kind``, in value-reference order."""
-    cls = BUILTIN[kind]
+def scalars(kind: str, cls=None) -> list[Scalar]:
+    """The FMI scalars of component ``kind`` (of class ``cls``, default the built-in
+    kind's), in value-reference order."""
+    cls = cls or BUILTIN[kind]
     out = []
     for var in cls.variables:
         if not var.description:
@@ -124,7 +125,12 @@ class SlaveCore:
 
     #: set by the generated FMU script
     component_kind: str = ""
+    #: the component's class when it is not a built-in kind (a user's, fmu.export.user)
+    component_class: type | None = None
     bundle_fingerprint: str = ""
+
+    def _component_type(self) -> type:
+        return self.component_class or BUILTIN[self.component_kind]
 
     def _core_init(self, default_experiment) -> None:
         """Set up the slave (``default_experiment``: the FMI library's DefaultExperiment)."""
@@ -142,11 +148,11 @@ class SlaveCore:
                 f"(fingerprint "
                 f"{loaded_fingerprint()}) are not the ones it was built from "
                 f"({self.bundle_fingerprint}); rebuild it (duet build-fmus)")
-        self.scalars = scalars(self.component_kind)
+        self.scalars = scalars(self.component_kind, self.component_class)
         self.values: list = [s.start for s in self.scalars]
         self._given: set[str] = set()
         self._json_vr = len(self.scalars) - 1
-        cls = BUILTIN[self.component_kind]
+        cls = self._component_type()
         self._vars: dict[str, Variable] = {v.name: v for v in cls.variables}
         first: dict[str, int] = {}
         for vr, s in enumerate(self.scalars):
@@ -170,7 +176,7 @@ class SlaveCore:
         """Register every scalar with the FMI version's variable classes and enums
         (``extra``: more keyword arguments per scalar)."""
         extra = extra or {}
-        cls = BUILTIN[self.component_kind]
+        cls = self._component_type()
         self.description = (cls.__doc__ or self.component_kind).strip().split("\n\n")[0]
         for vr, s in enumerate(self.scalars):
             kw = dict(causality=getattr(causality, s.causality),
