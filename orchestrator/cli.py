@@ -330,6 +330,9 @@ def main(argv=None) -> int:
     for name, c in s["components"].items():
         print(f"{name:<12}{c['calls']:>8}{c['period_s'] * 1e3:>11.1f}"
               f"{c['step_us_median']:>11.1f}{c['step_us_p99']:>9.1f}{c['deadline_misses']:>8}")
+    from .run_notes import never_happened_line, timing_legend
+
+    print("\n".join(timing_legend()))
     if "realtime" in s:
         r = s["realtime"]
         print(f"real time: {r['late_ticks']} of {r['ticks']} ticks late, jitter median "
@@ -346,6 +349,8 @@ def main(argv=None) -> int:
 
         plot_run(out)
     print(f"results in {out}/" + ("" if args.no_plots else " (plots: index.html)"))
+    if never_happened_line(out):
+        print(never_happened_line(out))
     if s.get("model_mismatch"):
         from .mismatch import mismatch_line
 
@@ -353,7 +358,7 @@ def main(argv=None) -> int:
     # the verdict last, where a user's eye lands
     print(f"{args.config} [{cfg.sim.get('mode')}]: box {verdict}; max slip "
           f"{s['max_slip_mm']:.1f} mm, rms tracking error from t0 {track}, "
-          f"real-time factor {s['rtf']:.2f}")
+          f"real-time factor {s['rtf']:.2f} (simulated s per wall s)")
     return 0
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import html
 import json
+import math
 from pathlib import Path
 
 import matplotlib
@@ -14,6 +15,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .recorder import read_recording  # noqa: E402
+from .run_notes import TIMING, name_of  # noqa: E402
 
 #: what the run's figures draw (duet plot reads only these columns)
 PLOTTED = ("reference.p_ref", "plant.box_pos", "plant.external_force", "observer.f_e_world",
@@ -36,13 +38,20 @@ def columns(table: dict, prefix: str, n: int):
     return np.column_stack([table[c] for c in names])
 
 
-def shade_events(ax, events):
-    """Grey spans for the force events, grey lines at the mass events."""
+def shade_events(ax, events, span: tuple[float, float] | None = None):
+    """Grey spans for the force events, grey lines at the mass events; with ``span``
+    (t_first, t_last, the run's own) only those that happened within it, clipped to it: a
+    short run's plot shows no event after its end."""
+    t0, t1 = span or (-math.inf, math.inf)
     for ev in events:
+        start = ev.get("start", 0.0)
+        if not isinstance(start, int | float) or start > t1:
+            continue
         if ev.get("type") == "force":
-            ax.axvspan(ev["start"], ev["start"] + ev["duration"], color="0.9", zorder=0)
+            end = min(start + ev.get("duration", 0.0), t1)
+            ax.axvspan(max(start, t0), end, color="0.9", zorder=0)
         elif ev.get("type") == "mass":
-            ax.axvline(ev["start"], color="0.7", lw=0.8, zorder=0)
+            ax.axvline(start, color="0.7", lw=0.8, zorder=0)
 
 
 def plot_run(run_dir: str | Path) -> list[Path]:
@@ -68,10 +77,13 @@ def plot_run(run_dir: str | Path) -> list[Path]:
         little of the fall (the drop marked), and an inset the whole run."""
         fig, axes = plt.subplots(len(panels), 1, figsize=(8, 2.2 * len(panels)), sharex=True,
                                  squeeze=False)
+        span = (float(time[0]), float(time[-1])) if len(time) else (0.0, 0.0)
         for ax, draw in zip(axes[:, 0], panels, strict=True):
-            shade_events(ax, events)
+            shade_events(ax, events, span)
             draw(ax)
             ax.grid(alpha=0.3)
+            if span[1] > span[0]:
+                ax.set_xlim(*span)  # the run's own time, not the scenario's
             if drop is not None:
                 ax.axvline(drop, color="r", ls=":", lw=1.2)
                 if held_view:
@@ -224,8 +236,10 @@ def _index_html(run: Path, summary: dict, written, missing, alt) -> str:
                          "signals.csv", "signals.mat", "events.json", "timing.json", "fmu.log")
              if (run / f).exists()]
     links = " &middot; ".join(f'<a href="{f}">{f}</a>' for f in files)
-    rows = "".join(f"<tr><td>{html.escape(k)}</td><td>{_fmt(v)}</td></tr>"
+    rows = "".join(f"<tr><td>{html.escape(name_of(k)[0])}</td><td>{_fmt(v)}</td>"
+                   f"<td>{html.escape(name_of(k)[1])} <code>{html.escape(k)}</code></td></tr>"
                    for k, v in summary.items() if k not in ("components", "realtime"))
+    legend = "".join(f"<li><b>{html.escape(h)}</b>: {html.escape(w)}</li>" for h, w in TIMING)
     comp_rows = "".join(
         f"<tr><td>{html.escape(n)}</td><td>{c['calls']}</td><td>{c['period_s'] * 1e3:g}</td>"
         f"<td>{_fmt(c['step_us_median'])}</td><td>{_fmt(c['step_us_p99'])}</td>"
@@ -244,7 +258,9 @@ def _index_html(run: Path, summary: dict, written, missing, alt) -> str:
     return (f"<!doctype html><html lang='en'><head><meta charset='utf-8'><title>Duet run "
             f"{html.escape(run.name)}</title></head><body><h1>Duet run: "
             f"{html.escape(str(run))}</h1>{head}<p>Files: {links}</p>"
-            f"<h2>Summary</h2><table border=1 cellpadding=3>{rows}</table>"
+            f"<h2>Summary</h2><table border=1 cellpadding=3><tr><th>figure</th><th>value"
+            f"</th><th>what it is (summary.json key)</th></tr>{rows}</table>"
             "<h2>Components</h2><table border=1 cellpadding=3><tr><th>component</th>"
-            "<th>calls</th><th>period [ms]</th><th>median [us]</th><th>p99 [us]</th>"
-            f"<th>deadline misses</th></tr>{comp_rows}</table>{miss}{imgs}</body></html>")
+            "<th>calls</th><th>period [ms]</th><th>median step [us]</th><th>p99 step [us]</th>"
+            f"<th>deadline misses</th></tr>{comp_rows}</table><ul>{legend}</ul>{miss}{imgs}"
+            "</body></html>")

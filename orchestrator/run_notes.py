@@ -1,0 +1,93 @@
+"""What a run's figures mean, in the words ``duet run`` and ``index.html`` show them with.
+
+One place names and explains every figure of a run's ``summary.json`` and of its timing
+table, so the terminal and the page say the same; and the line that says which scenario
+events never happened (``events.json``'s ``never_happened``).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+#: the timing table's columns: (heading, what it is)
+TIMING = (
+    ("calls", "steps the component took"),
+    ("period ms", "its period: simulated time between its steps"),
+    ("median us", "wall time of one step, median over the run"),
+    ("p99 us", "wall time of one step, 99th percentile"),
+    ("misses", "steps whose own wall time exceeded the period: counted in every run, paced "
+     "(--realtime) or not, they say whether the component could keep its rate in real time "
+     "on this machine"),
+)
+
+#: summary.json's keys: (name, what it is); units are in the names' suffixes
+SUMMARY = {
+    "status": ("status", "completed, failed (a component failed: error) or interrupted "
+               "(a signal)"),
+    "error": ("error", "the component, the time and why the run failed"),
+    "signal": ("signal", "the signal that interrupted the run"),
+    "time_reached_s": ("simulated to [s]", "the simulated time the run reached"),
+    "held": ("held", "the box never dropped"),
+    "dropped_at": ("dropped at [s]", "when the box slipped more than drop_slip or left the "
+                   "pads"),
+    "max_slip_mm": ("max slip [mm]", "largest slip of the box relative to a pad while held"),
+    "rms_tracking_error_mm": ("RMS tracking error [mm]", "box position against the "
+                              "reference, from the reference's t0 while held"),
+    "max_friction_cone_violation": ("max friction-cone violation [N]", "largest |F_t| - "
+                                    "mu N of a pad's total force (0: always inside)"),
+    "min_friction_reserve_n": ("min friction reserve [N]", "smallest margin to slip under "
+                               "the contact solver's friction model, from t0 while held"),
+    "min_friction_reserve_at_s": ("min friction reserve at [s]", "when it was smallest"),
+    "rms_disturbance_error_n": ("disturbance estimate error, RMS [N]", "the NESO's f_e "
+                                "against the true external force, from t0 while held"),
+    "rms_true_disturbance_n": ("true disturbance, RMS [N]", "the external force itself, "
+                               "over the same time"),
+    "liftoff_at_s": ("lift-off at [s]", "when the box was half the reference's lift above "
+                     "its start"),
+    "liftoff_slip_mm": ("slip until lift-off [mm]", "the pads' slip until then"),
+    "mean_squeeze_n": ("mean squeeze per pad [N]", "mean normal force of the pads from t0 "
+                       "to the end or the drop"),
+    "joint_torques": ("joint torques", "largest |tau| per joint a torque-driven arm would "
+                      "need (g + C - J'F) against the Gen3's limits"),
+    "rtf": ("real-time factor", "simulated seconds per wall-clock second (above 1: faster "
+            "than real time)"),
+    "wall_s": ("wall time [s]", "wall-clock time of the run"),
+    "mode": ("mode", "the control mode (configs/modes/)"),
+    "model_mismatch": ("model mismatch", "where the controller's models differ from the "
+                       "plant ({}: nowhere)"),
+    "saturated_qps": ("saturated QPs", "contact-QP steps whose demand was out of reach"),
+    "unsolved_qps": ("unsolved QPs", "QP steps without an optimum (the last solved output "
+                     "was kept)"),
+    "clipped_commands": ("clipped joint commands", "joint velocity commands cut to the arms' "
+                         "speed limits (joint-steps)"),
+    "limit_hits": ("joint-limit contacts", "joint-steps at a position limit"),
+}
+
+
+def name_of(key: str) -> tuple[str, str]:
+    """(readable name, explanation) of a summary key (the key itself when unknown)."""
+    return SUMMARY.get(key, (key, ""))
+
+
+def timing_legend() -> list[str]:
+    return [f"  {head}: {what}" for head, what in TIMING]
+
+
+def never_happened_line(run_dir: str | Path) -> str | None:
+    """One line naming the scenario events the run never reached (None: all happened, or
+    no events.json)."""
+    path = Path(run_dir) / "events.json"
+    try:
+        events = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    missed = [e for e in events if isinstance(e, dict) and e.get("type") == "never_happened"]
+    if not missed:
+        return None
+    what = []
+    for e in missed:
+        ev = e.get("event", {})
+        what.append(f"{ev.get('type', '?')} at {ev.get('start', '?')} s")
+    why = missed[0].get("reason", "outside the run")
+    return f"scenario events that did not happen ({why}): {', '.join(what)}"
