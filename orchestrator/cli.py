@@ -147,8 +147,13 @@ def _sweep(args) -> int:
               f"in {out}/results.jsonl (run the same command to go on)", file=sys.stderr)
         return 128 + _signal_number(exc.signal_name)
     ok = [r for r in rows if r["status"] == "completed"]
+    from .sweep_table import table_lines, write_csv
+
+    write_csv(rows, sw.varied, sw.metrics, out / "results.csv")
+    print("\n".join(table_lines(rows, sw.varied, sw.metrics)))
     print(f"{len(rows)} of {len(sw.points)} points done ({len(rows) - len(ok)} failed); "
-          f"results in {out}/sweep.parquet")
+          f"results in {out}/sweep.parquet and results.csv (a point re-runs alone with duet "
+          f"run {out}/runs/NNNN/config.toml)")
     for mode in dict.fromkeys(r["mode"] for r in rows):
         mine = [r for r in ok if r["mode"] == mode]
         held = sum(bool(r.get("held")) for r in mine)

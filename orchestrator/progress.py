@@ -42,6 +42,7 @@ class Progress:
 
     def _line(self) -> None:
         self._last = time.monotonic()
+        self._printed = self.done
         pct = 100.0 * self.done / self.total if self.total else 100.0
         tail = f", {self._post}" if self._post else ""
         print(f"{self.desc}: {pct:.0f} % ({self.done} of {self.total} {self.unit}s){tail}",
@@ -50,5 +51,5 @@ class Progress:
     def close(self) -> None:
         if self._bar is not None:
             self._bar.close()
-        elif self.done:
-            self._line()
+        elif self.done and self.done != getattr(self, "_printed", None):
+            self._line()  # the last line once (update may just have printed it)

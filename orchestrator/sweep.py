@@ -140,6 +140,12 @@ def load_sweep(path: str | Path) -> Sweep:
         v = sw.get(name, [])
         if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
             raise ConfigError(f"{path}: [sweep] {name} must be a list of strings, got {v!r}")
+    from .run_notes import SUMMARY  # summary.json's figures, each named and explained
+
+    unknown = [m for m in metrics if m not in SUMMARY]
+    if unknown:
+        raise ConfigError(f"{path}: [sweep] metrics: {', '.join(map(repr, unknown))} is not a "
+                          f"figure of a run's summary.json; known: {', '.join(SUMMARY)}")
     timeout = sw.get("timeout")
     if timeout is not None and not (isinstance(timeout, int | float) and timeout > 0):
         raise ConfigError(f"{path}: [sweep] timeout must be a positive number of seconds")

@@ -82,5 +82,5 @@ def test_index_html_names_and_explains_every_summary_figure(short_run):
         name, what = SUMMARY[k]
         assert name in page and what.split()[0] in page
     assert "<td>rtf</td>" not in page and "real-time factor" in page
-    for head, what in TIMING:
+    for _, what in TIMING:
         assert what.split(":")[0] in page
