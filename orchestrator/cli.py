@@ -294,7 +294,8 @@ def main(argv=None) -> int:
         try:
             written = export(cfg, args.format, args.out, allow_lossy=args.allow_lossy,
                              warn=lambda text: print(text, file=sys.stderr),
-                             native=args.native)
+                             native=args.native,
+                             progress=lambda text: print(text, file=sys.stderr, flush=True))
         except (ConfigError, FMUError, RuntimeError) as exc:  # RuntimeError: no C compiler
             print(f"duet: export: {exc}", file=sys.stderr)
             return 2

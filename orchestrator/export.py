@@ -63,12 +63,44 @@ OSP_ANNOTATION = "com.opensimulationplatform"
 _FMI_TYPE = {"real": "Real", "integer": "Integer", "boolean": "Boolean", "string": "String"}
 
 
-def _fmu_of(name: str, comp: dict, build_dir: Path, native_dir: Path | None = None) -> Path:
+@dataclass
+class Builds:
+    """Where an export builds the FMUs it needs: ``python`` and ``native`` (None: no native
+    FMUs) folders; ``seeds`` maps one of them to a folder whose FMU of the same name is
+    copied in first (only read: an up-to-date one is then kept, not rebuilt); ``note`` gets
+    a line of progress before and after each build (what is built, how long it took)."""
+
+    python: Path
+    native: Path | None = None
+    seeds: dict = field(default_factory=dict)
+    note: object = None
+
+    def seeded(self, folder: Path, filename: str) -> Path:
+        seed = self.seeds.get(folder)
+        if seed is not None and (seed / filename).is_file() and not (folder / filename).exists():
+            folder.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(seed / filename, folder / filename)
+        return folder
+
+    def build(self, what: str, fn):
+        from .progress import heartbeat
+
+        with heartbeat(self.note, f"export: {what}"):
+            return fn()
+
+
+def _fmu_of(name: str, comp: dict, builds: Builds) -> Path:
     if "fmu" in comp:
         return Path(comp["fmu"])
-    if native_dir is not None and comp["kind"] in LAWS:
-        return build_native_fmu(native_law(comp["kind"]), 2, native_dir, force=False)
-    return build_fmus(2, build_dir, kinds=(comp["kind"],), log=lambda *_: None)[0]
+    kind = comp["kind"]
+    if builds.native is not None and kind in LAWS:
+        folder = builds.seeded(builds.native, f"{kind}.fmu")
+        return builds.build(f"the native FMU of {name} ({kind}: generated C, compiled once "
+                            "per machine in build/cache)",
+                            lambda: build_native_fmu(native_law(kind), 2, folder, force=False))
+    folder = builds.seeded(builds.python, f"{kind}.fmu")
+    return builds.build(f"the Python FMU of {name} ({kind})", lambda: build_fmus(
+        2, folder, kinds=(kind,), log=lambda *_: None)[0])
 
 
 def native_refusal(ch: Chain) -> str | None:
@@ -99,10 +131,12 @@ def native_chains(cfg: RunConfig, chains: list[Chain], warn, allow_lossy: bool) 
     return out
 
 
-def _chain_fmu(cfg: RunConfig, ch: Chain, build_dir: Path, native_dir: Path | None) -> Path:
-    """The FMU of chain ``ch``: native into ``native_dir`` when given, else the Python one."""
-    if native_dir is None:
-        return build_fmus(2, build_dir, kinds=(ch.kind,), log=lambda *_: None)[0]
+def _chain_fmu(cfg: RunConfig, ch: Chain, builds: Builds, native: bool) -> Path:
+    """The FMU of chain ``ch``: native (into ``builds.native``) or the Python one."""
+    if not native:
+        folder = builds.seeded(builds.python, f"{ch.kind}.fmu")
+        return builds.build(f"the Python chain FMU {ch.name}", lambda: build_fmus(
+            2, folder, kinds=(ch.kind,), log=lambda *_: None)[0])
     comps, base = cfg.data["components"], float(cfg.sim["base_step"])
     kind_of = dict(zip(ch.members, ch.kinds, strict=True))
     try:
@@ -112,7 +146,10 @@ def _chain_fmu(cfg: RunConfig, ch: Chain, build_dir: Path, native_dir: Path | No
                                [v * base for v in ch.visible_after])
     except ValueError as exc:
         raise ConfigError(f"{cfg.source}: --native: chain {ch.name}: {exc}") from None
-    return build_native_fmu(law, 2, native_dir, force=False)
+    folder = builds.seeded(builds.native, f"{law.name}.fmu")
+    return builds.build(f"the native chain FMU {ch.name} (generated C, compiled once per "
+                        "machine in build/cache)",
+                        lambda: build_native_fmu(law, 2, folder, force=False))
 
 
 def parameter_values(cfg: RunConfig, comp: dict) -> list[tuple[str, str, object]]:
@@ -372,16 +409,19 @@ def _text(v) -> str:
 
 
 def export(cfg: RunConfig, fmt: str, out: str | Path, warn=print, allow_lossy: bool = False,
-           build_dir: str | Path | None = None, native: bool = False) -> Path:
+           build_dir: str | Path | None = None, native: bool = False, progress=None) -> Path:
     """Write the system in ``fmt`` ("osp" or "ssp") into ``out``; returns the main file.
 
     What the system cannot say (see :func:`plan_chains`) is a ConfigError naming it, unless
     ``allow_lossy`` (then a warning each). FMUs Duet builds for it (the components given by
     kind, and the chains) go to ``build_dir`` (default build/fmus/fmi2), up to date ones kept.
     ``native``: each component given by a kind with a native law is that native FMU and each
-    chain a native chain (fmu.native.chain), built into ``build_dir/native`` (default
-    build/fmus/native-fmi2); a chain that cannot be native is refused unless ``allow_lossy``
-    (then it is the Python chain, with a warning). The plant stays its Python FMU.
+    chain a native chain (fmu.native.chain), built into ``build_dir/native``; a chain that cannot be native is refused unless ``allow_lossy``
+    (then it is the Python chain, with a warning). The plant stays its Python FMU. A native
+    export without ``build_dir`` writes nothing but ``out`` (and the compile cache
+    build/cache): its FMUs are built in a temporary folder, starting from copies of the
+    default folders' FMUs (kept when up to date). ``progress``: gets a line before and
+    after each FMU built, and every 15 s while one takes long.
     """
     if fmt not in ("osp", "ssp"):
         raise ConfigError(f"--format must be osp or ssp, got {fmt!r}")
@@ -392,13 +432,22 @@ def export(cfg: RunConfig, fmt: str, out: str | Path, warn=print, allow_lossy: b
                           "without them)")
     for note in notes:
         warn(f"duet export: not expressible in {fmt}, dropped: {note}")
-    native_dir, natives = None, set()
-    if native:
-        natives = native_chains(cfg, chains, warn, allow_lossy)
-        native_dir = Path(build_dir) / "native" if build_dir else NATIVE_OUT[2]
-    out = Path(out)
+    natives = native_chains(cfg, chains, warn, allow_lossy) if native else set()
+    if not native or build_dir is not None:
+        build_dir = Path(build_dir or DEFAULT_OUT[2])
+        builds = Builds(build_dir, build_dir / "native" if native else None, note=progress)
+        return _export(cfg, fmt, Path(out), chains, natives, builds)
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="duet_export_") as tmp:
+        builds = Builds(Path(tmp) / "fmi2", Path(tmp) / "native", note=progress)
+        builds.seeds = {builds.python: DEFAULT_OUT[2], builds.native: NATIVE_OUT[2]}
+        return _export(cfg, fmt, Path(out), chains, natives, builds)
+
+
+def _export(cfg: RunConfig, fmt: str, out: Path, chains: list[Chain], natives: set,
+            builds: Builds) -> Path:
     out.mkdir(parents=True, exist_ok=True)
-    build_dir = Path(build_dir or DEFAULT_OUT[2])
     comps = cfg.data["components"]
     base = float(cfg.sim["base_step"])
     in_chain = {m: ch for ch in chains for m in ch.members}
@@ -407,7 +456,7 @@ def export(cfg: RunConfig, fmt: str, out: str | Path, warn=print, allow_lossy: b
     for name, c in comps.items():
         if name in in_chain:
             continue
-        src = _fmu_of(name, c, build_dir, native_dir)
+        src = _fmu_of(name, c, builds)
         if model_description(src).fmiVersion != "2.0":
             raise ConfigError(f"{cfg.source}: [components.{name}] fmu {src}: {fmt.upper()}'s "
                               "master (libcosim) runs FMI 1.0 and 2.0 FMUs; give the FMI 2 "
@@ -417,7 +466,7 @@ def export(cfg: RunConfig, fmt: str, out: str | Path, warn=print, allow_lossy: b
         where[name] = (name, "")
     for ch in chains:
         is_native = ch.name in natives
-        src = _chain_fmu(cfg, ch, build_dir, native_dir if is_native else None)
+        src = _chain_fmu(cfg, ch, builds, is_native)
         kind_of = dict(zip(ch.members, ch.kinds, strict=True))
         params = {} if is_native else {
             "base_step": base, "periods": [float(comps[m]["period"]) for m in ch.members],

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import sys
 import time
+from contextlib import contextmanager
 
 EVERY = 5.0  # s of wall time between two plain progress lines
 
@@ -53,3 +54,34 @@ class Progress:
             self._bar.close()
         elif self.done and self.done != getattr(self, "_printed", None):
             self._line()  # the last line once (update may just have printed it)
+
+
+HEARTBEAT = 15.0  # s of wall time between two "still at it" lines
+
+
+@contextmanager
+def heartbeat(note, what: str, every: float = HEARTBEAT):
+    """Lines to ``note`` (a callable taking a line; None: silent) around a long step: ``what
+    ...`` before, ``what: still at it (N s)`` every ``every`` seconds, ``what: done in N s``
+    after (wall times are for the reader, never checked)."""
+    if note is None:
+        yield
+        return
+    import threading
+
+    start = time.monotonic()
+    stop = threading.Event()
+
+    def beat():
+        while not stop.wait(every):
+            note(f"{what}: still at it ({time.monotonic() - start:.0f} s)")
+
+    note(f"{what} ...")
+    t = threading.Thread(target=beat, daemon=True)
+    t.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        t.join()
+    note(f"{what}: done in {time.monotonic() - start:.1f} s")
