@@ -66,17 +66,25 @@ def test_every_mode_is_listed_with_its_files_components_and_header(described):
         assert d["doc"].startswith(first)
 
 
-def test_a_kind_a_mode_and_a_configuration_are_described_on_the_terminal():
-    mpc = _duet("describe", "mpc")
-    assert mpc.returncode == 0 and "coupling_damping" in mpc.stdout and "100 ms" in mpc.stdout
-    mode = _duet("describe", "ac")
-    assert mode.returncode == 0 and "constant_wrenches" in mode.stdout
-    cfg = _duet("describe", EXP_A)
-    assert cfg.returncode == 0
-    t0 = next(ln for ln in cfg.stdout.splitlines() if ln.strip().startswith("t0 "))
+def _main(capsys, *args):
+    from orchestrator.cli import main
+
+    code = main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_a_kind_a_mode_and_a_configuration_are_described_on_the_terminal(capsys):
+    code, out, _ = _main(capsys, "describe", "mpc")
+    assert code == 0 and "coupling_damping" in out and "100 ms" in out
+    code, out, _ = _main(capsys, "describe", "ac")
+    assert code == 0 and "constant_wrenches" in out
+    code, out, _ = _main(capsys, "describe", EXP_A)
+    assert code == 0
+    t0 = next(ln for ln in out.splitlines() if ln.strip().startswith("t0 "))
     assert "1 *" in t0  # experiment A gives the reference's t0 = 1.0 s
-    bad = _duet("describe", "mpcc")
-    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+    code, _, err = _main(capsys, "describe", "mpcc")
+    assert code == 2 and len(err.strip().splitlines()) == 1
 
 
 @pytest.mark.parametrize("where, field, listed", [
@@ -84,11 +92,13 @@ def test_a_kind_a_mode_and_a_configuration_are_described_on_the_terminal():
     ("empc", "foo", "contact"),
     ("empc", "mpc.horizonx", "v_max"),
 ], ids=["mpc", "empc", "empc.mpc"])
-def test_an_unknown_parameter_names_the_kind_and_lists_the_known_ones(where, field, listed):
+def test_an_unknown_parameter_names_the_kind_and_lists_the_known_ones(where, field, listed,
+                                                                       capsys):
     mode = ["--mode", "empc_neso_ac"] if where == "empc" else []
-    done = _duet("validate", EXP_A, *mode, "--set", f"components.{where}.parameters.{field}=3")
-    assert done.returncode == 2
-    line = done.stderr.strip()
+    code, _, err = _main(capsys, "validate", EXP_A, *mode, "--set",
+                         f"components.{where}.parameters.{field}=3")
+    assert code == 2
+    line = err.strip()
     assert len(line.splitlines()) == 1
     assert f"[components.{where}]" in line and f"{where}: unknown parameter(s)" in line
     assert field in line and listed in line and "Component" not in line
