@@ -74,6 +74,9 @@ def _parser() -> argparse.ArgumentParser:
     q.add_argument("--native", action="store_true",
                    help="native FMUs of the controller's laws (generated C, no Python inside; "
                    "default folders build/fmus/native-fmi2 and native-fmi3)")
+    q.add_argument("--component", metavar="FILE.py",
+                   help="the FMU of a component of one's own (a file duet describe --template "
+                   "wrote and you filled), packaged as Duet's; named after the file")
     q = sub.add_parser("sweep", help="many runs of one configuration (on Ray)")
     q.add_argument("sweep_file", help="the sweep file (TOML: [sweep] and [grid] or [random])")
     q.add_argument("--workers", type=int, help="Ray workers (default: the cores); 1: in "
@@ -94,6 +97,14 @@ def _parser() -> argparse.ArgumentParser:
     q.add_argument("--readme", metavar="README.md",
                    help="also rewrite this README's Results section (between its markers)")
     q.add_argument("--no-progress", action="store_true", help="no progress on stderr")
+    q = sub.add_parser("describe", help="what can be configured: component kinds (variables, "
+                       "parameters, periods), modes, or a configuration's components")
+    q.add_argument("target", nargs="?", metavar="KIND | MODE | CONFIG",
+                   help="a component kind, a mode or a run configuration (default: list all)")
+    q.add_argument("--json", action="store_true", help="print JSON instead of tables")
+    q.add_argument("--template", metavar="KIND",
+                   help="write a Python component with KIND's variables to fill (--out)")
+    q.add_argument("--out", help="folder for the --template file")
     q = sub.add_parser("export", help="write the system for another co-simulation tool")
     q.add_argument("config", help="the run configuration (TOML) to export")
     q.add_argument("--format", choices=("osp", "ssp"), required=True,
@@ -136,8 +147,13 @@ def _sweep(args) -> int:
               f"in {out}/results.jsonl (run the same command to go on)", file=sys.stderr)
         return 128 + _signal_number(exc.signal_name)
     ok = [r for r in rows if r["status"] == "completed"]
+    from .sweep_table import table_lines, write_csv
+
+    write_csv(rows, sw.varied, sw.metrics, out / "results.csv")
+    print("\n".join(table_lines(rows, sw.varied, sw.metrics)))
     print(f"{len(rows)} of {len(sw.points)} points done ({len(rows) - len(ok)} failed); "
-          f"results in {out}/sweep.parquet")
+          f"results in {out}/sweep.parquet and results.csv (a point re-runs alone with duet "
+          f"run {out}/runs/NNNN/config.toml)")
     for mode in dict.fromkeys(r["mode"] for r in rows):
         mine = [r for r in ok if r["mode"] == mode]
         held = sum(bool(r.get("held")) for r in mine)
@@ -167,9 +183,13 @@ def _build_fmus(args) -> int:
                 mine = paths[i * n:(i + 1) * n]
                 print(f"FMI {v}.0: {len(mine)} native FMUs up to date in {mine[0].parent}/")
             return 0
+        if args.component and (args.native or args.kind):
+            print("duet: build-fmus --component builds that file's FMU alone (no --kind, no "
+                  "--native)", file=sys.stderr)
+            return 2
         for v in versions:
             paths = build_fmus(v, args.out, kinds=tuple(args.kind or KINDS + CHAINS),
-                               force=args.force)
+                               force=args.force, user=args.component)
             if paths:
                 print(f"FMI {v}.0: {len(paths)} FMUs up to date in {paths[0].parent}/")
     except (ValueError, RuntimeError) as exc:  # RuntimeError: no C compiler, or it failed
@@ -180,6 +200,33 @@ def _build_fmus(args) -> int:
               f"{exc.filename})", file=sys.stderr)
         return 2
     return 0
+
+
+def _describe(args) -> int:
+    from .describe import main as describe
+
+    if args.template:
+        from .template import write_template
+
+        if args.target or not args.out:
+            print("duet: describe --template KIND needs --out DIR and no other target",
+                  file=sys.stderr)
+            return 2
+        try:
+            path, build, use = write_template(args.template, args.out)
+        except (ValueError, OSError) as exc:
+            print(f"duet: describe --template: {exc}", file=sys.stderr)
+            return 2
+        print(f"wrote {path}: fill in its do_step, then build it into an FMU with\n  {build}\n"
+              f"and run it in place of {args.template}, e.g.\n  {use}")
+        return 0
+    try:
+        code, text = describe(args.target, args.json, load)
+    except ConfigError as exc:
+        print(f"duet: configuration error: {exc}", file=sys.stderr)
+        return 2
+    print(text, file=sys.stdout if code == 0 else sys.stderr)
+    return code
 
 
 def _reproduce(args) -> int:
@@ -235,6 +282,8 @@ def main(argv=None) -> int:
         return _sweep(args)
     if args.command == "reproduce":
         return _reproduce(args)
+    if args.command == "describe":
+        return _describe(args)
     try:
         cfg = load(args.config, args.mode, args.set, getattr(args, "fmus", None))
     except ConfigError as exc:
@@ -246,7 +295,8 @@ def main(argv=None) -> int:
         try:
             written = export(cfg, args.format, args.out, allow_lossy=args.allow_lossy,
                              warn=lambda text: print(text, file=sys.stderr),
-                             native=args.native)
+                             native=args.native,
+                             progress=lambda text: print(text, file=sys.stderr, flush=True))
         except (ConfigError, FMUError, RuntimeError) as exc:  # RuntimeError: no C compiler
             print(f"duet: export: {exc}", file=sys.stderr)
             return 2
@@ -287,6 +337,9 @@ def main(argv=None) -> int:
     for name, c in s["components"].items():
         print(f"{name:<12}{c['calls']:>8}{c['period_s'] * 1e3:>11.1f}"
               f"{c['step_us_median']:>11.1f}{c['step_us_p99']:>9.1f}{c['deadline_misses']:>8}")
+    from .run_notes import never_happened_line, timing_legend
+
+    print("\n".join(timing_legend()))
     if "realtime" in s:
         r = s["realtime"]
         print(f"real time: {r['late_ticks']} of {r['ticks']} ticks late, jitter median "
@@ -303,6 +356,8 @@ def main(argv=None) -> int:
 
         plot_run(out)
     print(f"results in {out}/" + ("" if args.no_plots else " (plots: index.html)"))
+    if never_happened_line(out):
+        print(never_happened_line(out))
     if s.get("model_mismatch"):
         from .mismatch import mismatch_line
 
@@ -310,7 +365,7 @@ def main(argv=None) -> int:
     # the verdict last, where a user's eye lands
     print(f"{args.config} [{cfg.sim.get('mode')}]: box {verdict}; max slip "
           f"{s['max_slip_mm']:.1f} mm, rms tracking error from t0 {track}, "
-          f"real-time factor {s['rtf']:.2f}")
+          f"real-time factor {s['rtf']:.2f} (simulated s per wall s)")
     return 0
 
 
