@@ -59,7 +59,7 @@ def _outcome(r) -> str:
         return "failed"
     if r["held"]:
         return "held"
-    return f"dropped at {r['dropped_at']:.2f} s ({phase(r['dropped_at'], r['events'])})"
+    return f"dropped at {r['dropped_at']:.2f} s, {phase(r['dropped_at'], r['events'])}"
 
 
 def _torque(r) -> str:
@@ -123,7 +123,7 @@ def load_note(rows: list[dict]) -> str:
             w = 0.2 if "200" in label else 0.3
             parts.append(
                 f"{label[3:].capitalize()} ({w * 9.81:.2f} N, above the reserve R = "
-                f"{RESERVE:.2f} N): MPC + NESO + AC {_outcome(p)}, the grip reflex "
+                f"{RESERVE:.2f} N): MPC + NESO + AC {_outcome(p)}; the grip reflex "
                 f"{_outcome(g)} with {g['max_slip_mm']:.1f} mm of slip.")
     p = _row(rows, "B, first weight 300 g", "mpc_neso_ac")
     big = _row(rows, "B, first weight 300 g, r = 8 N/s", "mpc_neso_ac")

@@ -255,7 +255,7 @@ def test_the_unknown_load_note_reads_its_figures_from_the_rows():
     text = ul.load_note(rows)
     assert "lifts and holds every heavier box here; the most slip at lift-off is 3.1 mm" in text
     assert "First weight 300 g (2.94 N, above the reserve R = 1.52 N)" in text
-    assert "the grip reflex held with 2.2 mm of slip" in text
+    assert "; the grip reflex held with 2.2 mm of slip" in text
     assert "slides the box off in 0.13 s" in text
     assert "changes the mean squeeze by +1.00 %" in text
     assert "joint 2 at 90 %" in text
