@@ -132,7 +132,7 @@ def test_config_checks_the_fmu_options(foreign):
 
     with pytest.raises(ConfigError, match=r"isolate: expected true or false"):
         load(_config(foreign, "raiser", 'isolate = "yes"'))
-    with pytest.raises(ConfigError, match=r"max_unpacked_mb: expected a size > 0"):
+    with pytest.raises(ConfigError, match=r"max_unpacked_mb: expected a size in MiB in \(0, "):
         load(_config(foreign, "raiser", "max_unpacked_mb = 0"))
     cfg = _config(foreign, "raiser")
     text = cfg.read_text().replace(f'fmu = "{foreign}/raiser.fmu"', 'kind = "reference"') + \
