@@ -1,10 +1,20 @@
-"""Claiming a run's output folder: one run at a time, and no run destroys another.
+"""Claiming a run's output folder: one run at a time, and no run destroys another or a
+user's files.
 
+* A run folder is one Duet made: it holds the marker ``.duet-run``, written when a run
+  claims the folder (a folder from before the marker counts when it holds ``config.toml``
+  and a summary or a recording, and nothing Duet does not write).
 * A new or empty folder is written in place (a killed run leaves its partial recording).
-* A folder that holds a run (``summary.json``, ``config.toml`` or a recording) is refused
-  unless ``overwrite``; then the old run is moved aside to ``NAME.previous`` and the new
-  one written in place. If the new run completes, the old one is deleted; if it does not,
-  the old one is put back and what the new one computed is kept as ``NAME.unfinished``.
+* A folder that holds anything else is refused, with or without ``overwrite``: a run never
+  writes its files (``index.html``, ``position.png``, ...) over a user's.
+* A folder that holds a run is refused unless ``overwrite``; then the old run is moved
+  aside to ``NAME.previous`` and the new one written in place. If the new run completes,
+  the old one is deleted; if it does not, the old one is put back and what the new one
+  computed is kept as ``NAME.unfinished`` (``NAME.unfinished-2``, ... when that is taken).
+  Refused as well, before anything moves: a run folder holding files Duet does not write
+  (they would go with the old run), and a ``NAME.previous`` already there (left by an
+  overwriting run that was killed: it is the run from before that one, kept for the user
+  to look at or delete).
 * Two runs into one folder at once: the second is refused. The lock is ``flock`` on
   ``.NAME.lock`` beside the folder, which the kernel releases when the process ends, so a
   killed run leaves no stale lock.
@@ -17,15 +27,49 @@ import os
 import shutil
 from pathlib import Path
 
+MARKER = ".duet-run"
 RUN_FILES = ("summary.json", "config.toml", "signals.parquet", "signals.arrows")
+#: every name a run, ``duet plot`` and ``duet replay`` write into a run folder (a new figure
+#: of orchestrator/plots.py goes here too; tests/orchestrator/test_user_data.py checks it)
+DUET_FILES = frozenset({
+    MARKER, ".write-test", *RUN_FILES, "events.json", "timing.json", "fmu.log",
+    "signals.csv", "signals.mat", "replay.rrd", "replay.gif", "index.html",
+    *(f"{n}.png" for n in ("position", "external_force", "contact_forces", "ft_sensors",
+                           "slip", "timing"))})
 
 
 class FolderError(ValueError):
     """The output folder cannot take this run; the message says why."""
 
 
+def foreign_files(path: Path) -> list[str]:
+    """The names in ``path`` that no Duet run writes, sorted."""
+    return sorted(e.name for e in os.scandir(path) if e.name not in DUET_FILES)
+
+
 def holds_run(path: Path) -> bool:
-    return path.is_dir() and any((path / f).exists() for f in RUN_FILES)
+    """Whether ``path`` is a run folder Duet made (see the module docstring)."""
+    if not path.is_dir():
+        return False
+    if (path / MARKER).exists():
+        return True
+    return ((path / "config.toml").exists()
+            and any((path / f).exists() for f in RUN_FILES if f != "config.toml")
+            and not foreign_files(path))
+
+
+def _names(names: list[str], most: int = 3) -> str:
+    shown = ", ".join(names[:most])
+    return shown + (f" and {len(names) - most} more" if len(names) > most else "")
+
+
+def unused(path: Path, suffix: str) -> Path:
+    """``NAME.suffix``, or ``NAME.suffix-2``, ``-3``, ... the first that does not exist."""
+    candidate, k = path.with_name(path.name + suffix), 1
+    while candidate.exists() or candidate.is_symlink():
+        k += 1
+        candidate = path.with_name(f"{path.name}{suffix}-{k}")
+    return candidate
 
 
 class RunFolder:
@@ -55,32 +99,60 @@ class RunFolder:
         except BlockingIOError:
             self._release()
             raise FolderError(f"output {p}: another run is writing into it now") from None
-        if holds_run(p):
-            if not self.overwrite:
-                self._release()
-                raise FolderError(f"output {p} holds a run already; choose another --out or "
-                                  "give --overwrite (the old run is kept until the new one "
-                                  "completes)")
-            self._aside = p.with_name(p.name + ".previous")
-            if self._aside.exists():
-                shutil.rmtree(self._aside)
-            p.rename(self._aside)
+        try:
+            self._claim(p)
+        except FolderError:
+            self._release()
+            raise
         try:
             p.mkdir(parents=True, exist_ok=True)
             probe = p / ".write-test"
             probe.write_text("")
             probe.unlink()
+            (p / MARKER).write_text("A run folder written by Duet (duet run --overwrite may "
+                                    "replace it).\n")
         except OSError as exc:
             self._put_back()
             self._release()
             raise FolderError(f"output {p}: cannot write there ({exc.strerror})") from None
         return self
 
+    def _claim(self, p: Path) -> None:
+        """Refuse ``p`` or set its old run aside (see the module docstring)."""
+        if not p.is_dir() or not any(os.scandir(p)):
+            return
+        if not holds_run(p):
+            raise FolderError(f"output {p} holds files that are not a Duet run "
+                              f"({_names(foreign_files(p) or sorted(os.listdir(p)))}); "
+                              "a run writes only into a new or empty folder or one of its "
+                              "own: choose another --out")
+        if not self.overwrite:
+            raise FolderError(f"output {p} holds a run already; choose another --out or "
+                              "give --overwrite (the old run is kept until the new one "
+                              "completes)")
+        foreign = foreign_files(p)
+        if foreign:
+            raise FolderError(f"output {p} holds a run and files Duet did not write "
+                              f"({_names(foreign)}), which --overwrite would delete with "
+                              "the old run: move them out first, or choose another --out")
+        aside = p.with_name(p.name + ".previous")
+        if aside.exists() or aside.is_symlink():
+            raise FolderError(f"output {p}: {aside} is left from an --overwrite run that did "
+                              "not finish, and holds the run from before it; move or delete "
+                              f"{aside}, then run again")
+        p.rename(aside)
+        self._aside = aside
+
+    def abandon(self) -> None:
+        """The run was rejected before anything ran: the folder is no run folder after all."""
+        (self.path / MARKER).unlink(missing_ok=True)
+
     def __exit__(self, *exc) -> None:
         try:
             if self._aside is not None:
                 if self.completed:
                     shutil.rmtree(self._aside)
+                    self._aside = None
                 else:
                     self._put_back(keep_new=True)
         finally:
@@ -90,12 +162,10 @@ class RunFolder:
         if self._aside is None:
             return
         if self.path.exists():
-            if keep_new:
-                kept = self.path.with_name(self.path.name + ".unfinished")
-                if kept.exists():
-                    shutil.rmtree(kept)
-                self.path.rename(kept)
-            else:
+            left = [e.name for e in os.scandir(self.path) if e.name != MARKER]
+            if keep_new and left:
+                self.path.rename(unused(self.path, ".unfinished"))
+            else:  # nothing of the new run in it
                 shutil.rmtree(self.path)
         self._aside.rename(self.path)
         self._aside = None
