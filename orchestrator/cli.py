@@ -3,8 +3,9 @@
 Exit codes of ``duet run``: 0 the run completed (held or dropped: a drop is a result);
 2 the input was rejected before anything ran (configuration, arguments, output folder, an
 FMU or component that cannot be set up); 3 the run started and stopped on a component's
-failure, with everything up to then kept; 130 / 143 interrupted by SIGINT / SIGTERM;
-1 only for a bug in Duet (its traceback is shown with ``duet --debug ...``).
+failure, with everything up to then kept; 130 / 143 / 129 interrupted by SIGINT / SIGTERM /
+SIGHUP (a closed terminal counts as SIGTERM; ``summary.json`` says ``interrupted``); 1 only
+for a bug in Duet (its traceback is shown with ``duet --debug ...``).
 """
 
 from __future__ import annotations
@@ -328,11 +329,17 @@ def entry() -> None:
     An unexpected exception is a bug in Duet: one line and exit 1, the traceback with
     ``--debug``.
     """
+    from .signals import Interrupted, exit_code, raising
+
     debug = "--debug" in sys.argv[1:]
     try:
-        code = main()
+        with raising():  # a run only notes them (orchestrator.run); elsewhere they stop duet
+            code = main()
     except KeyboardInterrupt:
         code = 130
+    except Interrupted as exc:
+        print(f"duet: interrupted by {exc}", file=sys.stderr)
+        code = exit_code(exc.signum)
     except Exception as exc:  # a bug: say so in one line unless asked for the traceback
         if debug:
             raise

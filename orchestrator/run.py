@@ -14,7 +14,6 @@ import gc
 import json
 import math
 import signal
-import threading
 import time
 from pathlib import Path
 
@@ -32,6 +31,7 @@ from .mismatch import model_mismatch
 from .progress import Progress
 from .recorder import Recorder, write_csv, write_mat
 from .run_folder import RunFolder
+from .signals import Interrupted, noting
 
 
 def build_master(cfg: RunConfig, strict: bool = False) -> Master:
@@ -204,30 +204,21 @@ def _param(comp, name: str, default):
         return default
 
 
-class Interrupted(BaseException):
-    """SIGINT or SIGTERM arrived during a run (a BaseException, as KeyboardInterrupt is, so
-    that no component's error handling takes it for a failure)."""
-
-    def __init__(self, signum: int):
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signum
-
-
-_SIGNALLED: list[int] = []  # signals that arrived during the run (checked after each tick)
-
-
-def _note_signal(signum, _frame):
-    # Only noted here: raising inside a component's step (an FMU's Python code under
-    # pythonfmu's C++ side, a solver) could leave it in a broken state.
-    _SIGNALLED.append(signum)
+_SIGNALLED: list[int] = []  # signals noted during the run (checked after each tick; only
+# noted, since raising inside a component's step, an FMU's Python code under pythonfmu's C++
+# side or a solver, could leave it in a broken state)
 
 
 def run(cfg: RunConfig, out_dir: str | Path, progress: bool = True, realtime: bool = False,
         csv: bool = False, overwrite: bool = False, mat: bool = False) -> dict:
     """Run the configuration into ``out_dir``; returns the summary, whose ``status`` is
     ``completed``, ``failed`` (a component failed: ``error`` says which, where and why) or
-    ``interrupted`` (SIGINT / SIGTERM: ``signal`` names it). Whatever was computed is on
-    disk in every case (see :mod:`orchestrator.recorder`, :mod:`orchestrator.run_folder`).
+    ``interrupted`` (SIGINT / SIGTERM / SIGHUP: ``signal`` names the first). Whatever was
+    computed is on disk in every case, and ``summary.json`` with the status in every case a
+    Python process can act on (not SIGKILL, the kernel's out-of-memory kill or a crash in
+    native code): the signals are only noted from here until the summary is written, and a
+    bug in Duet leaves a summary ``failed`` that names the exception before it propagates
+    (see :mod:`orchestrator.recorder`, :mod:`orchestrator.run_folder`).
 
     ``realtime`` paces the run to the wall clock (soft real time: each tick starts no earlier
     than its simulated time; lateness is reported as jitter); ``csv`` also writes
@@ -236,11 +227,48 @@ def run(cfg: RunConfig, out_dir: str | Path, progress: bool = True, realtime: bo
     :class:`ComponentError` (the input was rejected before anything ran); a bad folder
     raises :class:`FolderError`.
     """
-    master = build_master(cfg)
-    with RunFolder(out_dir, overwrite) as folder:
-        summary = _run_in(cfg, master, folder.path, progress, realtime, csv, mat)
-        folder.completed = summary["status"] == "completed"
+    _SIGNALLED.clear()
+    with noting(_SIGNALLED):
+        master = build_master(cfg)
+        with RunFolder(out_dir, overwrite) as folder:
+            try:
+                summary = _run_in(cfg, master, folder.path, progress, realtime, csv, mat)
+            except ComponentError as exc:
+                if exc.phase == "initialize":  # rejected before anything ran
+                    folder.abandon()
+                else:
+                    _last_words(folder.path, master, exc)
+                raise
+            except BaseException as exc:
+                _last_words(folder.path, master, exc)
+                raise
+            folder.completed = summary["status"] == "completed"
     return summary
+
+
+def _last_words(out: Path, master: Master, exc: BaseException) -> None:
+    """A summary.json that gives the status when the run ended on something that stopped it
+    from writing its own (a bug in Duet, a full disk): ``failed`` naming the exception."""
+    path = out / "summary.json"
+    if path.exists():
+        return
+    try:
+        reached = master.time_of(master.tick)
+    except Exception:  # the master did not get as far as counting ticks
+        reached = 0.0
+    status = {"status": "failed", "time_reached_s": reached,
+              "error": f"{type(exc).__name__}: {exc}"}
+    if _SIGNALLED:
+        status = {"status": "interrupted", "time_reached_s": reached,
+                  "signal": signal_name(_SIGNALLED[0])}
+    try:
+        path.write_text(json.dumps(status, indent=1))
+    except OSError:  # nothing more can be done; the exception that ended the run goes on
+        pass
+
+
+def signal_name(signum: int) -> str:
+    return signal.Signals(signum).name
 
 
 def _run_in(cfg: RunConfig, master: Master, out: Path, progress: bool, realtime: bool,
@@ -265,11 +293,7 @@ def _run_in(cfg: RunConfig, master: Master, out: Path, progress: bool, realtime:
     qp_slots = [(n, s) for n, s in master.slots.items()
                 if {v.name for v in s.component.of("output")} & {"saturated", "unsolved"}]
     bar = Progress(n_ticks, "duet run", "tick") if progress else None
-    handlers = {}
-    if threading.current_thread() is threading.main_thread():
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            handlers[sig] = signal.signal(sig, _note_signal)
-    _SIGNALLED.clear()
+    crash = None  # a bug in Duet during the loop: written down as failed, then raised
     t_wall = time.perf_counter()
     lateness = []
     recorder = None
@@ -282,6 +306,8 @@ def _run_in(cfg: RunConfig, master: Master, out: Path, progress: bool, realtime:
         recorder = Recorder(out, signals)
         t_wall = time.perf_counter()  # the run's wall time leaves out the setup
         recorder.add(0.0, master)
+        if _SIGNALLED:  # arrived while the components were being built
+            raise Interrupted(_SIGNALLED[0])
         for k in range(n_ticks):
             if realtime:
                 ahead = k * master.h0 - (time.perf_counter() - t_wall)
@@ -317,19 +343,23 @@ def _run_in(cfg: RunConfig, master: Master, out: Path, progress: bool, realtime:
         if exc.phase == "initialize":  # rejected before anything ran: leave no run behind
             (out / "config.toml").unlink(missing_ok=True)
             raise
-        track.update(status="failed", error=str(exc))
+        if _SIGNALLED:  # the signal reached a component's own process too (an isolated FMU)
+            track.update(status="interrupted", signal=signal_name(_SIGNALLED[0]))
+        else:
+            track.update(status="failed", error=str(exc))
+    except Exception as exc:
+        crash = exc
+        track.update(status="failed", error=f"{type(exc).__name__}: {exc}")
     finally:
         wall = time.perf_counter() - t_wall
         gc.unfreeze()
-        for sig, h in handlers.items():
-            signal.signal(sig, h)
         if bar is not None:
             bar.close()
         if recorder is not None:
             recorder.close()
         master.terminate()  # also on an error: FMUs free their instances and folders
         _write_fmu_log(master, out)
-    if csv or mat:
+    if (csv or mat) and crash is None:
         table = pq.read_table(out / "signals.parquet")
         if csv:
             write_csv(table, out / "signals.csv")
@@ -344,7 +374,10 @@ def _run_in(cfg: RunConfig, master: Master, out: Path, progress: bool, realtime:
     if judge is not None:
         track.update(judge.figures())
     track["time_reached_s"] = master.time_of(master.tick)
-    return _write_results(cfg, master, out, wall, track)
+    summary = _write_results(cfg, master, out, wall, track)
+    if crash is not None:
+        raise crash
+    return summary
 
 
 def _write_fmu_log(master: Master, out: Path) -> None:
