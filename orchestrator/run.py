@@ -228,21 +228,26 @@ def run(cfg: RunConfig, out_dir: str | Path, progress: bool = True, realtime: bo
     raises :class:`FolderError`.
     """
     _SIGNALLED.clear()
-    with noting(_SIGNALLED):
-        master = build_master(cfg)
-        with RunFolder(out_dir, overwrite) as folder:
-            try:
-                summary = _run_in(cfg, master, folder.path, progress, realtime, csv, mat)
-            except ComponentError as exc:
-                if exc.phase == "initialize":  # rejected before anything ran
-                    folder.abandon()
-                else:
-                    _last_words(folder.path, master, exc)
-                raise
-            except BaseException as exc:
+    # the folder first: a folder that cannot take the run is refused before the components
+    # are built (seconds); one that can is given up again if they cannot be
+    with noting(_SIGNALLED), RunFolder(out_dir, overwrite) as folder:
+        try:
+            master = build_master(cfg)
+        except BaseException:
+            folder.abandon()
+            raise
+        try:
+            summary = _run_in(cfg, master, folder.path, progress, realtime, csv, mat)
+        except ComponentError as exc:
+            if exc.phase == "initialize":  # rejected before anything ran
+                folder.abandon()
+            else:
                 _last_words(folder.path, master, exc)
-                raise
-            folder.completed = summary["status"] == "completed"
+            raise
+        except BaseException as exc:
+            _last_words(folder.path, master, exc)
+            raise
+        folder.completed = summary["status"] == "completed"
     return summary
 
 

@@ -82,6 +82,7 @@ class RunFolder:
         self.completed = False
         self._aside: Path | None = None
         self._lock_fd: int | None = None
+        self._created = False
 
     def __enter__(self) -> RunFolder:
         p = self.path
@@ -99,6 +100,7 @@ class RunFolder:
         except BlockingIOError:
             self._release()
             raise FolderError(f"output {p}: another run is writing into it now") from None
+        self._created = not p.exists()
         try:
             self._claim(p)
         except FolderError:
@@ -144,8 +146,11 @@ class RunFolder:
         self._aside = aside
 
     def abandon(self) -> None:
-        """The run was rejected before anything ran: the folder is no run folder after all."""
+        """The run was rejected before anything ran: the folder is no run folder after all
+        (and is gone again if the run made it and nothing else is in it)."""
         (self.path / MARKER).unlink(missing_ok=True)
+        if self._created and self._aside is None and not any(os.scandir(self.path)):
+            self.path.rmdir()
 
     def __exit__(self, *exc) -> None:
         try:
