@@ -95,6 +95,9 @@ def _parser() -> argparse.ArgumentParser:
     q.add_argument("--readme", metavar="README.md",
                    help="also rewrite this README's Results section (between its markers)")
     q.add_argument("--no-progress", action="store_true", help="no progress on stderr")
+    q.add_argument("--overwrite", action="store_true",
+                   help="the report folder holds other content: keep it as OUT.previous "
+                   "and start afresh (an earlier report's own folder needs no --overwrite)")
     q = sub.add_parser("export", help="write the system for another co-simulation tool")
     q.add_argument("config", help="the run configuration (TOML) to export")
     q.add_argument("--format", choices=("osp", "ssp"), required=True,
@@ -190,12 +193,22 @@ def _reproduce(args) -> int:
     if args.workers is not None and args.workers < 1:
         print("duet: reproduce: --workers must be >= 1", file=sys.stderr)
         return 2
+    from .reproduce.report_folder import ReportFolderError
+    from .signals import Interrupted, exit_code
+
     try:
         res = reproduce(args.out, args.quick, args.workers, args.readme,
-                        progress=not args.no_progress)
+                        progress=not args.no_progress, overwrite=args.overwrite)
+    except ReportFolderError as exc:  # refused before anything was written
+        print(f"duet: reproduce: {exc}", file=sys.stderr)
+        return 2
     except (ValueError, OSError) as exc:
         print(f"duet: reproduce: {exc} (results so far are in {args.out}/)", file=sys.stderr)
         return 2
+    except Interrupted as exc:
+        print(f"duet: reproduce interrupted by {exc}; the runs finished before are in "
+              f"{args.out}/results.jsonl", file=sys.stderr)
+        return exit_code(exc.signum)
     for r in res["rows"]:
         if r["group"] == "main":
             print(f"{r['name']:<28} {outcome(r)}")

@@ -4,7 +4,11 @@ figures) a reader can check at a glance.
 The transport runs go to a pool of processes (one per core by default); their rows are
 appended to ``OUT/results.jsonl`` as they finish, so what ran is kept if the job stops. The
 estimation simulations run afterwards in the main process. Nothing is read from earlier
-invocations: ``OUT/runs`` is emptied first.
+invocations: what an earlier reproduction wrote into ``OUT`` is deleted first, and nothing
+else (:mod:`.report_folder`). On SIGINT / SIGTERM / SIGHUP the queued runs are cancelled and
+the workers stopped (SIGTERM: a run writes its summary as interrupted; what is still alive
+after a grace period is killed); a worker also dies with the main process (``PR_SET_PDEATHSIG``
+on Linux, else a thread watching its parent).
 """
 
 from __future__ import annotations
@@ -21,7 +25,9 @@ from pathlib import Path
 from ..replay import write_animation
 from . import estimation, figures, removal, sensitivity, tables, unknown_load
 from .diagnosis import diagnosis_text, reserve_rule_text
+from .report_folder import add_entries, claim
 from .transport import jobs, run_job
+from .workers import start_worker, stop_pool
 
 FIG_DIR = "figures"
 RESULTS_START = "<!-- results:start (written by duet reproduce --readme) -->"
@@ -55,10 +61,17 @@ def _run_transport(out: Path, quick: bool, workers: int, progress: bool) -> list
             # otherwise measure the native libraries' thread pools fighting over them.
             for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
                 os.environ.setdefault(var, "1")
-            with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
-                futures = [pool.submit(run_job, j, str(out)) for j in todo]
+            pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn"),
+                                       initializer=start_worker, initargs=(os.getpid(),))
+            futures = []
+            try:
+                futures += [pool.submit(run_job, j, str(out)) for j in todo]
                 for fut in as_completed(futures):
                     record(fut.result())
+            except BaseException:  # a signal (Interrupted), or a worker that died
+                stop_pool(pool, futures)
+                raise
+            pool.shutdown()
     finally:
         log.close()
         if bar is not None:
@@ -226,13 +239,21 @@ def update_readme(readme: Path, out: Path, rows, figs) -> None:
     readme.write_text(text[:a] + block + text[b:])
 
 
+REPORT_FILES = ("results.jsonl", "estimation.json", "qualitative.json", "README.md",
+                "index.html")
+
+
 def reproduce(out: str | Path = "report", quick: bool = False, workers: int | None = None,
-              readme: str | Path | None = None, progress: bool = True) -> dict:
-    """Run everything and write the report; returns {"rows", "qualitative", "out"}."""
+              readme: str | Path | None = None, progress: bool = True,
+              overwrite: bool = False) -> dict:
+    """Run everything and write the report; returns {"rows", "qualitative", "out"}.
+    ``overwrite``: a folder holding other content is kept as OUT.previous (see
+    :mod:`.report_folder`); raises ReportFolderError when ``out`` cannot be used."""
     t0 = time.perf_counter()
     out = Path(out)
-    for old in ("runs", FIG_DIR):
-        shutil.rmtree(out / old, ignore_errors=True)
+    names = [j.name for j in jobs(quick)]
+    claim(out, overwrite, [*REPORT_FILES, *(f"runs/{n}" for n in names),
+                           *(f"runs/.{n}.lock" for n in names)])
     (out / FIG_DIR).mkdir(parents=True, exist_ok=True)
     workers = workers or os.cpu_count() or 1
     rows = _run_transport(out, quick, workers, progress)
@@ -246,6 +267,10 @@ def reproduce(out: str | Path = "report", quick: bool = False, workers: int | No
     est["wall_s"] = time.perf_counter() - t_est
     (out / "estimation.json").write_text(json.dumps(estimation.summary(est), indent=1))
     fig_dir = out / FIG_DIR
+    add_entries(out, [f"{FIG_DIR}/{n}" for n in (
+        "slip_A.png", "slip_B.png", "fig6_A.png", "fig8_B.png", "anim_A.gif", "anim_B.gif",
+        "reserve_rate.png", "removal_B.png", "estimation_window.png", "estimation_noise.png",
+        "model_error.png", *(f"cog_{i}.png" for i in range(len(est["cases"]))))])
     figs = {}
     by_name = {r["name"]: r for r in rows if r.get("status") == "completed"}
     for exp in ("A", "B"):
@@ -273,6 +298,7 @@ def reproduce(out: str | Path = "report", quick: bool = False, workers: int | No
     figs["noise"] = figures.noise_figure(est["noise"], fig_dir / "estimation_noise.png",
                                          estimation.NOISE_WINDOW)
     figs["model"] = figures.model_error_figure(est["model"], fig_dir / "model_error.png")
+    add_entries(out, [p.relative_to(out).as_posix() for p in figs.values()])
     qual = tables.qualitative(rows)
     (out / "qualitative.json").write_text(json.dumps(qual, indent=1))
     wall = time.perf_counter() - t0

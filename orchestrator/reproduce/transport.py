@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+import signal
 import time
 import tomllib
 import traceback
@@ -29,6 +30,8 @@ from controller.observer import ESOParams
 from ..config import MODES_DIR, load, toml_value
 from ..plots import columns
 from ..run import run
+from ..signals import Interrupted
+from .workers import leave_if_worker
 
 CONFIGS = MODES_DIR.parent
 EXPERIMENTS = {"A": "experiment_a.toml", "B": "experiment_b.toml"}
@@ -226,6 +229,10 @@ def run_job(job: Job, out: str) -> dict:
     try:
         cfg = load(CONFIGS / EXPERIMENTS[job.experiment], job.mode, list(job.overrides))
         summary = run(cfg, run_dir, progress=False, overwrite=True)
+        if summary["status"] == "interrupted":  # the reproduction is being stopped
+            signum = int(signal.Signals[summary["signal"]])
+            leave_if_worker(signum)
+            raise Interrupted(signum)
         if summary["status"] != job.expect:
             raise RuntimeError(summary.get("error") or summary["status"])
         row["run_status"], row["run_error"] = summary["status"], summary.get("error", "")
