@@ -3,8 +3,9 @@
 Exit codes of ``duet run``: 0 the run completed (held or dropped: a drop is a result);
 2 the input was rejected before anything ran (configuration, arguments, output folder, an
 FMU or component that cannot be set up); 3 the run started and stopped on a component's
-failure, with everything up to then kept; 130 / 143 interrupted by SIGINT / SIGTERM;
-1 only for a bug in Duet (its traceback is shown with ``duet --debug ...``).
+failure, with everything up to then kept; 130 / 143 / 129 interrupted by SIGINT / SIGTERM /
+SIGHUP (a closed terminal counts as SIGTERM; ``summary.json`` says ``interrupted``); 1 only
+for a bug in Duet (its traceback is shown with ``duet --debug ...``).
 """
 
 from __future__ import annotations
@@ -97,6 +98,9 @@ def _parser() -> argparse.ArgumentParser:
     q.add_argument("--readme", metavar="README.md",
                    help="also rewrite this README's Results section (between its markers)")
     q.add_argument("--no-progress", action="store_true", help="no progress on stderr")
+    q.add_argument("--overwrite", action="store_true",
+                   help="the report folder holds other content: keep it as OUT.previous "
+                   "and start afresh (an earlier report's own folder needs no --overwrite)")
     q = sub.add_parser("describe", help="what can be configured: component kinds (variables, "
                        "parameters, periods), modes, or a configuration's components")
     q.add_argument("target", nargs="?", metavar="KIND | MODE | CONFIG",
@@ -236,12 +240,22 @@ def _reproduce(args) -> int:
     if args.workers is not None and args.workers < 1:
         print("duet: reproduce: --workers must be >= 1", file=sys.stderr)
         return 2
+    from .reproduce.report_folder import ReportFolderError
+    from .signals import Interrupted, exit_code
+
     try:
         res = reproduce(args.out, args.quick, args.workers, args.readme,
-                        progress=not args.no_progress)
+                        progress=not args.no_progress, overwrite=args.overwrite)
+    except ReportFolderError as exc:  # refused before anything was written
+        print(f"duet: reproduce: {exc}", file=sys.stderr)
+        return 2
     except (ValueError, OSError) as exc:
         print(f"duet: reproduce: {exc} (results so far are in {args.out}/)", file=sys.stderr)
         return 2
+    except Interrupted as exc:
+        print(f"duet: reproduce interrupted by {exc}; the runs finished before are in "
+              f"{args.out}/results.jsonl", file=sys.stderr)
+        return exit_code(exc.signum)
     for r in res["rows"]:
         if r["group"] == "main":
             print(f"{r['name']:<28} {outcome(r)}")
@@ -384,11 +398,17 @@ def entry() -> None:
     An unexpected exception is a bug in Duet: one line and exit 1, the traceback with
     ``--debug``.
     """
+    from .signals import Interrupted, exit_code, raising
+
     debug = "--debug" in sys.argv[1:]
     try:
-        code = main()
+        with raising():  # a run only notes them (orchestrator.run); elsewhere they stop duet
+            code = main()
     except KeyboardInterrupt:
         code = 130
+    except Interrupted as exc:
+        print(f"duet: interrupted by {exc}", file=sys.stderr)
+        code = exit_code(exc.signum)
     except Exception as exc:  # a bug: say so in one line unless asked for the traceback
         if debug:
             raise
