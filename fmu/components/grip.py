@@ -33,7 +33,7 @@ _INPUTS = ("wrench_qp_l", "wrench_qp_r", "ft_l", "ft_r", "v_ref")
 
 class GripComponent(BufferedInputs, Component):
     """The contact QP's desired readings, the wrist F/T, the joints and the reference
-    velocity in; the desired readings with the reflex's squeeze out (eq. G1-G3)."""
+    velocity in; the desired readings with the reflex's squeeze out (eq. G0-G4)."""
 
     kind = "grip"
 

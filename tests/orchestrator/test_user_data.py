@@ -29,9 +29,18 @@ SHORT = ["simulation.stop_time=0.3", "scenario.events=[]"]
 ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
 
 
+def _default_signals():
+    """In the child: SIGINT, SIGTERM and SIGHUP at their defaults, however the suite was
+    started (under ``nohup`` SIGHUP arrives ignored, and Duet keeps an ignored signal
+    ignored, as it should)."""
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, signal.SIG_DFL)
+
+
 def _duet(*args, cwd=ROOT, **kw):
     return subprocess.Popen([sys.executable, "-m", "orchestrator.cli", *args], cwd=cwd, env=ENV,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_signals, **kw)
 
 
 def _files(root: Path) -> dict:
@@ -322,7 +331,7 @@ def test_sigint_stops_a_reproduction_and_its_workers_and_keeps_the_rows(tmp_path
     p = subprocess.Popen([sys.executable, "-c", _SHORT_FIRST, "reproduce", "--quick",
                           "--workers", "2", "--no-progress", "--overwrite", "--out", str(out)],
                          cwd=ROOT, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True, start_new_session=True)
+                         text=True, start_new_session=True, preexec_fn=_default_signals)
     later = [j.name for j in jobs(True)[2:4]]
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline and p.poll() is None:
