@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
@@ -64,6 +65,9 @@ class Variable:
     units: tuple = ()
     #: a parameter the component can take new values of between steps (Component.tune)
     tunable: bool = False
+    #: a parameter's interval (lo, hi, lo_closed, hi_closed), () when not declared: what
+    #: ``duet describe`` shows; a test holds each against the component's own checks
+    bounds: tuple = ()
 
     def __post_init__(self):
         if self.causality not in CAUSALITIES:
@@ -98,6 +102,13 @@ class Variable:
             return [float(x) for x in v]
         return [{"integer": int, "boolean": bool, "string": str}[self.type](value)]
 
+    def bounds_text(self) -> str:
+        """The interval as a reader writes it, e.g. ``(0, inf)`` or ``[0, 1]``; "" if none."""
+        if not self.bounds:
+            return ""
+        lo, hi, lo_closed, hi_closed = self.bounds
+        return f"{'[' if lo_closed else '('}{lo:g}, {hi:g}{']' if hi_closed else ')'}"
+
     def default(self):
         """The value a component uses when a parameter is not given: its declared start."""
         if self.type == "real":
@@ -106,11 +117,18 @@ class Variable:
         return self.coerce(self.start)[0]
 
 
+#: common parameter intervals (Variable.bounds)
+POSITIVE = (0.0, math.inf, False, False)
+NON_NEGATIVE = (0.0, math.inf, True, False)
+UNIT_INTERVAL = (0.0, 1.0, True, True)
+
+
 def law_parameters(cls, doc: dict, skip: tuple = (),
                    tunable: tuple = ()) -> tuple[Variable, ...]:
     """Parameter variables for the fields of a law's parameter dataclass ``cls``.
 
-    ``doc`` maps each field to ``(unit, description)``; the start is the field's default,
+    ``doc`` maps each field to ``(unit, description)`` or ``(unit, description, bounds)``
+    (:attr:`Variable.bounds`); the start is the field's default,
     so a component and its FMU fall back to the same value; those in ``tunable`` may change
     between steps (the component implements :meth:`Component.tune`). Fields in ``skip``
     and fields whose default is not a number, flag, text or tuple of numbers are left out
@@ -135,9 +153,9 @@ def law_parameters(cls, doc: dict, skip: tuple = (),
             continue
         if f.name not in doc:
             raise ValueError(f"{cls.__name__}.{f.name}: no (unit, description) given")
-        unit, desc = doc[f.name]
+        unit, desc, *bounds = doc[f.name]
         out.append(Variable(f.name, "parameter", size, unit, desc, start=d, type=typ,
-                            tunable=f.name in tunable))
+                            tunable=f.name in tunable, bounds=bounds[0] if bounds else ()))
     return tuple(out)
 
 

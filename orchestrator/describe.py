@@ -43,8 +43,8 @@ def variable_row(v: Variable) -> dict:
 
 def parameter_row(v: Variable, name: str | None = None) -> dict:
     return {"name": name or v.name, "size": v.size, "type": v.type,
-            "default": _plain(v.default()), "unit": v.unit, "doc": v.description,
-            "tunable": v.tunable}
+            "default": _plain(v.default()), "unit": v.unit, "range": v.bounds_text(),
+            "doc": v.description, "tunable": v.tunable}
 
 
 def _nested_parameters(kind: str) -> list[dict]:
@@ -168,11 +168,12 @@ def kind_lines(kind: str, d: dict, value_column: bool = False) -> list[str]:
          for v in d["variables"]], ["variable", "causality", "size", "unit", "meaning"])]
     if d["parameters"]:
         lines.append("")
-        head = ["parameter", "value" if value_column else "default", "unit", "meaning"]
+        head = ["parameter", "value" if value_column else "default", "unit", "range",
+                "meaning"]
         lines += ["  " + x for x in _table(
             [[p["name"], _value(p["value"] if value_column else p["default"])
               + (" *" if value_column and p.get("given") else ""), p["unit"],
-              p["doc"] + (" (tunable)" if p.get("tunable") else "")]
+              p.get("range") or "-", p["doc"] + (" (tunable)" if p.get("tunable") else "")]
              for p in d["parameters"]], head)]
         if value_column:
             lines.append("  (* given by the configuration or [scene]; the others are the "

@@ -67,6 +67,9 @@ def _declaration(v: Variable) -> str:
         args.append(f"units={v.units!r}")
     if v.tunable:
         args.append("tunable=True")
+    if v.bounds:
+        ends = ", ".join('float("inf")' if x == float("inf") else repr(x) for x in v.bounds)
+        args.append(f"bounds=({ends})")
     return f"        Variable({', '.join(args)}),\n"
 
 

@@ -8,7 +8,7 @@ from controller.admittance import AdmittanceParams
 from controller.casadi_call import BufferedFunction
 from controller.laws import step_function
 
-from ..component import Component, Variable, as_law_kwargs, law_parameters
+from ..component import NON_NEGATIVE, POSITIVE, Component, Variable, as_law_kwargs, law_parameters
 from .buffered_inputs import BufferedInputs
 from .geometry import ArmModels, check_pose
 from .placement import NAMES as PLACEMENT
@@ -37,15 +37,17 @@ class AdmittanceComponent(BufferedInputs, Component):
         Variable("f_measured", "output", 3, "N",
                  "force both pads apply to the box, from the F/T sensors, {b}"),
     ) + law_parameters(AdmittanceParams, {
-        "M": ("kg|kg.m2", "admittance inertia M (eq. 23), translation then rotation"),
-        "B": ("N.s/m|N.m.s/rad", "admittance damping B (eq. 23)"),
-        "K": ("N/m|N.m/rad", "admittance stiffness K (eq. 23)"),
-        "period": ("s", "loop period of the discrete admittance"),
+        "M": ("kg|kg.m2", "admittance inertia M (eq. 23), translation then rotation",
+              POSITIVE),
+        "B": ("N.s/m|N.m.s/rad", "admittance damping B (eq. 23)", NON_NEGATIVE),
+        "K": ("N/m|N.m/rad", "admittance stiffness K (eq. 23)", NON_NEGATIVE),
+        "period": ("s", "loop period of the discrete admittance", POSITIVE),
         "damping_max": ("m", "largest damping of the pseudo-inverse, lambda_max (eq. 25)"),
         "manipulability_threshold": ("1", "manipulability w0 below which damping starts"),
     }, tunable=("M", "B", "K")) + (
         Variable("velocity_limit_scale", "parameter", 1, "1",
-                 "joint speed limits of the controller's arm model times this", start=1.0),
+                 "joint speed limits of the controller's arm model times this", start=1.0,
+                 bounds=POSITIVE),
     ) + placement_variables()
 
     def initialize(self) -> None:

@@ -18,7 +18,7 @@ from controller.casadi_call import BufferedFunction
 from controller.codegen import compiled
 from controller.contact_qp import ContactQP, ContactQPParams
 
-from ..component import Component, Variable, as_law_kwargs, law_parameters
+from ..component import NON_NEGATIVE, POSITIVE, Component, Variable, as_law_kwargs, law_parameters
 from .geometry import ArmModels, check_pose, geometry_parameters, grasp_function
 from .placement import NAMES as PLACEMENT
 from .placement import placement_variables
@@ -48,14 +48,17 @@ class ContactQPComponent(Component):
         Variable("pad_size", "parameter", 2, "m", "pad contact rectangle (along box x, z)",
                  start=(0.08, 0.05)),
     ) + law_parameters(ContactQPParams, {
-        "mu": ("1", "pad-box friction coefficient"),
+        "mu": ("1", "pad-box friction coefficient", POSITIVE),
         "margin": ("1", "mu_qp = margin * mu (eq. 19); 0: from the reserve rule"),
-        "disturbance_rate": ("N/s", "rise rate of a disturbance the reserve must outlast"),
-        "observer_lag": ("s", "the observer's ramp lag; 0: Table I's NESO gains"),
-        "command_delay": ("s", "from an estimate to the grip that answers it"),
-        "mass": ("kg", "nominal load of the reserve rule"),
+        "disturbance_rate": ("N/s", "rise rate of a disturbance the reserve must outlast",
+                             NON_NEGATIVE),
+        "observer_lag": ("s", "the observer's ramp lag; 0: Table I's NESO gains",
+                         NON_NEGATIVE),
+        "command_delay": ("s", "from an estimate to the grip that answers it", NON_NEGATIVE),
+        "mass": ("kg", "nominal load of the reserve rule", POSITIVE),
         "reserve": ("N", "friction kept along each tangent at any load; < 0: the reserve rule"),
-        "f_lower": ("N", "lower bound of each contact point's normal force (eq. 20)"),
+        "f_lower": ("N", "lower bound of each contact point's normal force (eq. 20)",
+                    NON_NEGATIVE),
         "f_upper": ("N", "upper bound of each contact point's normal force (eq. 20)"),
         "moment_rows": ("1", "also match the demand's moments"),
         "ls_regularization": ("1", "regularization of the least-squares phase"),

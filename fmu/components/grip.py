@@ -22,7 +22,7 @@ from controller.casadi_call import BufferedFunction
 from controller.grip import GripParams
 from controller.laws import step_function
 
-from ..component import Component, Variable, as_law_kwargs, law_parameters
+from ..component import NON_NEGATIVE, POSITIVE, Component, Variable, as_law_kwargs, law_parameters
 from .buffered_inputs import BufferedInputs
 from .geometry import ArmModels
 from .placement import NAMES as PLACEMENT
@@ -53,16 +53,20 @@ class GripComponent(BufferedInputs, Component):
         Variable("utilisation", "output", 2, "1",
                  "measured t / (mu n) of the left and right pad (1: at the pyramid)"),
     ) + law_parameters(GripParams, {
-        "mu": ("1", "friction coefficient of the controller's pyramid (the contact QP's)"),
-        "rho_on": ("1", "utilisation above which the reflex raises the squeeze (eq. G1)"),
+        "mu": ("1", "friction coefficient of the controller's pyramid (the contact QP's)",
+               POSITIVE),
+        "rho_on": ("1", "utilisation above which the reflex raises the squeeze (eq. G1)",
+                   (0.0, 1.0, False, True)),
         "k_up": ("1/s", "rise rate of the added squeeze (eq. G3)"),
         "k_down": ("1/s", "return rate of the added squeeze (eq. G3)"),
-        "grip_max": ("N", "largest normal force per pad the reflex asks for (eq. G2)"),
-        "tool_mass": ("kg", "mass between each wrist sensor and its pad"),
+        "grip_max": ("N", "largest normal force per pad the reflex asks for (eq. G2)",
+                     POSITIVE),
+        "tool_mass": ("kg", "mass between each wrist sensor and its pad", NON_NEGATIVE),
         "tool_lag": ("s", "lag of the tool's velocity behind the reference (admittance M/B)"),
         "smoothing": ("s", "time constant of the measured pad forces' low-pass"),
-        "boost": ("1", "gain on the normal-force error handed to the admittance (eq. G4)"),
-        "period": ("s", "loop period of the reflex"),
+        "boost": ("1", "gain on the normal-force error handed to the admittance (eq. G4)",
+                  NON_NEGATIVE),
+        "period": ("s", "loop period of the reflex", POSITIVE),
     }) + placement_variables()
 
     def initialize(self) -> None:

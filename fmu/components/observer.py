@@ -58,7 +58,15 @@ from controller.casadi_call import BufferedFunction
 from controller.laws import step_function
 from controller.observer import NESO, ESOParams
 
-from ..component import Component, Variable, as_law_kwargs, law_parameters
+from ..component import (
+    NON_NEGATIVE,
+    POSITIVE,
+    UNIT_INTERVAL,
+    Component,
+    Variable,
+    as_law_kwargs,
+    law_parameters,
+)
 from .buffered_inputs import BufferedInputs
 from .geometry import check_pose
 
@@ -91,20 +99,21 @@ class ObserverComponent(BufferedInputs, Component):
                  start="measured", type="string"),
         Variable("tool_mass", "parameter", 1, "kg",
                  "mass between the F/T sensors and the pads, both arms (measured input)",
-                 start=TOOL_MASS),
+                 start=TOOL_MASS, bounds=NON_NEGATIVE),
         Variable("release_rule", "parameter", 1, "1",
                  "before the release: 'one_sided' (the load the pads lack, read off the "
                  "measured force; never the table's support) or 'camera' (nothing)",
                  start="one_sided", type="string"),
         Variable("release_height", "parameter", 1, "m",
                  "rise of the box above its first camera position that releases the estimate",
-                 start=0.005),
+                 start=0.005, bounds=NON_NEGATIVE),
     ) + law_parameters(ESOParams, {
-        "beta": ("1", "observer gains beta_1..3 of eq. 7 (Table I)"),
-        "alpha": ("1", "exponents alpha_1, alpha_2 of the fal functions (eq. 7)"),
-        "delta": ("m", "linear zone width delta of the fal functions (eq. 7)"),
-        "mass": ("kg", "model mass m of the box"),
-        "period": ("s", "update period h"),
+        "beta": ("1", "observer gains beta_1..3 of eq. 7 (Table I)", POSITIVE),
+        "alpha": ("1", "exponents alpha_1, alpha_2 of the fal functions (eq. 7)",
+                  UNIT_INTERVAL),
+        "delta": ("m", "linear zone width delta of the fal functions (eq. 7)", POSITIVE),
+        "mass": ("kg", "model mass m of the box", POSITIVE),
+        "period": ("s", "update period h", POSITIVE),
     })
 
     def initialize(self) -> None:
