@@ -261,7 +261,7 @@ def run_point(point: Point, out_dir: str, metrics: list, timeout: float | None =
 
 
 class SweepInterrupted(Exception):
-    """SIGINT or SIGTERM ended the sweep (the points finished before it are kept)."""
+    """SIGINT, SIGTERM or SIGHUP ended the sweep (the points finished before it are kept)."""
 
     def __init__(self, signal_name: str):
         super().__init__(signal_name)
@@ -483,7 +483,8 @@ def _run_on_ray(sweep, todo, out, workers, ray_address, finished) -> None:
     if threading.current_thread() is threading.main_thread():
         # noted only: raising inside ray.wait's native code corrupts the call
         old = {s: _signal.signal(s, lambda signum, _f: noted.append(signum))
-               for s in (_signal.SIGTERM, _signal.SIGINT)}
+               for s in (_signal.SIGTERM, _signal.SIGINT, _signal.SIGHUP)
+               if _signal.getsignal(s) is not _signal.SIG_IGN}
     remote = ray.remote(num_cpus=1, max_retries=0)(run_point)
     try:
         pending = {remote.remote(p, str(out), sweep.metrics, sweep.timeout): p for p in todo}

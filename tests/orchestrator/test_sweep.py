@@ -227,13 +227,18 @@ def _alive(pid_start_pairs):
 
 
 def _sweep_process(tmp_path, out, stop=3.0):
+    import signal
     import subprocess
+
+    def default_signals():  # however the suite was started (nohup ignores SIGHUP)
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+            signal.signal(sig, signal.SIG_DFL)
 
     p = _sweep_file(tmp_path, MASS_GRID, stop=stop)
     return subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "sweep", str(p),
                              "--workers", "2", "--out", str(out), "--no-plots"],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+                            text=True, preexec_fn=default_signals)
 
 
 def _wait_for(path, seconds=120):
@@ -245,7 +250,11 @@ def _wait_for(path, seconds=120):
     assert path.exists()
 
 
-def test_sigterm_ends_the_sweep_and_the_ray_it_started(tmp_path):
+@pytest.mark.parametrize("name,code", [
+    ("SIGTERM", 143),
+    pytest.param("SIGHUP", 129, marks=pytest.mark.slow),  # a closed terminal: the same path
+])
+def test_sigterm_ends_the_sweep_and_the_ray_it_started(tmp_path, name, code):
     import signal
     import time
 
@@ -255,10 +264,10 @@ def test_sigterm_ends_the_sweep_and_the_ray_it_started(tmp_path):
     pids = json.loads((out / ".ray-pids.json").read_text())
     assert pids
     time.sleep(2.0)
-    proc.send_signal(signal.SIGTERM)
+    proc.send_signal(signal.Signals[name])
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 143, err
-    assert "interrupted by SIGTERM" in err
+    assert proc.returncode == code, err
+    assert f"interrupted by {name}" in err
     time.sleep(1.0)
     assert not _alive(pids)
     assert not (out / ".ray-pids.json").exists()
