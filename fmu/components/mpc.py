@@ -21,7 +21,7 @@ from controller.casadi_call import BufferedFunction, dense_function
 from controller.codegen import compiled
 from controller.mpc import MPC, QP_OUTPUTS, MPCParams, condensed_qp_function, qp_parameters
 
-from ..component import Component, Variable, as_law_kwargs, law_parameters
+from ..component import NON_NEGATIVE, POSITIVE, Component, Variable, as_law_kwargs, law_parameters
 from .geometry import check_pose, pose_checks_sx, quat_matrix_sx
 from .reference import HORIZON
 
@@ -47,18 +47,19 @@ class MPCComponent(Component):
         Variable("use_estimate", "parameter", 1, "1", "feed f_e into the prediction",
                  start=True, type="boolean"),
     ) + law_parameters(MPCParams, {
-        "ts": ("s", "MPC sampling time Ts (eq. 11)"),
-        "mass": ("kg", "model mass of the box"),
-        "q": ("1", "state weights Q (position x, y, z, velocity x, y, z)"),
-        "r": ("1", "input weights R"),
-        "p": ("1", "input-rate weights P"),
-        "v_max": ("m/s", "velocity bound of each axis"),
-        "a_max": ("m/s2", "acceleration bound of each axis"),
+        "ts": ("s", "MPC sampling time Ts (eq. 11)", POSITIVE),
+        "mass": ("kg", "model mass of the box", POSITIVE),
+        "q": ("1", "state weights Q (position x, y, z, velocity x, y, z)", NON_NEGATIVE),
+        "r": ("1", "input weights R", POSITIVE),
+        "p": ("1", "input-rate weights P", NON_NEGATIVE),
+        "v_max": ("m/s", "velocity bound of each axis", POSITIVE),
+        "a_max": ("m/s2", "acceleration bound of each axis", POSITIVE),
         "gravity": ("m/s2", "gravity vector, world"),
         "input_weight_about": ("1", "R penalizes u about: 'reference' (hold force) or 'zero'"),
         "backend": ("1", "QP solver: 'daqp' or 'proxsuite'"),
         "model": ("1", "prediction model: 'admittance' (box held by the arms) or 'free_mass'"),
-        "coupling_damping": ("N.s/m", "the arms' translational admittance damping, added"),
+        "coupling_damping": ("N.s/m", "the arms' translational admittance damping, added",
+                             POSITIVE),
     }, skip=("horizon",))  # the preview's size fixes the horizon
 
     def initialize(self) -> None:

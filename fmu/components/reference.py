@@ -11,7 +11,7 @@ from controller.laws import PREVIEW_HORIZON, step_function
 from controller.reference import Ramp, RampSum
 from controller.reference_casadi import PARAM_NAMES
 
-from ..component import Component, Variable
+from ..component import NON_NEGATIVE, POSITIVE, Component, Variable
 
 HORIZON = PREVIEW_HORIZON
 
@@ -45,9 +45,11 @@ class ReferenceComponent(Component):
         Variable("end", "parameter", 3, "m", "box position where it ends",
                  start=(0.72, 0.0, 0.33)),
         Variable("speed", "parameter", 3, "m/s", "speed of each axis along the way",
-                 start=(0.4, 0.0, 0.1)),
-        Variable("t0", "parameter", 1, "s", "when the transport starts", start=0.0),
-        Variable("ts", "parameter", 1, "s", "spacing of the preview (the MPC's Ts)", start=0.1),
+                 start=(0.4, 0.0, 0.1), bounds=NON_NEGATIVE),
+        Variable("t0", "parameter", 1, "s", "when the transport starts", start=0.0,
+                 bounds=NON_NEGATIVE),
+        Variable("ts", "parameter", 1, "s", "spacing of the preview (the MPC's Ts)", start=0.1,
+                 bounds=POSITIVE),
         Variable("lift", "parameter", 1, "m", "rise before the transport (preload phase)",
                  start=0.0),
         Variable("lift_start", "parameter", 1, "s", "when the rise starts; it ends at t0",
@@ -55,7 +57,7 @@ class ReferenceComponent(Component):
         Variable("accel", "parameter", 1, "m/s2",
                  "acceleration of each axis's trapezoidal speed profile (0: velocity steps); "
                  "half the MPC's a_max by default, so the MPC keeps room to correct",
-                 start=1.0),
+                 start=1.0, bounds=NON_NEGATIVE),
     )
 
     def initialize(self) -> None:

@@ -31,7 +31,8 @@ def _inside(value, bounds):
 
 
 def test_the_main_kinds_declare_ranges():
-    assert {k for k, _ in BOUNDED} >= {"observer", "admittance", "contact_qp", "grip"}
+    assert {k for k, _ in BOUNDED} >= {"observer", "admittance", "contact_qp", "grip", "mpc",
+                                       "reference"}
 
 
 @pytest.mark.parametrize("kind,var", BOUNDED, ids=[f"{k}.{v.name}" for k, v in BOUNDED])
