@@ -2,7 +2,8 @@
 overrides, and validation before anything runs.
 
 An experiment file has ``[simulation]`` (stop_time, base_step, seed, output, mode, and
-optionally order), ``[components.NAME]`` (kind or fmu, period, visible, latency, and a
+optionally order, and stop_after_drop: end the run that many seconds after the box
+dropped), ``[components.NAME]`` (kind or fmu, period, visible, latency, and a
 ``parameters`` table; ``fmu`` is a path relative to the working directory, as ``output``),
 an FMU component also ``isolate`` (true: run it in a child process of its own, for an
 FMU that crashes its host) and ``max_unpacked_mb`` (the most it may unpack to, default
@@ -37,7 +38,8 @@ from fmu.importer.archive import FMUError, group_variables, model_description
 from . import numbers
 
 SECTIONS = {"simulation", "components", "connections", "scenario", "record", "scene"}
-SIMULATION_KEYS = {"stop_time", "base_step", "seed", "output", "mode", "order"}
+SIMULATION_KEYS = {"stop_time", "base_step", "seed", "output", "mode", "order",
+                   "stop_after_drop"}
 COMPONENT_KEYS = {"kind", "fmu", "period", "visible", "latency", "parameters", "isolate",
                   "max_unpacked_mb"}
 CONNECTION_KEYS = {"from", "to", "delay"}
@@ -367,6 +369,9 @@ def validate(cfg: RunConfig, inputs_connected: bool = True) -> None:
     stop = _positive_time(f"{src}: [simulation] stop_time", sim["stop_time"])
     _multiple(f"{src}: [simulation] stop_time", stop, base)
     numbers.seed(f"{src}: [simulation] seed", sim.get("seed", 0), error=ConfigError)
+    if "stop_after_drop" in sim:
+        numbers.nonnegative_time(f"{src}: [simulation] stop_after_drop",
+                                 sim["stop_after_drop"], error=ConfigError)
     if "output" in sim and not isinstance(sim["output"], str):
         raise ConfigError(f"{src}: [simulation] output must be a path string, got "
                           f"{sim['output']!r}")

@@ -290,6 +290,7 @@ def _run_in(cfg: RunConfig, master: Master, out: Path, progress: bool, realtime:
     else:
         names = [(n, v.name) for n, s in master.slots.items() for v in s.component.of("output")]
     signals = [(c, master.slots[c].component.variable(s)) for c, s in names]
+    after_drop = sim.get("stop_after_drop")
     has_plant = "plant" in master.slots and "reference" in master.slots
     judge = Judge(cfg, master) if has_plant else None
     track = {"saturated": [], "unsolved": [], "status": "completed"}
@@ -342,6 +343,10 @@ def _run_in(cfg: RunConfig, master: Master, out: Path, progress: bool, realtime:
                 wall = time.perf_counter() - t_wall
                 bar.postfix(t=f"{n * master.h0:.2f}s", rtf=f"{n * master.h0 / wall:.2f}")
                 bar.update(200)
+            if (after_drop is not None and judge is not None and judge.dropped_at is not None
+                    and n * master.h0 >= judge.dropped_at + after_drop - 1e-12):
+                track["stopped_after_drop"] = True  # the rest is the box falling
+                break
     except Interrupted as exc:
         track.update(status="interrupted", signal=str(exc))
     except ComponentError as exc:
@@ -455,6 +460,8 @@ def _write_results(cfg, master, out: Path, wall: float, track: dict) -> dict:
                "unsolved_qps": len(track["unsolved"]), **extra, "components": comps}
     if "realtime" in track:
         summary["realtime"] = track["realtime"]
+    if track.get("stopped_after_drop"):
+        summary["stopped_after_drop"] = True
     (out / "events.json").write_text(json.dumps(events, indent=1))
     (out / "timing.json").write_text(json.dumps({"rtf": reached / wall if wall > 0 else None,
                                                  "components": timing}))

@@ -18,7 +18,7 @@ import signal
 import time
 import tomllib
 import traceback
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -101,6 +101,7 @@ def _removal_events() -> list[dict]:
 
 
 REMOVAL_STOP = 19.0  # s: 2 s after the last removal
+QUICK_STOP = "simulation.stop_after_drop=0.5"
 
 
 @dataclass(frozen=True)
@@ -141,8 +142,8 @@ def jobs(quick: bool) -> list[Job]:
                     out.append(Job(exp, mode, "main", label, None, over))
             else:
                 out.append(Job(exp, mode))
-    if quick:
-        return out
+    if quick:  # a dropped box's runs end 0.5 s after the drop: the rest is the box falling
+        return [replace(j, overrides=(*j.overrides, QUICK_STOP)) for j in out]
     def varied(group, values):
         return [v for v in values if v != DEFAULTS[group]]  # the default is the main run
 

@@ -69,7 +69,8 @@ def test_the_casadi_quaternion_rotation_is_the_numpy_one_and_a_rotation(q):
 
     x = ca.SX.sym("q", 4)
     R = np.array(ca.Function("R", [x], [quat_to_matrix_sx(x)])(q))
-    np.testing.assert_allclose(R, quat_to_matrix(q), rtol=0, atol=1e-15)
+    # the same formula in casadi's operation order: a few ulp of entries of order 1
+    np.testing.assert_allclose(R, quat_to_matrix(q), rtol=0, atol=8 * np.finfo(float).eps)
     np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-14)  # independent: orthonormal
     assert np.linalg.det(R) == pytest.approx(1.0, abs=1e-14)
 

@@ -129,3 +129,18 @@ def test_duet_run_prints_the_mismatch_before_the_verdict(tmp_path):
     assert lines[-2].startswith("model mismatch") and "box_mass_kg plant 0.45" in lines[-2]
     summary = json.loads((tmp_path / "r" / "summary.json").read_text())
     assert set(summary["model_mismatch"]) == {"box_mass_kg"}
+
+
+def test_a_run_can_end_soon_after_the_drop(tmp_path):
+    """``stop_after_drop``: admittance alone drops the box while lifting; the run ends
+    0.2 s later (to the tick), completed, with the drop and the figures up to it."""
+    from orchestrator.config import load
+    from orchestrator.run import run
+
+    cfg = load(EXP_A, "ac", ["simulation.stop_time=5.0", "simulation.stop_after_drop=0.2",
+                             "record.rate=100.0"])
+    s = run(cfg, tmp_path, progress=False)
+    assert s["status"] == "completed" and not s["held"] and s["stopped_after_drop"]
+    assert s["time_reached_s"] == pytest.approx(s["dropped_at"] + 0.2, abs=1e-9)
+    t = pq.read_table(tmp_path / "signals.parquet").column("time").to_numpy()
+    assert t[-1] <= s["time_reached_s"] + 1e-9
