@@ -47,10 +47,10 @@ from .host import BUILDING
 from .libraries import probe
 from .user import USER_PACKAGE
 
-#: the components the design card lists as FMUs, and the grip reflex (constant_wrenches is
-#: built on request)
+#: the components the design card lists as FMUs (constant_wrenches and grip, the reflex
+#: beyond the paper, are built on request: duet build-fmus --kind grip --fmi 2)
 KINDS = ("plant", "reference", "observer", "mpc", "contact_qp", "empc", "admittance",
-         "estimator", "grip")
+         "estimator")
 #: the chains the modes' timing needs in an export (fmu.components.chain), built with them
 CHAINS = ("chain__mpc__contact_qp", "chain__empc")
 DEFAULT_OUT = {2: Path("build/fmus/fmi2"), 3: Path("build/fmus/fmi3")}

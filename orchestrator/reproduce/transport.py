@@ -37,6 +37,7 @@ CONFIGS = MODES_DIR.parent
 EXPERIMENTS = {"A": "experiment_a.toml", "B": "experiment_b.toml"}
 MODES = ("ac", "mpc_ac", "mpc_neso_ac", "empc_neso_ac", "mpc_neso_ac_literal",
          "mpc_neso_ac_grip")
+BEYOND_PAPER = ("mpc_neso_ac_grip",)  # left out of the quick reproduction
 G = 9.81
 BOX_MASS, MU = MPCParams().mass, ContactQPParams().mu  # the controller's nominal box
 AC_NORMALS = {"mu m g/2 (literal)": 0.0,  # 0: the component's default, mu m g / 2
@@ -131,10 +132,12 @@ def _push(magnitude: float) -> list[str]:
 
 
 def jobs(quick: bool) -> list[Job]:
-    """Every run of the reproduction (``quick``: the two experiments in every mode only)."""
+    """Every run of the reproduction (``quick``: the two experiments in the paper's modes
+    only; the grip reflex's mode, beyond the paper, runs in the full reproduction and in
+    tests/orchestrator/test_unknown_load.py)."""
     out = []
     for exp in EXPERIMENTS:
-        for mode in MODES:
+        for mode in (m for m in MODES if not (quick and m in BEYOND_PAPER)):
             if mode == "ac":
                 for label, normal in AC_NORMALS.items():
                     over = (f"components.desired.parameters.normal={normal}",) if normal \

@@ -15,11 +15,11 @@ from orchestrator.reproduce import tables
 # the runs it makes: AC drops the box; MPC + AC drops it during the z push (A) and after the
 # third weight (B); MPC + NESO + AC and the EMPC hold it. The paper-literal observer wiring
 # (commanded force) is blind under admittance control and drops it. Beyond the paper, the
-# grip reflex's mode holds both.
+# grip reflex's mode holds both (the full run has it).
 DROPS = {"A/mpc_ac": ("during the z push", 4.0, 6.5),
          "B/mpc_ac": ("after the third weight (200 g, 350 g in all)", 7.0, 9.0)}
-HELD = ("A/mpc_neso_ac", "A/empc_neso_ac", "B/mpc_neso_ac", "B/empc_neso_ac",
-        "A/mpc_neso_ac_grip", "B/mpc_neso_ac_grip")
+HELD = ("A/mpc_neso_ac", "A/empc_neso_ac", "B/mpc_neso_ac", "B/empc_neso_ac")
+BEYOND = ("A/mpc_neso_ac_grip", "B/mpc_neso_ac_grip")  # held; in the full run only
 DROPPED = ("A/ac/mu m g/2 (literal)", "A/ac/m g/(2 mu)", "B/ac/mu m g/2 (literal)",
            "B/ac/m g/(2 mu)", "A/mpc_neso_ac_literal", "B/mpc_neso_ac_literal")
 
@@ -37,7 +37,8 @@ def reproduce(out, quick: bool) -> dict:
 
 def check_the_papers_outcomes(run: dict) -> None:
     qual = run["qualitative"]
-    for key in HELD:
+    full = any(r["group"] != "main" for r in run["rows"])
+    for key in HELD + (BEYOND if full else ()):
         assert qual[key] == "held", key
     for key in DROPPED:
         assert qual[key] != "held", key
@@ -55,7 +56,7 @@ def quick(tmp_path_factory):
 def test_every_run_succeeded(quick):
     failed = [(r["name"], r["error"]) for r in quick["rows"] if r["status"] != "completed"]
     assert not failed
-    assert len(quick["rows"]) == 14  # 2 experiments x (ac twice + 5 modes)
+    assert len(quick["rows"]) == 12  # 2 experiments x (ac twice + 4 of the paper's modes)
 
 
 def _rows(quick):
