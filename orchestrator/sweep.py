@@ -55,15 +55,15 @@ import numpy as np
 
 from . import numbers
 from .config import ConfigError, toml_value
+from .run_notes import SUMMARY
 
 SWEEP_KEYS = {"base", "modes", "seed", "metrics", "set", "timeout"}
 #: what a sweep may collect from each run: the figures of its summary.json
 #: (orchestrator.run._write_results; a test runs one and checks every name is there)
-METRICS = ("status", "time_reached_s", "held", "dropped_at", "max_slip_mm",
-           "rms_tracking_error_mm", "max_friction_cone_violation", "min_friction_reserve_n",
-           "min_friction_reserve_at_s", "rms_disturbance_error_n", "rms_true_disturbance_n",
-           "liftoff_at_s", "liftoff_slip_mm", "mean_squeeze_n", "rtf", "wall_s", "mode",
-           "saturated_qps", "unsolved_qps", "clipped_commands", "limit_hits")
+#: the summary figures a sweep may tabulate: run_notes.SUMMARY's, less those that are tables
+#: or appear only when a run failed
+METRICS = tuple(k for k in SUMMARY if k not in ("error", "signal", "joint_torques",
+                                                "model_mismatch"))
 MAX_POINTS = 10**6  #: the most draws of a [random] sweep
 DEFAULT_METRICS = ("held", "dropped_at", "max_slip_mm", "rms_tracking_error_mm",
                    "max_friction_cone_violation", "rtf")
