@@ -105,6 +105,27 @@ class Slot:
         return 1 if self.visible == "next_tick" else self.period
 
 
+class Observer:
+    """What :meth:`Master.run` tells (see there); each method does nothing unless
+    overridden."""
+
+    def initialized(self, master: "Master") -> None:
+        pass
+
+    def tick_done(self, master: "Master") -> bool | None:
+        return None
+
+    def finished(self, master: "Master") -> None:
+        pass
+
+
+class EachTick(Observer):
+    """An observer that calls ``fn(master)`` after each tick."""
+
+    def __init__(self, fn):
+        self.tick_done = lambda master: fn(master) and None
+
+
 class Master:
     """Steps the slots tick by tick; see the module docstring for the semantics.
 
@@ -374,12 +395,35 @@ class Master:
             self._publish_due()
         return self._visible[name]
 
-    def run(self, ticks: int, observer=None) -> None:
-        """Run ``ticks`` base ticks; ``observer(master)`` is called after each tick."""
-        for _ in range(ticks):
-            self.step_tick()
-            if observer is not None:
-                observer(self)
+    def run(self, ticks: int, observers=()) -> int:
+        """Run up to ``ticks`` base ticks from the current one, told to ``observers``.
+
+        An observer (libcosim's observer is the model) has three methods, each given the
+        master: ``initialized`` once before the first of these ticks (the values of the
+        current tick visible), ``tick_done`` after each tick (``master.tick`` is then the
+        number of ticks done; a true return value ends the run after that tick) and
+        ``finished`` once at the end, also when a tick or an observer raised (the exception
+        then goes on). Observers are told in their order. Returns the ticks run."""
+        observers = tuple(observers)
+        done = 0
+        try:
+            for o in observers:
+                o.initialized(self)
+            tick_done = [o.tick_done for o in observers]
+            step = self.step_tick
+            for _ in range(ticks):
+                step()
+                done += 1
+                stop = False
+                for f in tick_done:
+                    if f(self):
+                        stop = True
+                if stop:
+                    break
+        finally:
+            for o in observers:
+                o.finished(self)
+        return done
 
     def terminate(self) -> None:
         for s in self.slots.values():

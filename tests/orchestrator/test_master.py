@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from scipy.linalg import expm
 
 from fmu.component import Component, Variable
-from orchestrator.master import Connection, Master, Slot
+from orchestrator.master import Connection, EachTick, Master, Slot
 
 
 class Counter(Component):
@@ -168,7 +168,7 @@ def test_sampled_data_loop_matches_the_closed_form_discrete_solution():
                [Connection("plant", "x", "pd", "x"), Connection("pd", "u", "plant", "u")])
     m.initialize()
     states = []
-    m.run(5000, observer=lambda mm: states.append(plant.s.copy()))
+    m.run(5000, [EachTick(lambda mm: states.append(plant.s.copy()))])
     # Independent reference: the sampled loop over T = 0.1 s from the matrix exponential.
     # Under the Jacobi rule the command computed from x(t_k) is applied over
     # [t_k + T, t_k + 2T]: x_{k+1} = Phi x_k + Gam u_{k-1},  u_k = -K x_k,  u_{-1} = 0.
