@@ -30,14 +30,6 @@ MASS_OF = {"observer": "mass", "mpc": "mass", "contact_qp": "mass"}
 MU_OF = {"contact_qp": "mu", "grip": "mu"}
 
 
-def _kind(table: dict, comp) -> str | None:
-    """A component's kind: its table's, or the model name of one of Duet's FMUs."""
-    if "kind" in table:
-        return table["kind"]
-    md = getattr(comp, "md", None)
-    return getattr(md, "modelName", None)
-
-
 def _value(comp, name: str):
     """The parameter ``name`` as the component was set up (given, else declared start);
     None when it declares no such parameter."""
@@ -63,12 +55,12 @@ def _empc(comp) -> dict:
             "contact.mu": float(cp.get("mu", ContactQPParams().mu))}
 
 
-def model_mismatch(cfg, components: dict) -> dict:
-    """``model_mismatch`` of a run (module docstring) from its configuration and its
-    components (name -> component, set up); {} without a plant."""
-    tables = cfg.data["components"]
-    kinds = {n: _kind(tables[n], c) for n, c in components.items()}
-    plant = next((c for n, c in components.items() if kinds[n] == "plant"), None)
+def model_mismatch(plan, components: dict) -> dict:
+    """``model_mismatch`` of a run (module docstring) from its plan (each component's role:
+    its kind, or the model name of one of Duet's FMUs) and its components (name ->
+    component, set up); {} without a plant."""
+    kinds = {n: plan.components[n].role for n in components}
+    plant = plan.plant and components[plan.plant.name]
     if plant is None:
         return {}
     truth = {"box_mass_kg": _value(plant, "box_mass"), "mu": _value(plant, "mu"),
@@ -76,7 +68,7 @@ def model_mismatch(cfg, components: dict) -> dict:
     found = {k: {} for k in truth}
     for name, comp in components.items():
         kind = kinds[name]
-        if kind == "plant":
+        if name == plan.plant.name:
             continue
         if kind == "empc":
             e = _empc(comp)

@@ -23,3 +23,16 @@ def ticks_of(seconds: float, base: float, where: str = "", least: int = 1,
         raise error(f"{where + ': ' if where else ''}{float(seconds)!r} s is not a whole "
                     f"multiple{at_least} of the base step {float(base)!r} s")
     return int(k)
+
+
+def nearest_tick(seconds: float, base: float) -> int:
+    """The tick nearest to ``seconds`` (a time that need not fall on a tick, e.g. when a
+    reference starts its transport)."""
+    return int(round(float(seconds) / float(base)))
+
+
+def first_tick_at(seconds: float, base: float) -> int:
+    """The first tick at or after ``seconds`` (within 1e-9 of a tick counts as on it)."""
+    import math
+
+    return int(math.ceil(float(seconds) / float(base) - 1e-9))

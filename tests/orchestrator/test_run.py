@@ -83,10 +83,11 @@ def test_the_observer_finds_a_constant_push_on_the_held_box(tmp_path):
 def _mismatch(mode, overrides):
     from orchestrator.config import load
     from orchestrator.mismatch import model_mismatch
+    from orchestrator.plan import resolve
     from orchestrator.run import build_master
 
-    cfg = load(EXP_A, mode, overrides)
-    return model_mismatch(cfg, {n: s.component for n, s in build_master(cfg).slots.items()})
+    plan = resolve(load(EXP_A, mode, overrides))
+    return model_mismatch(plan, {n: s.component for n, s in build_master(plan).slots.items()})
 
 
 def test_the_default_models_agree_with_the_plant():
