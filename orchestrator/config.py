@@ -33,7 +33,8 @@ from fmu.component import scalar_units
 from fmu.components import BUILTIN
 from fmu.components.placement import NAMES as PLACEMENT
 from fmu.components.placement import check_placement
-from fmu.importer.archive import FMUError, group_variables, model_description
+from fmu.importer import DEFAULT_MAX_UNPACKED_MB, FMUError, describe
+from fmu.system.ticks import nearest_tick, ticks_of
 
 from . import numbers
 
@@ -64,7 +65,8 @@ class RunConfig:
         return self.data["simulation"]
 
     def ticks(self, seconds: float) -> int:
-        return int(round(seconds / self.sim["base_step"]))
+        """The tick nearest to ``seconds``."""
+        return nearest_tick(seconds, self.sim["base_step"])
 
 
 def _read(path: Path) -> dict:
@@ -253,18 +255,13 @@ def _names(where: str, v) -> list[str]:
 
 
 def _multiple(where: str, seconds: float, base: float, allow_zero: bool = False) -> int:
-    n = seconds / base
-    if abs(n - round(n)) > 1e-9 * max(1.0, abs(n)) or (round(n) < 1 and not allow_zero):
-        raise ConfigError(f"{where}: {seconds!r} s is not a whole multiple of the base step "
-                          f"{base!r} s")
-    return int(round(n))
+    return ticks_of(seconds, base, where, 0 if allow_zero else 1, error=ConfigError)
 
 
 def variables_of(comp: dict) -> dict:
     """Declared variables of a component table (a built-in kind, or an FMU's own)."""
     if "fmu" in comp:
-        variables, _ = group_variables(model_description(Path(comp["fmu"])))
-        return {v.name: v for v in variables}
+        return {v.name: v for v in describe(comp["fmu"]).variables}
     return {v.name: v for v in BUILTIN[comp["kind"]].variables}
 
 
@@ -320,11 +317,11 @@ def period_binder(comp: dict):
     builtin kind, the period parameter declared) that builtin, so that an FMU run gets the
     law an in-process run gets; None when there is nothing to bind (the plant, other FMUs)."""
     if "fmu" in comp:
-        md = model_description(Path(comp["fmu"]))
-        if md.modelName not in BUILTIN or md.modelName == "plant":
+        fmu = describe(comp["fmu"])
+        if fmu.model_name not in BUILTIN or fmu.model_name == "plant":
             return None
-        cls = BUILTIN[md.modelName]
-        names = {v.name for v in md.modelVariables}
+        cls = BUILTIN[fmu.model_name]
+        names = fmu.names()
         wanted = cls.period_parameter or "parameters"  # (the EMPC's goes in the JSON text)
         return cls() if wanted in names else None
     if comp.get("kind") in (None, "plant") or comp["kind"] not in BUILTIN:
@@ -336,7 +333,7 @@ def is_plant(comp: dict) -> bool:
     """The component that takes the scenario's events and the run's seed: kind plant, or
     Duet's plant FMU."""
     if "fmu" in comp:
-        return model_description(Path(comp["fmu"])).modelName == "plant"
+        return describe(comp["fmu"]).model_name == "plant"
     return comp.get("kind") == "plant"
 
 
@@ -393,13 +390,14 @@ def validate(cfg: RunConfig, inputs_connected: bool = True) -> None:
             if not isinstance(c["fmu"], str):
                 raise ConfigError(f"{where} fmu: expected a path string, got {c['fmu']!r}")
             try:
-                group_variables(model_description(Path(c["fmu"])))
+                describe(c["fmu"])
             except FMUError as exc:
                 raise ConfigError(f"{where} fmu: {exc}") from None
             if not isinstance(c.get("isolate", False), bool):
                 raise ConfigError(f"{where} isolate: expected true or false, got "
                                   f"{c['isolate']!r}")
-            numbers.number(f"{where} max_unpacked_mb", c.get("max_unpacked_mb", 1024), 0.0,
+            numbers.number(f"{where} max_unpacked_mb",
+                           c.get("max_unpacked_mb", DEFAULT_MAX_UNPACKED_MB), 0.0,
                            2**20, lo_open=True, what="a size in MiB", error=ConfigError)
         elif c["kind"] not in BUILTIN:
             raise ConfigError(f"{where} kind: {c['kind']!r} is not one of "
