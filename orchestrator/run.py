@@ -132,10 +132,8 @@ def _run_in(plan: RunPlan, master: Master, out: Path, progress: bool, realtime: 
     watch, wall = None, 0.0
     try:
         master.initialize()
-        # Everything built so far (DART, casadi, the components) lives for the whole run:
-        # kept out of the cyclic collector's passes, which otherwise walk it again and again
-        # (about a quarter of the master's own time per tick, measured); undone at the end.
-        gc.freeze()
+        gc.freeze()  # what lives for the whole run, out of the collector's passes (they cost
+        # about a quarter of the master's own time per tick, measured); undone at the end
         watch = _Watch(plan, master, out, progress, realtime)
         t_wall = time.perf_counter()  # the run's wall time leaves out the setup
         try:
