@@ -11,24 +11,27 @@ spring, integrated implicitly, passed only ~60 % of its force into a static cont
 with these numbers, which breaks the slip threshold.) q_rest is set so that the spring holds
 ``pad_preload`` at the start.
 
-F/T sensors (sensor frame = the flange face, force then moment about its origin): the wrench
-the environment exerts on the tool (sensor, pad base, pad), from the sensor link's body force
-(the wrench the arm passes to it) minus the tool's own gravity, as a tared sensor reads it.
+Sensors: the wrist F/T sensors measure the tared wrench on the tool (:mod:`plant_dart.wrist`)
+and the camera the box's pose; their rates, bias, noise, latency and faults are the
+engine-neutral :mod:`sensors` classes', stepped here inside the plant's step with the plant's
+one random generator (the encoders and F/T of the left arm, then the right's, then the
+camera).
 
-Read-out (issue #14: the plant's own cost beside DART's ``world.step``). Every output is
-computed at every plant step, from one read of each thing DART holds: each arm's joint
-positions and velocities, the poses of the box, the pads and the sensors (as rows of floats),
-the sensors' body forces, the contact list; the maths on them is scalar Python (numpy's call
-cost is larger than the work for 3-vectors). The ground truth that only judges a run (pad
-forces, slip, cone margin, friction reserve) is computed every step too, and not at the
-recording rate or on access: the run's judge reads the slips, cone margins and friction
-reserves at every tick (the summary's extremes and their times are exact per tick), so they
-are needed every step anyway, and a lazily filled mapping would cost more per read than the
-few arrays it saves. Arithmetic is kept in the order of the readable version where a result
-reaches DART or a law (spring forces, pushes, F/T, encoders, camera): those are bit for bit
-what it gives; the judged truth agrees with it to round-off (tests/plant_dart/test_readout.py
-steps both side by side). Outputs are new arrays at every step (a held F/T sample or camera
-frame stays the same array while held) that the plant never touches afterwards.
+Read-out (the plant's own cost beside DART's ``world.step``). Every output is computed at
+every plant step, from one read of each thing DART holds: each arm's joint positions and
+velocities, the poses of the box, the pads and the sensors (as rows of floats), the sensors'
+body forces, the contact list; the maths on them is scalar Python (:mod:`plant_dart.frames`:
+numpy's call cost is larger than the work for 3-vectors). The ground truth that only judges a
+run (:mod:`plant_dart.truth`: pad forces, slip, cone margin, friction reserve) is computed
+every step too, and not at the recording rate or on access: the run's judge reads the slips,
+cone margins and friction reserves at every tick (the summary's extremes and their times are
+exact per tick), so they are needed every step anyway, and a lazily filled mapping would cost
+more per read than the few arrays it saves. Arithmetic is kept in the order of the readable
+version where a result reaches DART or a law (spring forces, pushes, F/T, encoders, camera):
+those are bit for bit what it gives; the judged truth agrees with it to round-off
+(tests/plant_dart/test_readout.py steps both side by side). Outputs are new arrays at every
+step (a held F/T sample or camera frame stays the same array while held) that the plant never
+touches afterwards.
 """
 
 from __future__ import annotations
@@ -40,9 +43,16 @@ import time
 import dartpy as dart
 import numpy as np
 
+from sensors import Camera, ForceTorqueSensor
+
 from .events import parse_events, parse_faults
+from .frames import in_frame, quat_wxyz
+from .kinematics import world_jacobian, world_pose
 from .params import PlantParams
-from .scene import ARM_JOINTS, TOOL_LINKS, build_world
+from .scene import ARM_JOINTS, build_world
+from .truth import grip, joint_torques, pad_forces
+from .viewer import collision_shapes
+from .wrist import ToolWrench
 
 SIDES = ("l", "r")
 _NAMES = (("l", "left"), ("r", "right"))  # side, arm
@@ -82,6 +92,8 @@ _ARM_KEYS = {s: tuple(f"{n}_{s}" for n in ("q", "pad_slide", "pad_tilt", "qd_mea
              for s in SIDES}
 _TRUTH_KEYS = {s: tuple(f"{n}_{s}" for n in ("pad_force", "slip", "cone_margin",
                                              "friction_reserve")) for s in SIDES}
+_TRUTH_SIZES = (3, 1, 1, 1, 1) * len(SIDES) + (1, 1)  # (grip's per side), dropped, added mass
+_ZERO_WRENCH = [0.0] * 6
 
 
 def _split(values: list, sizes: tuple) -> list:
@@ -91,33 +103,6 @@ def _split(values: list, sizes: tuple) -> list:
         out.append(a[i:i + n])
         i += n
     return out
-
-
-def _quat_wxyz(R) -> list:
-    """Unit quaternion (w, x, y, z) of a rotation matrix given as rows (Shepperd's method)."""
-    r00, r11, r22 = R[0][0], R[1][1], R[2][2]
-    t = r00 + r11 + r22
-    if t > 0:
-        s = math.sqrt(t + 1.0) * 2
-        return [0.25 * s, (R[2][1] - R[1][2]) / s, (R[0][2] - R[2][0]) / s,
-                (R[1][0] - R[0][1]) / s]
-    i = 0 if r00 >= r11 and r00 >= r22 else (1 if r11 >= r22 else 2)  # first largest
-    j, k = (i + 1) % 3, (i + 2) % 3
-    s = math.sqrt(1.0 + R[i][i] - R[j][j] - R[k][k]) * 2
-    q = [0.0] * 4
-    q[0] = (R[k][j] - R[j][k]) / s
-    q[i + 1] = 0.25 * s
-    q[j + 1] = (R[j][i] + R[i][j]) / s
-    q[k + 1] = (R[k][i] + R[i][k]) / s
-    return q if q[0] >= 0 else [-x for x in q]
-
-
-def _in_frame(T, x) -> tuple:
-    """A world point in a frame given by its pose rows T: R^T (x - o)."""
-    v0, v1, v2 = x[0] - T[0][3], x[1] - T[1][3], x[2] - T[2][3]
-    return (T[0][0] * v0 + T[1][0] * v1 + T[2][0] * v2,
-            T[0][1] * v0 + T[1][1] * v1 + T[2][1] * v2,
-            T[0][2] * v0 + T[1][2] * v1 + T[2][2] * v2)
 
 
 class Plant:
@@ -135,9 +120,18 @@ class Plant:
     def __init__(self, params: dict | PlantParams | None = None):
         self.p = params if isinstance(params, PlantParams) else PlantParams.from_mapping(params)
         self.force_events, self.mass_events = parse_events(self.p.events)
-        self.ft_faults = [f for f in parse_faults(self.p.events) if f.kind == "ft_dropout"]
-        self.camera_faults = [f for f in parse_faults(self.p.events) if f.kind == "camera_loss"]
+        self._sensors(parse_faults(self.p.events))
         self.reset(0)
+
+    def _sensors(self, faults: list) -> None:
+        """The wrist F/T sensors and the camera, with their faults (events ft_dropout,
+        camera_loss)."""
+        p = self.p
+        self.ft_sensors = {s: ForceTorqueSensor(
+            p.ft_rate, p.ft_bias, p.ft_force_noise, p.ft_torque_noise,
+            [f for f in faults if f.kind == "ft_dropout" and s in f.sides]) for s in SIDES}
+        self.camera = Camera(p.camera_rate, p.camera_noise, p.camera_latency,
+                             [f for f in faults if f.kind == "camera_loss"])
 
     # -- lifecycle -------------------------------------------------------------------------
     def reset(self, seed: int = 0) -> dict:
@@ -148,10 +142,10 @@ class Plant:
         self.rng = np.random.default_rng(seed)
         self.time = 0.0
         self.steps = 0
-        self._bodies()
+        self._pad = {s: self.arms[n].getBodyNode("pad_link") for s, n in _NAMES}
         self._scale_joint_speeds()
         self._joint_limits()
-        self._tool_model()
+        self._tool = {s: ToolWrench(self.arms[n], self.p.gravity) for s, n in _NAMES}
         self._constants()
         self._cache_frames()
         self._box_in_pad0 = {s: self._box_in_pad(s) for s in SIDES}
@@ -161,24 +155,13 @@ class Plant:
         self.clipped = 0
         self.limit_hits = 0
         self.dropped_at = None
-        self._cam = None
-        self._cam_frames = 0  # frame k is captured at the first step at or after k / rate
-        self._cam_queue = []  # frames captured but not yet delivered: (deliver time, pose)
-        self._ft = {}
-        self._ft_held = {}  # side -> reading held through an ft_dropout
+        for sensor in (*self.ft_sensors.values(), self.camera):
+            sensor.reset()
         self._out = {}
-        self._ft_samples = 0
-        self._pad_force = {s: np.zeros(3) for s in SIDES}
         self._ext = np.zeros(3)
         self._commands = {n: np.zeros(12) for n in ("left", "right")}
         self._measure()
         return self.read()
-
-    def _bodies(self) -> None:
-        """The body nodes the read-out uses, looked up once."""
-        self._tool = {s: [self.arms[n].getBodyNode(b) for b in TOOL_LINKS] for s, n in _NAMES}
-        self._sensor = {s: self.arms[n].getBodyNode("ft_sensor_link") for s, n in _NAMES}
-        self._pad = {s: self.arms[n].getBodyNode("pad_link") for s, n in _NAMES}
 
     def _scale_joint_speeds(self) -> None:
         """A what-if arm: the joint speed limits times joint_velocity_scale."""
@@ -202,32 +185,9 @@ class Plant:
         self._qlo = [jt.getPositionLowerLimit(0) + 1e-6 for jt in joints]
         self._qhi = [jt.getPositionUpperLimit(0) - 1e-6 for jt in joints]
 
-    def _tool_model(self) -> None:
-        """Tool mass and first moment in the sensor frame with the pad slides at 0; the
-        slides move the shear links and the pad by (qx, 0, 0), (qx, qy, 0), (qx, qy, qz)."""
-        self._tool_mass, self._tool_mc0 = {}, {}
-        for sd, name in _NAMES:
-            T = np.asarray(self._sensor[sd].getWorldTransform().matrix())
-            qs = self.arms[name].getPositions()[[7, 8, 11]]
-            masses = {bn.getName(): bn.getMass() for bn in self._tool[sd]}
-            mass, mc = 0.0, np.zeros(3)
-            for bn in self._tool[sd]:
-                c = T[:3, :3].T @ (np.asarray(bn.getCOM()) - T[:3, 3])
-                mass += bn.getMass()
-                mc += bn.getMass() * c
-            moving = ("pad_tilt_x_link", "pad_tilt_y_link", "pad_link")
-            slide_mass = np.array([
-                masses["pad_shear_x_link"] + masses["pad_shear_y_link"]
-                + sum(masses[n] for n in moving),
-                masses["pad_shear_y_link"] + sum(masses[n] for n in moving),
-                masses["pad_link"]])
-            self._slide_mass = slide_mass.tolist()
-            self._tool_mass[sd] = mass
-            self._tool_mc0[sd] = (mc - slide_mass * qs).tolist()
-
     def _constants(self) -> None:
         """What every step uses and the parameters fix: the pad springs' gains and rest
-        positions, the F/T bias and noise scales, -g, the box's half width."""
+        positions, the box's half width."""
         p = self.p
         self._pad_rest = p.pad_preload / p.pad_stiffness
         k = [p.pad_shear_stiffness, p.pad_shear_stiffness, p.pad_tilt_stiffness,
@@ -237,10 +197,6 @@ class Plant:
         rest = [0.0, 0.0, 0.0, 0.0, self._pad_rest]
         # (joint index, k, d, rest) of the pad's shear x, shear y, tilt x, tilt y, normal
         self._springs = [(7 + i, float(k[i]), float(d[i]), rest[i]) for i in range(5)]
-        self._ft_bias = np.asarray(p.ft_bias, float).tolist()
-        self._ft_noisy = p.ft_force_noise > 0 or p.ft_torque_noise > 0
-        self._ft_scale = np.repeat([p.ft_force_noise, p.ft_torque_noise], 3).tolist()
-        self._neg_g = -p.gravity
         self._box_half_y = p.box_size[1] / 2.0
         self._pos = {}  # side -> joint positions read at the end of the last step
         self._joints = {}  # side -> (positions, velocities) for the next step's springs
@@ -251,17 +207,18 @@ class Plant:
 
         DART: positions, velocities and accelerations of every skeleton (arms, box, table)
         and the world's time; the box's inertia (mass events change it). The plant: time and
-        step counters, the random generator, the camera's frame count, queue and held frame,
-        the held F/T sample and its count, the next mass event, the last pad forces, the
-        external force, the counters and the drop time, and the outputs. DART keeps no other
-        memory between steps here: contacts are detected anew and the boxed LCP is solved
-        from scratch at every step, joint commands are set at every substep, and the slip
-        baselines (the box in each pad at the start) are fixed at reset. One memory is not
-        DART's state proper and cannot be read: the FCL collision detector's broad phase,
-        whose history changes the order of the contacts and so the LCP's result in the last
-        bits. :meth:`set_state` starts a fresh detector, so restoring one state twice gives
-        bit-identical continuations; against the run that went on from the save they agree
-        to round-off (about 1e-11 over 1 s of the held box, tests/fmu/test_state.py).
+        step counters, the random generator, the sensors' states (the camera's frame count,
+        queue and held frame, each F/T sensor's count, held sample and dropout), the next
+        mass event, the external force, the counters and the drop time, and the outputs.
+        DART keeps no other memory between steps here: contacts are detected anew and the
+        boxed LCP is solved from scratch at every step, joint commands are set at every
+        substep, and the slip baselines (the box in each pad at the start) are fixed at
+        reset. One memory is not DART's state proper and cannot be read: the FCL collision
+        detector's broad phase, whose history changes the order of the contacts and so the
+        LCP's result in the last bits. :meth:`set_state` starts a fresh detector, so
+        restoring one state twice gives bit-identical continuations; against the run that
+        went on from the save they agree to round-off (about 1e-11 over 1 s of the held box,
+        tests/fmu/test_state.py).
         """
         world = self.world
         skels = [world.getSkeleton(i) for i in range(world.getNumSkeletons())]
@@ -278,9 +235,9 @@ class Plant:
             "mass_added": self._mass_added, "next_mass": self._next_mass,
             "clipped": self.clipped, "limit_hits": self.limit_hits,
             "dropped_at": self.dropped_at,
-            "cam": self._cam, "cam_frames": self._cam_frames, "cam_queue": self._cam_queue,
-            "ft": self._ft, "ft_samples": self._ft_samples, "ft_held": self._ft_held,
-            "pad_force": self._pad_force, "ext": self._ext, "commands": self._commands,
+            "camera": self.camera.state(),
+            "ft": {s: sensor.state() for s, sensor in self.ft_sensors.items()},
+            "ext": self._ext, "commands": self._commands,
             "out": self._out,
         })
 
@@ -310,11 +267,10 @@ class Plant:
         self._mass_added, self._next_mass = state["mass_added"], state["next_mass"]
         self.clipped, self.limit_hits = state["clipped"], state["limit_hits"]
         self.dropped_at = state["dropped_at"]
-        self._cam, self._cam_frames = state["cam"], state["cam_frames"]
-        self._cam_queue = state["cam_queue"]
-        self._ft, self._ft_samples = state["ft"], state["ft_samples"]
-        self._ft_held = state.get("ft_held", {})
-        self._pad_force, self._ext = state["pad_force"], state["ext"]
+        self.camera.restore(state["camera"])
+        for s, sensor in self.ft_sensors.items():
+            sensor.restore(state["ft"][s])
+        self._ext = state["ext"]
         self._commands = state["commands"]
         self._out = state["out"]
         self._cache_frames()
@@ -433,7 +389,7 @@ class Plant:
         acting = [ev for ev in self.force_events if ev.start <= t < ev.start + ev.duration]
         if not acting:
             return False
-        R = self._T_box[:3, :3]
+        R = self._box_pose[:3, :3]
         for ev in acting:
             fe = ev.force(t)
             f += R @ fe if ev.frame == "box" else fe
@@ -478,14 +434,15 @@ class Plant:
     def _cache_frames(self) -> None:
         """World poses of the box and the pads, read once per DART step: the box's as a 4x4
         array (it rotates box-frame pushes), and all as rows of floats."""
-        self._T_box = np.asarray(self.box_bn.getTransform(_WORLD).matrix())
-        self._Tb = self._T_box.tolist()
-        self._Tp = {s: self._pad[s].getTransform(_WORLD).matrix().tolist() for s in SIDES}
+        self._box_pose = np.asarray(self.box_bn.getTransform(_WORLD).matrix())
+        self._box_pose_rows = self._box_pose.tolist()
+        self._pad_pose_rows = {s: self._pad[s].getTransform(_WORLD).matrix().tolist()
+                               for s in SIDES}
 
     def _box_in_pad(self, s: str) -> tuple:
         """The box's origin in pad s's frame."""
-        T = self._Tb
-        return _in_frame(self._Tp[s], (T[0][3], T[1][3], T[2][3]))
+        T = self._box_pose_rows
+        return in_frame(self._pad_pose_rows[s], (T[0][3], T[1][3], T[2][3]))
 
     def _after_step(self) -> None:
         """The slips d = box in pad - at the start, and the drop: |d_xy| or d_z > drop_slip."""
@@ -499,57 +456,10 @@ class Plant:
                 self.dropped_at = self.time
 
     # -- outputs ---------------------------------------------------------------------------
-    def _pad_contact_forces(self) -> dict:
-        """Force of each pad on the box (world), summed over the contacts on the box's y faces.
-
-        A contact on the box face at +y (within 2 mm of the face plane) is the left pad's, at
-        -y the right pad's; its force is taken as pushing into the box (contacts only push),
-        whichever body DART lists first. (Telling the bodies apart by shape name costs ~12 us
-        per dartpy call.) An arm link touching a y face would be counted with the pad.
-        """
-        T = self._Tb
-        ax, ay, az = T[0][1], T[1][1], T[2][1]  # the box's y axis, world
-        oa = T[0][3] * ax + T[1][3] * ay + T[2][3] * az  # the box origin along it
-        half = self._box_half_y
-        lx = ly = lz = rx = ry = rz = 0.0
-        for c in self.world.getLastCollisionResult().getContacts():
-            px, py, pz = c.point.tolist()
-            yb = px * ax + py * ay + pz * az - oa
-            if not abs(abs(yb) - half) < 2e-3:
-                continue
-            fx, fy, fz = c.force.tolist()
-            # Into the box: the left pad (at +y) pushes it towards -y, the right one to +y.
-            push = fx * ax + fy * ay + fz * az
-            if yb > 0.0:
-                k = 1.0 if push <= 0.0 else -1.0
-                lx, ly, lz = lx + k * fx, ly + k * fy, lz + k * fz
-            elif yb < 0.0:
-                k = 1.0 if push >= 0.0 else -1.0
-                rx, ry, rz = rx + k * fx, ry + k * fy, rz + k * fz
-        return {"l": (lx, ly, lz), "r": (rx, ry, rz)}
-
-    def _ft_values(self, s: str, q: list) -> list:
-        """Tared wrench of the environment on the tool, sensor frame: [force; moment].
-
-        f = -f_arm - m R^T (0, 0, -g), tau = -tau_arm - c x (m R^T (0, 0, -g)): the wrench
-        of the arm on the sensor link removed, and the tool's gravity, with the tool's centre
-        of mass c following the pad slide (the pad's small tilt is neglected in it).
-        """
-        r = self._sensor[s].getTransform(_WORLD).matrix()[2].tolist()  # R's third row
-        b = self._sensor[s].getBodyForce().tolist()  # DART order: moment, force
-        m, ng = self._tool_mass[s], self._neg_g
-        g0, g1, g2 = m * (r[0] * ng), m * (r[1] * ng), m * (r[2] * ng)
-        mc, sm = self._tool_mc0[s], self._slide_mass
-        c0 = (mc[0] + sm[0] * q[7]) / m
-        c1 = (mc[1] + sm[1] * q[8]) / m
-        c2 = (mc[2] + sm[2] * q[11]) / m
-        return [-b[3] - g0, -b[4] - g1, -b[5] - g2, -b[0] - (c1 * g2 - c2 * g1),
-                -b[1] - (c2 * g0 - c0 * g2), -b[2] - (c0 * g1 - c1 * g0)]
-
     def ft_reading(self, s: str) -> np.ndarray:
         """Tared wrench of the environment on the tool, sensor frame, now (no noise, bias)."""
         name = "left" if s == "l" else "right"
-        return np.array(self._ft_values(s, self.arms[name].getPositions().tolist()))
+        return np.array(self._tool[s].wrench(self.arms[name].getPositions().tolist()))
 
     def read(self) -> dict:
         """All outputs at the current time (reading twice gives the same values).
@@ -560,44 +470,17 @@ class Plant:
         """
         return dict(self._out)
 
-    def _due(self, count: int, rate: float) -> bool:
-        """Whether sample ``count`` of a sensor at ``rate`` is due at the current step."""
-        return self.time >= count / rate - 1e-9
-
-    def _ft_fault(self, s: str, out: dict) -> None:
-        """A wrist sensor's dropout (events ft_dropout): its last reading held, or zeros.
-        The noise is drawn as without it, so the rest of the run's random stream is kept."""
-        fault = next((f for f in self.ft_faults if s in f.sides and f.active(self.time)), None)
-        if fault is None:
-            self._ft_held.pop(s, None)
-            return
-        if fault.value == "zero":
-            out[f"ft_{s}"] = np.zeros(6)
-            return
-        if s not in self._ft_held:  # the reading the controller had before the dropout
-            self._ft_held[s] = self._out.get(f"ft_{s}", out[f"ft_{s}"]).copy()
-        out[f"ft_{s}"] = self._ft_held[s]
-
     def _measure(self) -> None:
         """Sample every sensor and the ground truth once per plant step (seeded noise: the
         encoders and F/T of the left arm, then the right's, then the camera)."""
         out = {}
-        sample_ft = self._ft_due()
         for s, name in _NAMES:
-            self._read_arm(s, self.arms[name], sample_ft, out)
+            self._read_arm(s, self.arms[name], out)
         self._read_box(out)
         self._read_truth(out)
         self._out = out
 
-    def _ft_due(self) -> bool:
-        """Whether an F/T sample is due now (the count moves past every due sample)."""
-        if not self._due(self._ft_samples, self.p.ft_rate):
-            return False
-        while self._due(self._ft_samples, self.p.ft_rate):
-            self._ft_samples += 1
-        return True
-
-    def _read_arm(self, s: str, sk, sample_ft: bool, out: dict) -> None:
+    def _read_arm(self, s: str, sk, out: dict) -> None:
         """Encoders (seeded noise), the wrist F/T (at its rate) and the pad joints of arm s."""
         p = self.p
         k_q, k_slide, k_tilt, k_qd, k_ft = _ARM_KEYS[s]
@@ -610,89 +493,41 @@ class Plant:
         vel = sk.getVelocities()
         out[k_qd] = vel[:7]
         self._joints[s] = (q, vel.tolist())  # what the next step's pad springs start from
-        if sample_ft:
+        ft = self.ft_sensors[s]
+        if ft.due(self.time):
             # Before the first step DART has no body forces yet: at the start the pads
             # touch the box without force, so the tared sensor reads zero.
-            w = self._ft_values(s, q) if self.steps else [0.0] * 6
-            if self._ft_noisy:  # reading + bias + noise
-                z = self.rng.normal(0.0, 1.0, 6).tolist()
-                w = [x + b + e * k for x, b, e, k in zip(w, self._ft_bias, z, self._ft_scale,
-                                                         strict=True)]
-            else:
-                w = [x + b for x, b in zip(w, self._ft_bias, strict=True)]
-            self._ft[s] = np.array(w)
-        out[k_ft] = self._ft[s]
-        if self.ft_faults:
-            self._ft_fault(s, out)
+            ft.take(self._tool[s].wrench(q) if self.steps else _ZERO_WRENCH, self.rng)
+        out[k_ft] = ft.output(self.time)
 
     def _read_box(self, out: dict) -> None:
         """The box's true pose and twist, and the camera's frame of it."""
-        T = self._Tb
-        quat = _quat_wxyz(T)
+        T = self._box_pose_rows
+        quat = quat_wxyz(T)
         pos, out["box_quat"] = _split([T[0][3], T[1][3], T[2][3], *quat], (3, 4))
-        self._camera(pos, quat)
-        out["box_pose_cam"] = self._cam
+        out["box_pose_cam"] = self.camera.frame(self.time, pos, quat, self.rng)
         out["box_pos"] = pos
         sv = self.box_bn.getSpatialVelocity(_WORLD, _WORLD)  # DART order: angular, linear
         out["box_twist"] = sv[[3, 4, 5, 0, 1, 2]]
 
-    def _camera(self, pos: np.ndarray, quat: list) -> None:
-        """Frames captured at camera_rate, each available camera_latency later; the last
-        available frame is held (the first frame is available from the start)."""
-        p = self.p
-        if self._due(self._cam_frames, p.camera_rate):
-            while self._due(self._cam_frames, p.camera_rate):
-                self._cam_frames += 1
-            noisy = pos + (self.rng.normal(0.0, p.camera_noise, 3) if p.camera_noise > 0
-                           else 0.0)
-            if not any(f.active(self.time) for f in self.camera_faults):  # else: frame lost
-                self._cam_queue.append((self.time + p.camera_latency,
-                                        np.concatenate([noisy, quat])))
-        while self._cam_queue and (self._cam is None
-                                   or self._cam_queue[0][0] <= self.time + 1e-12):
-            self._cam = self._cam_queue.pop(0)[1]
-
     def _read_truth(self, out: dict) -> None:
-        """Ground truth for judging a run: per pad its force F on the box, the slip, the cone
-        margin mu N - |F_t| and the friction reserve (mu N - max(|F_x|, |F_y|) under Dantzig's
-        pyramid, the cone margin under FBF's cone), with N = max(F.n, 0); and the drop, the
-        applied force, the added mass."""
-        forces = self._pad_contact_forces()
+        """Ground truth for judging a run (:func:`plant_dart.truth.grip` per pad), the drop,
+        the applied force, the added mass, the joint torques."""
+        forces = pad_forces(self.world.getLastCollisionResult().getContacts(),
+                            self._box_pose_rows, self._box_half_y)
         mu, cone = self.p.mu, self.p.lcp_solver == "fbf"
         values = []
-        for s in SIDES:
-            f, T, d = forces[s], self._Tp[s], self._slip[s]
-            nx, ny, nz = T[0][2], T[1][2], T[2][2]  # the pad's normal, world
-            fn = f[0] * nx + f[1] * ny + f[2] * nz
-            tx, ty, tz = f[0] - fn * nx, f[1] - fn * ny, f[2] - fn * nz
-            grip = mu * max(fn, 0.0)
-            margin = grip - math.sqrt(tx * tx + ty * ty + tz * tz)
-            if not cone:  # Dantzig's boxed LCP: |F_t| <= mu N along each pad axis
-                fx = f[0] * T[0][0] + f[1] * T[1][0] + f[2] * T[2][0]
-                fy = f[0] * T[0][1] + f[1] * T[1][1] + f[2] * T[2][1]
-            values += [*f, 1e3 * math.hypot(d[0], d[1]), margin,
-                       margin if cone else grip - max(abs(fx), abs(fy))]
+        for f, s in zip(forces, SIDES, strict=True):
+            values += grip(f, self._pad_pose_rows[s], self._slip[s], mu, cone)
         values += [0.0 if self.dropped_at is None else 1.0, self._mass_added]
-        arrays = _split(values, (3, 1, 1, 1, 3, 1, 1, 1, 1, 1))
+        arrays = _split(values, _TRUTH_SIZES)
         for i, s in enumerate(SIDES):
-            out.update(zip(_TRUTH_KEYS[s], arrays[4 * i:4 * i + 4], strict=True))
-            self._pad_force[s] = arrays[4 * i]
-        out["dropped"], out["added_mass"] = arrays[8:]
+            out.update(zip(_TRUTH_KEYS[s], arrays[5 * i:5 * i + 4], strict=True))
+        out["dropped"], out["added_mass"] = arrays[10:]
         out["external_force"] = self._ext
-        for s, name in _NAMES:
-            f, T = forces[s], self._Tp[s]
-            out[f"squeeze_{s}"] = np.array([max(f[0] * T[0][2] + f[1] * T[1][2]
-                                                + f[2] * T[2][2], 0.0)])
-            out[f"joint_torque_{s}"] = self._joint_torques(self.arms[name])
-
-    @staticmethod
-    def _joint_torques(sk) -> np.ndarray:
-        """The arm joints' torques a torque-driven arm would need in this state,
-        tau = g(q) + C(q, qdot) - tau_c (tau_c: the contacts' and the pad joints' constraint
-        forces in joint space, i.e. J' F), quasi-static (M qddot left out: the velocity
-        commands step at 1 kHz, a real arm's inner loop smooths them). DART's
-        velocity-driven joints need no torque, so this is what the run asks of a real arm."""
-        return (sk.getCoriolisAndGravityForces() - sk.getConstraintForces())[:7]
+        for i, (s, name) in enumerate(_NAMES):
+            out[f"squeeze_{s}"] = arrays[5 * i + 4]
+            out[f"joint_torque_{s}"] = joint_torques(self.arms[name])
 
     # -- the scene for a viewer ------------------------------------------------------------
     def posed_shapes(self, q_l=None, q_r=None) -> list[tuple]:
@@ -710,33 +545,13 @@ class Plant:
                 pos[:len(q)] = q  # 7 arm joints, or 12 with the pad's shear, tilt, normal
                 sk.setPositions(pos)
                 self._joints = {}
-        out = []
-        for i in range(self.world.getNumSkeletons()):
-            sk = self.world.getSkeleton(i)
-            for b in range(sk.getNumBodyNodes()):
-                bn = sk.getBodyNode(b)
-                for sn in bn.getShapeNodes():
-                    shape = sn.getShape()
-                    T = np.asarray(sn.getWorldTransform().matrix()).copy()
-                    if isinstance(shape, dart.dynamics.BoxShape):
-                        out.append((f"{sk.getName()}/{bn.getName()}", "box",
-                                    np.asarray(shape.getSize()).copy(), T))
-                    elif isinstance(shape, dart.dynamics.CylinderShape):
-                        out.append((f"{sk.getName()}/{bn.getName()}", "cylinder",
-                                    np.array([shape.getRadius(), shape.getHeight()]), T))
-        return out
+        return collision_shapes(self.world)
 
     # -- kinematics exposed for tests and the estimator -------------------------------------
     def sensor_pose(self, side: str) -> np.ndarray:
         """4x4 pose of the F/T sensor frame (the tool flange) of an arm, world frame."""
-        return np.asarray(self._sensor[side].getWorldTransform().matrix()).copy()
+        return world_pose(self._tool[side].sensor)
 
     def sensor_jacobian(self, side: str) -> np.ndarray:
         """6x7 Jacobian [v; w] of the sensor frame, world frame, for the 7 arm joints."""
-        J = np.asarray(self._sensor[side].getWorldJacobian(np.zeros(3)))[:, :7]
-        return np.vstack([J[3:], J[:3]])
-
-    def base_pose(self, side: str) -> np.ndarray:
-        """4x4 pose of an arm's base in the world."""
-        name = "left" if side == "l" else "right"
-        return np.asarray(self.arms[name].getBodyNode("base_link").getWorldTransform().matrix())
+        return world_jacobian(self._tool[side].sensor)

@@ -5,8 +5,8 @@ the reference's, the ground truth that only judges a run agrees to 1e-12."""
 import numpy as np
 import pytest
 
+from plant_dart.frames import quat_wxyz as lean_quat
 from plant_dart.plant import INPUTS, OUTPUTS, Plant
-from plant_dart.plant import _quat_wxyz as lean_quat
 
 from .reference_plant import ReferencePlant
 from .reference_plant import _quat_wxyz as reference_quat
