@@ -63,7 +63,6 @@ class PlantComponent(Component):
         + [Variable(n, "output", size, unit, desc) for n, (size, unit, desc) in OUTPUTS.items()]
         + [Variable("seed", "parameter", 1, "1", "sensor-noise seed", start=0, type="integer")]
     ) + law_parameters(PlantParams, _DOC)
-    plant_class = Plant  # (a benchmark puts the test-only reference read-out here)
 
     def accepts_any_parameter(self) -> bool:
         return True  # PlantParams.from_mapping checks the names (events is not declared)
@@ -80,7 +79,7 @@ class PlantComponent(Component):
     def initialize(self) -> None:
         params = as_law_kwargs(self.parameters)
         seed = int(params.pop("seed", 0))
-        self.plant = self.plant_class(params)
+        self.plant = Plant(params)
         self._out = self.plant.reset(seed)
 
     def set_inputs(self, values: dict) -> None:
