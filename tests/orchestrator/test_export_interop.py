@@ -28,7 +28,7 @@ def build_dir(tmp_path_factory):
 
 
 def _duet_and_libcosim(cfg, tmp_path, fmt, build_dir, stop):
-    from orchestrator.libcosim_run import run_osp
+    from .libcosim_run import run_osp
 
     warnings = []
     system = export(cfg, fmt, tmp_path / fmt, build_dir=build_dir, warn=warnings.append)
@@ -122,7 +122,7 @@ def test_osp_structure_has_the_stop_time(tmp_path, build_dir):
     assert [e.tag.split("}")[1] for e in root][:4] == ["StartTime", "EndTime",
                                                         "BaseStepSize", "Algorithm"]
     assert float(root.find("o:EndTime", ns).text) == 3.5
-    from orchestrator.libcosim_run import system_stop_time
+    from .libcosim_run import system_stop_time
 
     assert system_stop_time(tmp_path) == 3.5
 
@@ -180,7 +180,7 @@ def test_ssp_has_units_parameter_sets_and_nothing_beside_it(tmp_path, build_dir)
             assert in_file == inline and in_file
         assert {"plant", "reference", "mpc_contact_qp"} <= {
             c for c, e in comps.items() if e.find("ssd:ParameterBindings", ns) is not None}
-    from orchestrator.libcosim_run import system_stop_time
+    from .libcosim_run import system_stop_time
 
     assert system_stop_time(ssp) == 12.0
     plant = ET.fromstring(zipfile.ZipFile(ssp).read("resources/plant.ssv"))

@@ -63,7 +63,7 @@ def _python_free(fmu: Path, tmp_path: Path) -> bool:
 
 @pytest.mark.parametrize("fmt", ["osp", "ssp"])
 def test_libcosim_runs_the_native_export_like_duet(cli, build_dir, tmp_path, fmt, capsys):
-    from orchestrator.libcosim_run import run_osp
+    from .libcosim_run import run_osp
 
     out = tmp_path / fmt
     assert cli(["export", str(EXPERIMENT_A), "--format", fmt, "--native", "--out", str(out),

@@ -61,7 +61,7 @@ def test_libcosim_runs_the_exported_system_like_duets_master(fmus, tmp_path, fmt
     Duet's default Jacobi rule, here with mode mpc_neso_ac's Gauss-Seidel order cleared, so
     every component is its own FMU (test_export_interop runs the order through a chain FMU).
     Both keep time in integer nanoseconds and hand the FMUs the same doubles."""
-    from orchestrator.libcosim_run import run_osp
+    from .libcosim_run import run_osp
 
     stop = 1.0
     cfg = load(EXPERIMENT_A, overrides=[f"simulation.stop_time={stop}",

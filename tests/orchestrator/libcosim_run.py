@@ -1,4 +1,5 @@
-"""Run an exported system with libcosim (libcosimpy), the independent master.
+"""Run an exported system with libcosim (libcosimpy), the independent master, for the tests
+that compare its runs with Duet's.
 
 ``run_osp(path, stop_time, base_step, signals, record_every)`` loads
 ``OspSystemStructure.xml`` from a folder, or an SSP archive (``.ssp``, whose own annotation
