@@ -1,4 +1,5 @@
-"""One thin component per law and for the plant (DESIGN.md's table); no law lives here.
+"""One thin component per law and for the plant (the kinds in ``_WHERE`` below); no law
+lives here.
 
 :data:`BUILTIN` maps a kind to its class and imports the module only when the kind is used,
 so an FMU of a controller component does not import DART. A kind ``chain__A__B`` is the

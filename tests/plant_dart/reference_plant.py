@@ -1,4 +1,4 @@
-"""Test-only reference: the plant's read-out as it was before the lean one (issue #14).
+"""Test-only reference: the plant's read-out as it was before the lean one was written.
 
 Kept verbatim (imports made absolute, the class renamed) so that tests can step it beside
 :class:`plant_dart.plant.Plant` with the same commands and compare every output; it reads
