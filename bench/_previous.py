@@ -1,7 +1,8 @@
 """An earlier commit's laws, components and master, importable beside this tree's in one
 process.
 
-:func:`load` extracts ``controller/``, ``fmu/`` and ``orchestrator/`` of a commit
+:func:`load` extracts ``controller/``, ``fmu/``, ``orchestrator/``, ``plant_dart/`` and
+``sensors/`` of a commit
 (``git archive``) into a temporary folder as the package ``duet_<commit>``, with their
 absolute imports of one another pointed into it, so that a benchmark can time the old and
 the new implementation call by call on the same inputs.
@@ -19,12 +20,12 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-_IMPORT = re.compile(r"^(\s*)(from|import) (controller|fmu|orchestrator)\b", re.MULTILINE)
+_IMPORT = re.compile(r"^(\s*)(from|import) (controller|fmu|orchestrator|plant_dart|sensors)\b", re.MULTILINE)
 
 
 def _extract(commit: str, dest: Path) -> None:
     p = subprocess.run(["git", "-C", str(ROOT), "archive", commit, "controller", "fmu",
-                        "orchestrator"], capture_output=True)
+                        "orchestrator", "plant_dart", "sensors"], capture_output=True)
     if p.returncode:
         why = p.stderr.decode(errors="replace").strip()
         raise RuntimeError(f"cannot extract commit {commit!r} of {ROOT} (a clone with its "

@@ -23,7 +23,7 @@ from .master import Observer
 from .plan import RunPlan
 
 #: the Kinova Gen3's continuous joint torque limits (N m): four large actuators, then three
-#: small ones (the issue's figures, from Kinova's Gen3 user guide)
+#: small ones (from Kinova's Gen3 user guide)
 GEN3_TORQUE_LIMITS = (39.0, 39.0, 39.0, 39.0, 9.0, 9.0, 9.0)
 
 

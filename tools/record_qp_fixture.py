@@ -149,7 +149,8 @@ def _commit() -> str:
         sha = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True,
                              text=True, check=True).stdout.strip()
         dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--",
-                                "controller", "fmu", "orchestrator", "configs", "plant_dart"],
+                                "controller", "fmu", "orchestrator", "configs", "plant_dart",
+                                "sensors"],
                                capture_output=True, text=True, check=True).stdout.strip()
         return sha + (" (with uncommitted changes)" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
