@@ -8,8 +8,13 @@ Two ways, each for a stretch of code:
 * :func:`raising`: the signal raises :class:`Interrupted` where the main thread is (as
   Python's own SIGINT raises KeyboardInterrupt), for code that may stop anywhere.
 
-A signal whose handler is ``SIG_IGN`` when either starts stays ignored (``nohup``, the
-reproduction's worker processes); the handlers before are put back at the end.
+A signal whose handler is ``SIG_IGN`` when either starts stays ignored (``nohup``, a batch's
+worker processes); the handlers before are put back at the end. Besides:
+
+* :func:`alarm`: an exception raised in the main thread once a stretch of code has run for
+  too long (SIGALRM; a batch job's timeout).
+* :func:`leave_to_parent`: SIGINT and SIGHUP ignored for good (a worker process: a
+  terminal's Ctrl-C and hang-up reach its whole process group, and its parent decides).
 """
 
 from __future__ import annotations
@@ -26,8 +31,18 @@ class Interrupted(BaseException):
     no component's error handling takes it for a failure)."""
 
     def __init__(self, signum: int):
-        super().__init__(signal.Signals(signum).name)
+        super().__init__(signal_name(signum))
         self.signum = signum
+
+
+def signal_name(signum: int) -> str:
+    """The signal's name, as a summary and a message give it (``SIGTERM``)."""
+    return signal.Signals(signum).name
+
+
+def signal_number(name: str) -> int:
+    """The number of the signal called ``name`` (``SIGTERM``: 15)."""
+    return int(signal.Signals[name])
 
 
 def exit_code(signum: int) -> int:
@@ -68,3 +83,30 @@ def raising():
     """Raise :class:`Interrupted` in the main thread when a signal arrives."""
     with _handling(_raise):
         yield
+
+
+def leave_to_parent() -> None:
+    """Ignore SIGINT and SIGHUP in this process from now on (see the module docstring)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGHUP, signal.SIG_IGN)
+
+
+@contextlib.contextmanager
+def alarm(seconds: float | None, error):
+    """Raise ``error()`` in the main thread when the block has run ``seconds`` (s) of wall
+    time; nothing when ``seconds`` is None or in another thread. The timer and the handler
+    before are put back at the end."""
+    if seconds is None or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def expired(_signum, _frame):
+        raise error()
+
+    old = signal.signal(signal.SIGALRM, expired)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
