@@ -18,6 +18,11 @@ user's files.
 * Two runs into one folder at once: the second is refused. The lock is ``flock`` on
   ``.NAME.lock`` beside the folder, which the kernel releases when the process ends, so a
   killed run leaves no stale lock.
+
+A sweep's folder (:class:`SweepFolder`) is the other kind: it holds the sweep's results and
+one run folder per point, and a sweep into it goes on from what is there. One sweep at a
+time (``flock`` on ``OUT/.sweep.lock``), and ``restart`` sets the old sweep aside as
+``NAME.previous`` (replacing an older one: a sweep's folder holds only what sweeps wrote).
 """
 
 from __future__ import annotations
@@ -83,6 +88,35 @@ def unused(path: Path, suffix: str) -> Path:
     return candidate
 
 
+def previous(path: Path) -> Path:
+    """``NAME.previous`` beside ``path``: where an old run or sweep is set aside."""
+    return path.with_name(path.name + ".previous")
+
+
+class Lock:
+    """``flock`` on the file ``path`` (made if missing): one holder at a time, released when
+    the holder ends, however it ends (the kernel drops it with the process)."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self._fd: int | None = None
+
+    def take(self, busy: str) -> None:
+        """Hold the lock, or raise FolderError(``busy``) when another process holds it (an
+        OSError, from making the file, is the caller's)."""
+        self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self.release()
+            raise FolderError(busy) from None
+
+    def release(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)  # closing the descriptor releases the flock
+            self._fd = None
+
+
 class RunFolder:
     """Context manager around a run: ``with RunFolder(out, overwrite) as f: ...``; set
     ``f.completed = True`` when the run completed."""
@@ -92,7 +126,7 @@ class RunFolder:
         self.overwrite = overwrite
         self.completed = False
         self._aside: Path | None = None
-        self._lock_fd: int | None = None
+        self._lock = Lock(self.path.parent / f".{self.path.name}.lock")
         self._created = False
 
     def __enter__(self) -> RunFolder:
@@ -104,21 +138,15 @@ class RunFolder:
             raise FolderError(f"output {p}: {exc.strerror}") from None
         try:
             p.parent.mkdir(parents=True, exist_ok=True)
-            lock = p.parent / f".{p.name}.lock"
-            self._lock_fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+            self._lock.take(f"output {p}: another run is writing into it now")
         except OSError as exc:
             raise FolderError(f"output {p}: cannot create it ({exc.strerror}: "
                               f"{exc.filename})") from None
-        try:
-            fcntl.flock(self._lock_fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            self._release()
-            raise FolderError(f"output {p}: another run is writing into it now") from None
         self._created = not p.exists()
         try:
             self._claim(p)
         except FolderError:
-            self._release()
+            self._lock.release()
             raise
         try:
             p.mkdir(parents=True, exist_ok=True)
@@ -129,7 +157,7 @@ class RunFolder:
                                     "replace it).\n")
         except OSError as exc:
             self._put_back()
-            self._release()
+            self._lock.release()
             raise FolderError(f"output {p}: cannot write there ({exc.strerror})") from None
         return self
 
@@ -156,7 +184,7 @@ class RunFolder:
             raise FolderError(f"output {p} is the current folder or holds it; replacing it "
                               "would move it away from under the command: run from outside "
                               "it or choose another --out")
-        aside = p.with_name(p.name + ".previous")
+        aside = previous(p)
         if aside.exists() or aside.is_symlink():
             raise FolderError(f"output {p}: {aside} is left from an --overwrite run that did "
                               "not finish, and holds the run from before it; move or delete "
@@ -180,7 +208,7 @@ class RunFolder:
                 else:
                     self._put_back(keep_new=True)
         finally:
-            self._release()
+            self._lock.release()
 
     def _put_back(self, keep_new: bool = False) -> None:
         if self._aside is None:
@@ -194,7 +222,45 @@ class RunFolder:
         self._aside.rename(self.path)
         self._aside = None
 
-    def _release(self) -> None:
-        if self._lock_fd is not None:
-            os.close(self._lock_fd)  # closing the descriptor releases the flock
-            self._lock_fd = None
+
+class SweepFolder:
+    """Context manager around a sweep: ``with SweepFolder(out) as f: ...`` makes the folder
+    if missing and holds its lock; ``f.restart()`` sets what is in it aside (see the module
+    docstring)."""
+
+    LOCK = ".sweep.lock"
+
+    def __init__(self, out: str | Path):
+        self.path = Path(out)
+        self._lock = Lock(self.path / self.LOCK)
+
+    def __enter__(self) -> SweepFolder:
+        try:
+            self.path.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise FolderError(f"--out {self.path}: cannot be the sweep's folder "
+                              f"({exc.strerror}" + (": a file is in the way"
+                                                    if self.path.exists() else "") + ")"
+                              ) from None
+        self._take(self._lock)
+        return self
+
+    def _take(self, lock: Lock) -> None:
+        lock.take(f"{self.path}: another sweep is running into this folder")
+
+    def restart(self) -> None:
+        """Move the folder to ``NAME.previous`` (an older one there is deleted) and start an
+        empty one, its lock taken before the old one is let go."""
+        aside = previous(self.path)
+        if aside.exists():
+            shutil.rmtree(aside)
+        self.path.rename(aside)
+        self.path.mkdir(parents=True)
+        old, self._lock = self._lock, Lock(self.path / self.LOCK)
+        try:
+            self._take(self._lock)
+        finally:
+            old.release()
+
+    def __exit__(self, *exc) -> None:
+        self._lock.release()
