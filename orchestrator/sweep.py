@@ -1,4 +1,5 @@
-"""Sweeps: many independent runs of one base configuration, on Ray or one after the other.
+"""Sweeps: many independent runs of one base configuration, a batch (:mod:`orchestrator.batch`)
+on Ray, on a pool of local processes, or one after the other in this process.
 
 A sweep file (TOML)::
 
@@ -8,7 +9,7 @@ A sweep file (TOML)::
     seed = 7
     metrics = ["held", "dropped_at", "max_slip_mm"]   # keys of each run's summary.json
     set = ["simulation.stop_time=6.0"]               # optional overrides for every point
-    timeout = 600                                    # s per run (Ray only), optional
+    timeout = 600                                    # s per run, optional
 
     [grid]                                # every combination, or
     "components.plant.parameters.box_mass" = [0.2, 0.4]
@@ -31,31 +32,29 @@ finished points (``retry_failed``: and runs the failed ones again). A folder tha
 another sweep's results (points the new sweep does not have) is refused unless
 ``restart``, which moves the old results aside to ``OUT.previous``. A torn last line of
 results.jsonl (a killed sweep) is dropped and the file repaired. One sweep per folder at a
-time (``flock`` on ``OUT/.sweep.lock``). A run that fails (an exception, a component's
+time (``flock`` on ``OUT/.sweep.lock``; the folder is a
+:class:`orchestrator.run_folder.SweepFolder`). A run that fails (an exception, a component's
 failure, a timeout) is a row with status ``failed`` and its error; the others go on, and
 the command then exits with 3.
 """
 
 from __future__ import annotations
 
-import fcntl
 import hashlib
 import itertools
 import json
-import math
-import os
-import shutil
-import socket
-import time
 import tomllib
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
-from . import numbers
+from . import batch, numbers
 from .config import ConfigError, toml_value
+from .run_folder import FolderError, SweepFolder
 from .run_notes import SUMMARY
+from .signals import Interrupted, signal_name
 
 SWEEP_KEYS = {"base", "modes", "seed", "metrics", "set", "timeout"}
 #: what a sweep may collect from each run: the figures of its summary.json
@@ -212,49 +211,20 @@ def check_points(sweep: Sweep) -> None:
 # -- one run ---------------------------------------------------------------------------------
 
 
-class PointTimeout(RuntimeError):
-    """A point ran past the sweep's timeout. Not Python's TimeoutError: that is an OSError,
-    which code reading files or compiling a law may catch and go on from (a point was seen
-    to complete that way, its timeout swallowed)."""
+def point_job(point: Point, out_dir: str | Path, metrics: list,
+              timeout: float | None = None) -> batch.Job:
+    """The batch job of one point: its run into ``out_dir/runs/NNNN``, its row the point's
+    index, mode, values and seed, then ``worker``, ``point_id`` and the metrics."""
+    fields = {"index": point.index, "mode": point.mode, **point.values, "seed": point.seed,
+              "worker": "", "point_id": point.point_id, **{m: None for m in metrics}}
+    return batch.Job(point.base, point.mode, tuple(point.override_list()),
+                     str(Path(out_dir) / "runs" / point.key), fields,
+                     partial(read_metrics, tuple(metrics)), timeout=timeout)
 
 
-def run_point(point: Point, out_dir: str, metrics: list, timeout: float | None = None) -> dict:
-    """Run one point (in whatever process calls it) and return its result row.
-
-    ``timeout`` (s) is enforced with SIGALRM in the calling thread when it is the main one
-    (Ray runs tasks there; so does --workers 1).
-    """
-    import signal
-    import threading
-
-    from .config import load
-    from .run import run
-
-    row = _row(point, f"{socket.gethostname()}:{os.getpid()}")
-    row["point_id"] = point.point_id
-    t0 = time.perf_counter()
-    run_dir = Path(out_dir) / "runs" / point.key
-    alarm = timeout is not None and threading.current_thread() is threading.main_thread()
-    if alarm:
-        def _expired(signum, frame):
-            raise PointTimeout(f"timed out after {timeout} s")
-        old = signal.signal(signal.SIGALRM, _expired)
-        signal.setitimer(signal.ITIMER_REAL, timeout)
-    try:
-        cfg = load(point.base, point.mode, point.override_list())
-        summary = run(cfg, run_dir, progress=False, overwrite=True)
-        row.update({m: summary.get(m) for m in metrics})
-        row.update(status=summary["status"],
-                   error=summary.get("error") or summary.get("signal", ""))
-    except Exception as exc:  # a failed point is a result, not the end of the sweep
-        row.update({m: None for m in metrics})
-        row.update(status="failed", error=f"{type(exc).__name__}: {exc}")
-    finally:
-        if alarm:
-            signal.setitimer(signal.ITIMER_REAL, 0)
-            signal.signal(signal.SIGALRM, old)
-    row["wall_s"] = time.perf_counter() - t0
-    return row
+def read_metrics(metrics: tuple, run: batch.Finished) -> dict:
+    """A point's metrics: the figures of its run's summary (None: not in it)."""
+    return {m: run.summary.get(m) for m in metrics}
 
 
 # -- the sweep ---------------------------------------------------------------------------------
@@ -320,197 +290,69 @@ class Results:
         pq.write_table(pa.table(cols), self.out / "sweep.parquet")
 
 
-def _lock(out: Path) -> int:
-    fd = os.open(out / ".sweep.lock", os.O_RDWR | os.O_CREAT, 0o644)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        os.close(fd)
-        raise ConfigError(f"{out}: another sweep is running into this folder") from None
-    return fd
+BACKENDS = ("ray", "pool")  #: where a sweep's runs go (default: ray; --workers 1: here)
 
 
 def run_sweep(sweep: Sweep, out: str | Path, workers: int | None = None,
               ray_address: str | None = None, retry_failed: bool = False,
               stop_after: int | None = None, progress: bool = True,
-              restart: bool = False) -> list[dict]:
+              restart: bool = False, backend: str | None = None) -> list[dict]:
     """Run the sweep's unfinished points into ``out``; returns its rows, sorted by index.
 
-    ``workers=1`` runs in this process, one after the other; otherwise on Ray (a local
-    instance with ``workers`` CPUs, default all cores, or the cluster at ``ray_address``).
-    ``stop_after`` ends after that many new runs (as an interruption would). Problems with
-    the sweep itself (a bad point, a folder of another sweep, a damaged results file, a
-    second sweep into the folder) are ConfigErrors, raised before anything runs.
+    ``backend`` ``"ray"`` (the default): on Ray, a local instance with ``workers`` CPUs
+    (default all cores) or the cluster at ``ray_address``; ``"pool"``: a pool of ``workers``
+    local processes (default one per core). ``workers=1`` without ``ray_address`` runs in
+    this process, one after the other, whichever backend. ``stop_after`` ends after that
+    many new runs (as an interruption would). Problems with the sweep itself (a bad point, a
+    folder of another sweep, a damaged results file, a second sweep into the folder, a
+    backend that cannot run) are ConfigErrors, raised before anything runs.
     """
     check_points(sweep)
-    out = Path(out)
+    runner = _backend(backend, workers, ray_address, Path(out))
     try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ConfigError(f"--out {out}: cannot be the sweep's folder ({exc.strerror}"
-                          + (": a file is in the way" if out.exists() else "") + ")") from None
-    fd = _lock(out)
-    try:
-        ids = {p.point_id for p in sweep.points}
+        with SweepFolder(out) as folder:
+            return _in_folder(sweep, folder, runner, retry_failed, stop_after, progress,
+                              restart)
+    except FolderError as exc:
+        raise ConfigError(str(exc)) from None
+    except Interrupted as exc:
+        raise SweepInterrupted(signal_name(exc.signum)) from None
+    except batch.Unavailable:
+        raise ConfigError("duet sweep: Ray is not installed; install the sweep extra "
+                          "(pip install 'duet[sweep]', which make does) or run with "
+                          "--workers 1") from None
+
+
+def _backend(name: str | None, workers: int | None, ray_address: str | None, out: Path):
+    """The batch backend ``run_sweep`` describes."""
+    if name not in (None, *BACKENDS):
+        raise ConfigError(f"duet sweep: unknown backend {name!r}; one of {', '.join(BACKENDS)}")
+    if name == "pool" and ray_address is not None:
+        raise ConfigError("duet sweep: a Ray address is for the ray backend, not the pool")
+    if name == "pool" or (workers == 1 and ray_address is None):
+        return batch.Local(workers)
+    return batch.Ray(workers, ray_address, state_dir=out)
+
+
+def _in_folder(sweep, folder, runner, retry_failed, stop_after, progress,
+               restart) -> list[dict]:
+    out = folder.path
+    ids = {p.point_id for p in sweep.points}
+    results = Results(out)
+    foreign = set(results.rows) - ids
+    if foreign and not restart:
+        raise ConfigError(f"{out}: holds results of {len(foreign)} point(s) this sweep "
+                          "does not have (the sweep changed); give --restart to set "
+                          "them aside and start over, or choose another --out")
+    if foreign:
+        folder.restart()
         results = Results(out)
-        foreign = set(results.rows) - ids
-        if foreign and not restart:
-            raise ConfigError(f"{out}: holds results of {len(foreign)} point(s) this sweep "
-                              "does not have (the sweep changed); give --restart to set "
-                              "them aside and start over, or choose another --out")
-        if foreign:
-            os.close(fd)
-            fd = None
-            aside = out.with_name(out.name + ".previous")
-            if aside.exists():
-                shutil.rmtree(aside)
-            out.rename(aside)
-            out.mkdir(parents=True)
-            fd = _lock(out)
-            results = Results(out)
-        (out / "sweep.toml").write_text(sweep.source.read_text())
-        return _run_points(sweep, out, results, workers, ray_address, retry_failed,
-                           stop_after, progress)
-    finally:
-        if fd is not None:
-            os.close(fd)
-
-
-def _run_points(sweep, out, results, workers, ray_address, retry_failed, stop_after,
-                progress) -> list[dict]:
+    (out / "sweep.toml").write_text(sweep.source.read_text())
     done = results.done(retry_failed)
     todo = [p for p in sweep.points if p.point_id not in done]
     if stop_after is not None:
         todo = todo[:stop_after]
-    from .progress import Progress
-
-    bar = Progress(len(todo), "duet sweep", "run") if progress else None
-
-    def finished(row):
-        results.add(row)
-        if bar is not None:
-            n_failed = sum(r["status"] == "failed" for r in results.rows.values())
-            bar.postfix(failed=n_failed)
-            bar.update(1)
-
-    try:
-        if workers == 1 and ray_address is None:
-            for p in todo:
-                row = run_point(p, str(out), sweep.metrics, sweep.timeout)
-                if row["status"] == "interrupted":  # SIGINT / SIGTERM: the sweep ends too
-                    raise SweepInterrupted(row["error"])
-                finished(row)
-        elif todo:
-            _run_on_ray(sweep, todo, out, workers, ray_address, finished)
-    finally:
-        if bar is not None:
-            bar.close()
+    jobs = [point_job(p, out, sweep.metrics, sweep.timeout) for p in todo]
+    batch.run_batch(jobs, runner, results.add, "duet sweep" if progress else None)
     results.write_parquet()
-    ids = {p.point_id for p in sweep.points}
     return [r for r in results.sorted_rows() if r["point_id"] in ids]
-
-
-RAY_PIDS = ".ray-pids.json"
-
-
-def _descendants(pids: list[int]) -> list[int]:
-    """The processes below ``pids`` (children, their children, ...), from Linux's /proc."""
-    parent = {}
-    for d in Path("/proc").iterdir():
-        if d.name.isdigit():
-            try:
-                parent[int(d.name)] = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
-            except (OSError, IndexError, ValueError):
-                continue
-    out, frontier = [], set(pids)
-    while frontier:
-        kids = [p for p, pp in parent.items() if pp in frontier and p not in out]
-        out += kids
-        frontier = set(kids)
-    return out
-
-
-def _start_time(pid: int) -> str | None:
-    """A running process's start time (clock ticks since boot); None if it is gone (or a
-    zombie, which is gone but for its parent's wait)."""
-    try:
-        fields = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()
-    except OSError:
-        return None
-    return None if fields[0] == "Z" else fields[19]
-
-
-def end_leftover_ray(out: Path) -> int:
-    """End the Ray processes a killed sweep into ``out`` left running (recorded with their
-    start times, so a reused process number is never touched); returns how many."""
-    import signal as _signal
-
-    f = out / RAY_PIDS
-    if not f.exists():
-        return 0
-    alive = [pid for pid, started in json.loads(f.read_text()) if _start_time(pid) == started]
-    ended = 0
-    for pid in alive + _descendants(alive):
-        try:
-            os.kill(pid, _signal.SIGKILL)
-            ended += 1
-        except ProcessLookupError:
-            pass
-    f.unlink()
-    return ended
-
-
-def _run_on_ray(sweep, todo, out, workers, ray_address, finished) -> None:
-    try:
-        import ray
-    except ImportError:
-        raise ConfigError("duet sweep: Ray is not installed; install the sweep extra "
-                          "(pip install 'duet[sweep]', which make does) or run with "
-                          "--workers 1") from None
-    import signal as _signal
-    import threading
-
-    started_here = not ray.is_initialized()
-    if started_here:
-        end_leftover_ray(out)
-        kw = {"address": ray_address} if ray_address else {
-            "num_cpus": workers or os.cpu_count() or 1}
-        ray.init(include_dashboard=False, log_to_driver=False, **kw)
-        if not ray_address:  # the local Ray's processes, for a sweep after a SIGKILL
-            pids = _descendants([os.getpid()])
-            (out / RAY_PIDS).write_text(json.dumps([[p, _start_time(p)] for p in pids]))
-    old, noted = None, []
-    if threading.current_thread() is threading.main_thread():
-        # noted only: raising inside ray.wait's native code corrupts the call
-        old = {s: _signal.signal(s, lambda signum, _f: noted.append(signum))
-               for s in (_signal.SIGTERM, _signal.SIGINT, _signal.SIGHUP)
-               if _signal.getsignal(s) is not _signal.SIG_IGN}
-    remote = ray.remote(num_cpus=1, max_retries=0)(run_point)
-    try:
-        pending = {remote.remote(p, str(out), sweep.metrics, sweep.timeout): p for p in todo}
-        while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.2)
-            if noted:
-                raise SweepInterrupted(_signal.Signals(noted[0]).name)
-            for ref in ready:
-                p = pending.pop(ref)
-                try:
-                    finished(ray.get(ref))
-                except Exception as exc:  # the worker process died (the run's own errors
-                    finished(_failed_row(p, sweep, f"worker failed: {exc}"))  # are rows)
-    finally:
-        if old:
-            for s_, h in old.items():
-                _signal.signal(s_, h)
-        if started_here:
-            ray.shutdown()
-            (out / RAY_PIDS).unlink(missing_ok=True)
-
-
-def _row(p: Point, worker: str) -> dict:
-    return {"index": p.index, "mode": p.mode, **p.values, "seed": p.seed, "worker": worker}
-
-
-def _failed_row(p: Point, sweep: Sweep, error: str) -> dict:
-    return {**_row(p, ""), "point_id": p.point_id, **{m: None for m in sweep.metrics},
-            "status": "failed", "error": error, "wall_s": math.nan}

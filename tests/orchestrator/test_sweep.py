@@ -221,9 +221,9 @@ def test_a_run_over_its_timeout_is_a_failed_row(tmp_path):
 
 
 def _alive(pid_start_pairs):
-    from orchestrator.sweep import _start_time
+    from orchestrator.batch.processes import running
 
-    return [pid for pid, started in pid_start_pairs if _start_time(pid) == started]
+    return running(pid_start_pairs)
 
 
 def _sweep_process(tmp_path, out, stop=3.0):
@@ -278,7 +278,7 @@ def test_after_a_sigkill_the_next_sweep_ends_what_ray_left(tmp_path):
     import signal
     import time
 
-    from orchestrator.sweep import end_leftover_ray
+    from orchestrator.batch import end_leftover_ray
 
     out = tmp_path / "out"
     proc = _sweep_process(tmp_path, out)
