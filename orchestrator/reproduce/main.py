@@ -1,14 +1,13 @@
 """``duet reproduce``: both papers' experiments afresh, and a report (README.md, index.html,
 figures) a reader can check at a glance.
 
-The transport runs go to a pool of processes (one per core by default); their rows are
-appended to ``OUT/results.jsonl`` as they finish, so what ran is kept if the job stops. The
-estimation simulations run afterwards in the main process. Nothing is read from earlier
-invocations: what an earlier reproduction wrote into ``OUT`` is deleted first, and nothing
-else (:mod:`.report_folder`). On SIGINT / SIGTERM / SIGHUP the queued runs are cancelled and
-the workers stopped (SIGTERM: a run writes its summary as interrupted; what is still alive
-after a grace period is killed); a worker also dies with the main process (``PR_SET_PDEATHSIG``
-on Linux, else a thread watching its parent).
+The transport runs are a batch (:mod:`orchestrator.batch`) on a pool of processes (one per
+core by default); their rows are appended to ``OUT/results.jsonl`` as they finish, so what
+ran is kept if the job stops. The estimation simulations run afterwards in the main
+process. Nothing is read from earlier invocations: what an earlier reproduction wrote into
+``OUT`` is deleted first, and nothing else (:mod:`.report_folder`). On SIGINT / SIGTERM /
+SIGHUP the queued runs are cancelled and the workers stopped, and a worker dies with the
+main process (:mod:`orchestrator.batch.pool`).
 """
 
 from __future__ import annotations
@@ -18,16 +17,14 @@ import json
 import os
 import shutil
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from multiprocessing import get_context
 from pathlib import Path
 
+from .. import batch
 from ..replay import write_animation
 from . import estimation, figures, removal, sensitivity, tables, unknown_load
 from .diagnosis import diagnosis_text, reserve_rule_text
 from .report_folder import add_entries, claim
-from .transport import jobs, run_job
-from .workers import start_worker, stop_pool
+from .transport import batch_job, jobs
 
 FIG_DIR = "figures"
 RESULTS_START = "<!-- results:start (written by duet reproduce --readme) -->"
@@ -40,42 +37,17 @@ def _run_transport(out: Path, quick: bool, workers: int, progress: bool) -> list
     order = {j.name: i for i, j in enumerate(todo)}
     rows = []
     log = (out / "results.jsonl").open("w")
-    from ..progress import Progress
-
-    bar = Progress(len(todo), "duet reproduce", "run") if progress else None
 
     def record(row):
         rows.append(row)
         log.write(json.dumps(row) + "\n")
         log.flush()
-        if bar is not None:
-            bar.postfix(last=row["name"])
-            bar.update(1)
 
     try:
-        if workers <= 1:
-            for j in todo:
-                record(run_job(j, str(out)))
-        else:
-            # One thread per run: the runs share the cores, and their loop timings would
-            # otherwise measure the native libraries' thread pools fighting over them.
-            for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-                os.environ.setdefault(var, "1")
-            pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn"),
-                                       initializer=start_worker, initargs=(os.getpid(),))
-            futures = []
-            try:
-                futures += [pool.submit(run_job, j, str(out)) for j in todo]
-                for fut in as_completed(futures):
-                    record(fut.result())
-            except BaseException:  # a signal (Interrupted), or a worker that died
-                stop_pool(pool, futures)
-                raise
-            pool.shutdown()
+        batch.run_batch([batch_job(j, out) for j in todo], batch.Local(workers), record,
+                        "duet reproduce" if progress else None)
     finally:
         log.close()
-        if bar is not None:
-            bar.close()
     return sorted(rows, key=lambda r: order[r["name"]])
 
 

@@ -6,18 +6,15 @@ limits, the MPC's prediction model), MPC + AC and MPC + NESO + AC over the reser
 design rate r, and experiment B with weights removed.
 
 Each job is one ``duet run`` of ``configs/experiment_a.toml`` or ``experiment_b.toml`` with
-a mode and overrides; :func:`run_job` runs it in the calling process and returns its row
-(the run's summary plus what the report derives from its signals).
+a mode and overrides; :func:`batch_job` makes it a job of :mod:`orchestrator.batch`, whose
+row is the run's summary plus what the report derives from its signals (:func:`read_row`).
 """
 
 from __future__ import annotations
 
 import json
 import math
-import signal
-import time
 import tomllib
-import traceback
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -27,11 +24,9 @@ from controller.contact_qp import ContactQPParams
 from controller.mpc import MPCParams
 from controller.observer import ESOParams
 
-from ..config import MODES_DIR, load, toml_value
+from .. import batch
+from ..config import MODES_DIR, toml_value
 from ..plots import columns
-from ..run import run
-from ..signals import Interrupted
-from .workers import leave_if_worker
 
 CONFIGS = MODES_DIR.parent
 EXPERIMENTS = {"A": "experiment_a.toml", "B": "experiment_b.toml"}
@@ -223,38 +218,33 @@ def loop_times_ms(run_dir: Path, dropped_at: float | None) -> dict:
     return {"loop_ms": held.tolist()}
 
 
-def run_job(job: Job, out: str) -> dict:
-    """Run one job into ``out/runs/NAME`` and return its row (never raises: a failed run is
-    a row with its error)."""
-    row = {"name": job.name, "experiment": job.experiment, "mode": job.mode,
-           "group": job.group, "label": job.label, "value": job.value}
-    run_dir = Path(out) / "runs" / job.name
-    t0 = time.perf_counter()
-    try:
-        cfg = load(CONFIGS / EXPERIMENTS[job.experiment], job.mode, list(job.overrides))
-        summary = run(cfg, run_dir, progress=False, overwrite=True)
-        if summary["status"] == "interrupted":  # the reproduction is being stopped
-            signum = int(signal.Signals[summary["signal"]])
-            leave_if_worker(signum)
-            raise Interrupted(signum)
-        if summary["status"] != job.expect:
-            raise RuntimeError(summary.get("error") or summary["status"])
-        row["run_status"], row["run_error"] = summary["status"], summary.get("error", "")
-        row.update({k: summary[k] for k in (
-            "held", "dropped_at", "max_slip_mm", "rms_tracking_error_mm", "rtf",
-            "min_friction_reserve_n", "rms_disturbance_error_n", "rms_true_disturbance_n",
-            "unsolved_qps", "clipped_commands", "time_reached_s")})
-        row.update({k: summary.get(k) for k in (
-            "liftoff_at_s", "liftoff_slip_mm", "mean_squeeze_n", "model_mismatch")})
-        row["torque_nearest"] = (summary.get("joint_torques") or {}).get("nearest")
-        row["dist_rms_N"] = summary["rms_disturbance_error_n"]  # from t0 to the drop or end
-        row.update(loop_times_ms(run_dir, summary["dropped_at"]))
-        row["events"] = cfg.data.get("scenario", {}).get("events", [])
-        row["stop_time"] = float(cfg.sim["stop_time"])
-        row["status"], row["error"] = "completed", ""
-    except Exception as exc:  # one failed run is reported, the others go on
-        row["status"] = "failed"
-        row["error"] = f"{type(exc).__name__}: {exc}"
-        row["traceback"] = traceback.format_exc(limit=4)
-    row["wall_s"] = time.perf_counter() - t0
+def batch_job(job: Job, out: str | Path) -> batch.Job:
+    """The batch job (:mod:`orchestrator.batch`) that runs ``job`` into ``out/runs/NAME``;
+    its row starts with the job's name, experiment, mode and what it varies."""
+    fields = {"name": job.name, "experiment": job.experiment, "mode": job.mode,
+              "group": job.group, "label": job.label, "value": job.value}
+    return batch.Job(str(CONFIGS / EXPERIMENTS[job.experiment]), job.mode,
+                     tuple(job.overrides), str(Path(out) / "runs" / job.name), fields,
+                     read_row, expect=job.expect)
+
+
+def read_row(run: batch.Finished) -> dict:
+    """What the report reads of a run that ended as its job expected: its summary's figures,
+    the loop times while the box was held, its events and stop time (nothing otherwise: the
+    row is failed)."""
+    if not run.ok:
+        return {}
+    summary, cfg = run.summary, run.config
+    row = {"run_status": summary["status"], "run_error": summary.get("error", "")}
+    row.update({k: summary[k] for k in (
+        "held", "dropped_at", "max_slip_mm", "rms_tracking_error_mm", "rtf",
+        "min_friction_reserve_n", "rms_disturbance_error_n", "rms_true_disturbance_n",
+        "unsolved_qps", "clipped_commands", "time_reached_s")})
+    row.update({k: summary.get(k) for k in (
+        "liftoff_at_s", "liftoff_slip_mm", "mean_squeeze_n", "model_mismatch")})
+    row["torque_nearest"] = (summary.get("joint_torques") or {}).get("nearest")
+    row["dist_rms_N"] = summary["rms_disturbance_error_n"]  # from t0 to the drop or end
+    row.update(loop_times_ms(run.folder, summary["dropped_at"]))
+    row["events"] = cfg.data.get("scenario", {}).get("events", [])
+    row["stop_time"] = float(cfg.sim["stop_time"])
     return row
