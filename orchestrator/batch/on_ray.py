@@ -49,12 +49,12 @@ class Ray:
 
     def rows(self, jobs: list[Job]) -> Iterator[tuple[Job, dict]]:
         """Run ``jobs``, yielding each with its row as it finishes."""
+        if not jobs:  # (nothing to run needs no Ray)
+            return
         try:
             import ray
         except ImportError:
             raise Unavailable("Ray is not installed") from None
-        if not jobs:
-            return
         started_here = not ray.is_initialized()
         pids = self.state_dir / RAY_PIDS
         if started_here:
