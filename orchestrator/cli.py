@@ -78,11 +78,14 @@ def _parser() -> argparse.ArgumentParser:
     q.add_argument("--component", metavar="FILE.py",
                    help="the FMU of a component of one's own (a file duet describe --template "
                    "wrote and you filled), packaged as Duet's; named after the file")
-    q = sub.add_parser("sweep", help="many runs of one configuration (on Ray)")
+    q = sub.add_parser("sweep", help="many runs of one configuration (on Ray or local processes)")
     q.add_argument("sweep_file", help="the sweep file (TOML: [sweep] and [grid] or [random])")
     q.add_argument("--workers", type=int, help="Ray workers (default: the cores); 1: in "
                    "this process, one run after the other")
     q.add_argument("--ray-address", help="an existing Ray cluster (e.g. ray://host:10001)")
+    q.add_argument("--backend", choices=("ray", "pool"),
+                   help="where the runs go: ray (default: a local Ray, or --ray-address) or "
+                   "pool (local processes); --workers 1 runs in this process either way")
     q.add_argument("--out", help="results folder (default runs/sweeps/NAME)")
     q.add_argument("--retry-failed", action="store_true", help="run failed points again")
     q.add_argument("--restart", action="store_true",
@@ -142,7 +145,7 @@ def _sweep(args) -> int:
         return 2
     try:
         rows = run_sweep(sw, out, args.workers, args.ray_address, args.retry_failed,
-                         restart=args.restart)
+                         restart=args.restart, backend=args.backend)
     except ConfigError as exc:
         print(f"duet: sweep: {exc}", file=sys.stderr)
         return 2
@@ -384,10 +387,13 @@ def main(argv=None) -> int:
 
 
 def _signal_number(name: str | None) -> int:
+    """The signal's number; SIGINT's for a name that is none."""
     import signal
 
+    from .signals import signal_number
+
     try:
-        return int(signal.Signals[name])
+        return signal_number(name)
     except (KeyError, TypeError):
         return int(signal.SIGINT)
 

@@ -5,15 +5,11 @@ the recorder's), and the last-resort summary of a run that could not write its o
 from __future__ import annotations
 
 import json
-import signal
 from pathlib import Path
 
 from .mismatch import model_mismatch
 from .plan import RunPlan
-
-
-def signal_name(signum: int) -> str:
-    return signal.Signals(signum).name
+from .signals import signal_name
 
 
 def write_fmu_log(master, out: Path) -> None:

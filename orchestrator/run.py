@@ -29,9 +29,9 @@ from .observers import (Pacing, ProgressBar, QPEvents, Recording, Signals, StopA
                         recorded_signals)
 from .plan import RunPlan, resolve
 from .recorder import Recorder, write_csv, write_mat
-from .results import last_words, signal_name, write_fmu_log, write_results
+from .results import last_words, write_fmu_log, write_results
 from .run_folder import RunFolder
-from .signals import Interrupted, noting
+from .signals import Interrupted, noting, signal_name
 
 
 def build_master(plan: RunPlan | RunConfig, strict: bool = False) -> Master:

@@ -129,3 +129,15 @@ def test_without_ray_the_ray_backend_says_so(tmp_path, monkeypatch):
         list(batch.Ray(2, state_dir=tmp_path).rows([_job(tmp_path, "g")]))
     assert not (tmp_path / "g").exists()  # nothing ran
 
+
+
+def test_duet_sweep_backend_pool_runs_on_local_processes(tmp_path, capsys):
+    from orchestrator.cli import main
+
+    p = _sweep_file(tmp_path, MASS_GRID)
+    out = tmp_path / "o"
+    assert main(["sweep", str(p), "--workers", "2", "--backend", "pool", "--out", str(out),
+                 "--no-plots"]) == 0
+    rows = [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines()]
+    assert len(rows) == 4 and all(r["status"] == "completed" for r in rows)
+    assert len({r["worker"] for r in rows}) >= 2  # two processes, not this one
