@@ -9,6 +9,7 @@ from pathlib import Path
 
 from .mismatch import model_mismatch
 from .plan import RunPlan
+from .run_notes import FAILED, INTERRUPTED
 from .signals import signal_name
 
 
@@ -34,10 +35,10 @@ def last_words(out: Path, master, exc: BaseException, noted: list[int]) -> None:
         reached = master.time_of(master.tick)
     except Exception:  # the master did not get as far as counting ticks
         reached = 0.0
-    status = {"status": "failed", "time_reached_s": reached,
+    status = {"status": FAILED, "time_reached_s": reached,
               "error": f"{type(exc).__name__}: {exc}"}
     if noted:
-        status = {"status": "interrupted", "time_reached_s": reached,
+        status = {"status": INTERRUPTED, "time_reached_s": reached,
                   "signal": signal_name(noted[0])}
     try:
         path.write_text(json.dumps(status, indent=1))

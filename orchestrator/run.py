@@ -31,6 +31,7 @@ from .plan import RunPlan, resolve
 from .recorder import Recorder, write_csv, write_mat
 from .results import last_words, write_fmu_log, write_results
 from .run_folder import RunFolder
+from .run_notes import COMPLETED, FAILED, INTERRUPTED
 from .signals import Interrupted, noting, signal_name
 
 
@@ -92,7 +93,7 @@ def run(cfg: RunConfig | RunPlan, out_dir: str | Path, progress: bool = True,
         except BaseException as exc:
             last_words(folder.path, master, exc, _SIGNALLED)
             raise
-        folder.completed = summary["status"] == "completed"
+        folder.completed = summary["status"] == COMPLETED
     return summary
 
 
@@ -127,7 +128,7 @@ class _Watch:
 def _run_in(plan: RunPlan, master: Master, out: Path, progress: bool, realtime: bool,
             csv: bool, mat: bool = False) -> dict:
     (out / "config.toml").write_text(tomli_w.dumps(plan.config))
-    status = {"status": "completed"}
+    status = {"status": COMPLETED}
     crash = None  # a bug in Duet during the loop: written down as failed, then raised
     watch, wall = None, 0.0
     try:
@@ -141,7 +142,7 @@ def _run_in(plan: RunPlan, master: Master, out: Path, progress: bool, realtime: 
         finally:
             wall = time.perf_counter() - t_wall
     except Interrupted as exc:
-        status.update(status="interrupted", signal=str(exc))
+        status.update(status=INTERRUPTED, signal=str(exc))
     except ComponentError as exc:
         if exc.phase == "initialize":  # rejected before anything ran: leave no run behind
             (out / "config.toml").unlink(missing_ok=True)
@@ -149,7 +150,7 @@ def _run_in(plan: RunPlan, master: Master, out: Path, progress: bool, realtime: 
         status.update(_failed(str(exc)))
     except Exception as exc:
         crash = exc
-        status.update(status="failed", error=f"{type(exc).__name__}: {exc}")
+        status.update(status=FAILED, error=f"{type(exc).__name__}: {exc}")
     finally:
         gc.unfreeze()
         master.terminate()  # also on an error: FMUs free their instances and folders
@@ -168,8 +169,8 @@ def _failed(error: str) -> dict:
     """A component failed: the status, unless a signal reached its own process too (an
     isolated FMU), which makes the run interrupted."""
     if _SIGNALLED:
-        return {"status": "interrupted", "signal": signal_name(_SIGNALLED[0])}
-    return {"status": "failed", "error": error}
+        return {"status": INTERRUPTED, "signal": signal_name(_SIGNALLED[0])}
+    return {"status": FAILED, "error": error}
 
 
 def _tables(out: Path, csv: bool, mat: bool) -> None:

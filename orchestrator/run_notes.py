@@ -21,6 +21,12 @@ TIMING = (
      "on this machine"),
 )
 
+#: a run's ``status`` (summary.json) and a batch row's: the one vocabulary
+COMPLETED = "completed"  # the run reached its stop time (or ended as its job expected)
+FAILED = "failed"  # a component failed, a bug in Duet, a timeout, a worker that died
+INTERRUPTED = "interrupted"  # a signal stopped it
+STATUSES = (COMPLETED, FAILED, INTERRUPTED)
+
 #: summary.json's keys: (name, what it is); units are in the names' suffixes
 SUMMARY = {
     "status": ("status", "completed, failed (a component failed: error) or interrupted "

@@ -15,11 +15,10 @@ from __future__ import annotations
 
 import math
 
-#: the run summary's statuses (orchestrator.run), which a row's status is one of:
-COMPLETED = "completed"  # the run ended as the job expected
-FAILED = "failed"  # it did not (a component failed, a timeout, a worker that died, ...)
-INTERRUPTED = "interrupted"  # a signal stopped it (in this process: the batch stops too)
-STATUSES = (COMPLETED, FAILED, INTERRUPTED)
+#: a row's status is one of the run summary's (orchestrator.run_notes): completed (the run
+#: ended as the job expected), failed (it did not: a component failed, a timeout, a worker
+#: that died, ...), interrupted (a signal stopped it; in this process the batch stops too)
+from ..run_notes import COMPLETED, FAILED, INTERRUPTED, STATUSES  # noqa: F401
 
 
 def failed_row(fields: dict, error: str) -> dict:
