@@ -16,7 +16,7 @@ and R_wb, p_wb the measured box pose:
 and f_measured = -R_wb^T sum_k R_s,k f_k, the force both pads apply to the box in {b} (each
 sensor reads the box's force on its tool). Every parameter is an input: tuning M, B, K
 changes an input, nothing is generated again. An infinite joint speed limit means none.
-``pose_ok`` is 1 when the box pose is finite with a unit quaternion (to 1e-6).
+``pose_ok`` is 1 when the box pose is a pose (controller.pose_checks).
 
 Inputs:  state (24: twist_l, x_err_l, twist_r, x_err_r), q_l, q_r (7), ft_l, ft_r,
          wrench_des_l, wrench_des_r (6), v_ref (3), box_pose (7), M, B, K (6), period,
@@ -33,7 +33,8 @@ import casadi as ca
 from .admittance import _chol_solve_sx, _cholesky_sx
 from .casadi_call import dense_function
 from .kinematics import SerialChain
-from .spatial import finite_sx, quat_to_matrix_sx
+from .pose_checks import pose_ok_sx
+from .spatial import quat_to_matrix_sx
 
 IN_NAMES = ("state", "q_l", "q_r", "ft_l", "ft_r", "wrench_des_l", "wrench_des_r", "v_ref",
             "box_pose", "M", "B", "K", "period", "damping_max", "manipulability_threshold",
@@ -108,8 +109,7 @@ def dual_arm_step_function(chain: SerialChain) -> ca.Function:
         qd[side] = q_dot / ca.fmax(ratio, 1)
         state += [tw, xe]
         w.append(wk)
-    qn = ca.sqrt(ca.sumsqr(pose[3:]))
-    pose_ok = ca.logic_and(finite_sx(pose), ca.fabs(qn - 1) <= 1e-6)
+    pose_ok = pose_ok_sx(pose)
     outs = [ca.vertcat(*state), qd["l"], qd["r"], ca.mtimes(R_wb.T, f_w), ca.vertcat(*w),
             pose_ok]
     return dense_function("admittance_step", [s[k] for k in IN_NAMES], outs, list(IN_NAMES),

@@ -77,6 +77,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .finite import squares_finite
 from .observer import ramp_lag
 from .qp import DAQPSolver, make_solver
 
@@ -368,7 +369,7 @@ class ContactQP:
     def solve(self, demand, grasp: Grasp) -> ContactResult:
         """Contact forces for the body demand f_c ({b}); never raises on an unreachable one."""
         d = np.asarray(demand, dtype=float)
-        if d.shape != (self.m,) or not math.isfinite(d @ d):
+        if d.shape != (self.m,) or not squares_finite(d):
             raise ValueError(f"contact_qp: demand must be {self.m} finite values, got {d}")
         if grasp.n != self.n:
             raise ValueError(f"contact_qp: grasp has {grasp.n} contacts, solver built for {self.n}")

@@ -76,7 +76,6 @@ applies something else passes ``u_prev`` itself).
 from __future__ import annotations
 
 import functools
-import math
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -85,6 +84,7 @@ import numpy as np
 from .box_model import GRAVITY
 from .casadi_call import BufferedFunction, dense_function
 from .codegen import compiled
+from .finite import squares_finite
 from .qp import DAQPSolver, QPResult, make_solver
 
 MODELS = ("admittance", "free_mass")
@@ -318,11 +318,6 @@ class MPCResult:
                    + np.count_nonzero((U <= self.qp["lb"] + tol) | (U >= self.qp["ub"] - tol)))
 
 
-def _finite(*arrays) -> bool:
-    """True when every entry is finite (one dot product per array: cheap in the hot loop)."""
-    return all(math.isfinite(a @ a) for a in arrays)
-
-
 class MPC:
     """Receding-horizon controller: ``solve(...)`` returns the first input of the optimum."""
 
@@ -360,7 +355,7 @@ class MPC:
             raise ValueError(f"mpc: expected x0 (6,), xref ({N + 1}, 6) (x_ref at k .. k+N), "
                              f"f_e (3,), R (3, 3), u_prev (3,); got {x0.shape}, {xref.shape}, "
                              f"{f_e.shape}, {R.shape}, {up.shape}")
-        if not _finite(x0, xref.ravel(), f_e, R.ravel(), up):
+        if not squares_finite(x0, xref.ravel(), f_e, R.ravel(), up):
             raise ValueError("mpc: non-finite value in x0, xref, f_e, R or u_prev")
         if self._qp is None:
             self._qp = BufferedFunction(compiled(build_condensed_qp(self.p)))

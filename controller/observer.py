@@ -27,13 +27,13 @@ lags a ramp by l2 / l3 seconds: 0.281 s for Table I's gains (:func:`ramp_lag`).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
 from .casadi_call import BufferedFunction, dense_function
+from .finite import squares_finite
 
 
 def fal(e, alpha: float, delta: float):
@@ -161,9 +161,9 @@ class NESO:
     def _check(self, y, f_applied_w):
         y = np.asarray(y, dtype=float)
         u = np.asarray(f_applied_w, dtype=float) / self.p.mass
-        if y.shape != (self.axes,) or not math.isfinite(y @ y):
+        if y.shape != (self.axes,) or not squares_finite(y):
             raise ValueError(f"observer: measured position must be {self.axes} finite values")
-        if u.shape != (self.axes,) or not math.isfinite(u @ u):
+        if u.shape != (self.axes,) or not squares_finite(u):
             raise ValueError(f"observer: applied force must be {self.axes} finite values")
         if not self._initialized:
             self.z[0] = y

@@ -14,8 +14,8 @@
 with m the observed mass (the box plus the tools when the force is measured, see
 fmu/components/observer.py) and m_box the box's mass whose weight is the known gravity.
 Every parameter is an input, so one compiled library serves any values (and a native FMU
-can set them). ``pose_ok`` and ``force_ok`` are 1 when the pose is finite with a unit
-quaternion (to 1e-6) and the force finite; the caller raises on 0 and discards the step.
+can set them). ``pose_ok`` and ``force_ok`` are 1 when the pose is a pose
+(controller.pose_checks) and the force finite; the caller raises on 0 and discards the step.
 
 Inputs:  z (3x3: rows z1, z2, z3; a column per world axis), box_pose (7), f_applied (3),
          released (1), z_first (1), beta (3), alpha (2), delta, mass, box_mass,
@@ -30,7 +30,9 @@ import casadi as ca
 
 from .box_model import GRAVITY
 from .casadi_call import dense_function
-from .spatial import finite_sx, quat_to_matrix_sx
+from .finite import entries_finite_sx
+from .pose_checks import pose_ok_sx
+from .spatial import quat_to_matrix_sx
 
 IN_NAMES = ("z", "box_pose", "f_applied", "released", "z_first", "beta", "alpha", "delta",
             "mass", "box_mass", "release_height", "one_sided", "period")
@@ -68,9 +70,8 @@ def observer_step_function() -> ca.Function:
     z3n = ca.if_else(released, z3_free, z3_table)
     z_next = ca.horzcat(z1n, z2n, z3n).T
     f_world = m * z3n
-    qn = ca.sqrt(ca.sumsqr(pose[3:]))
-    pose_ok = ca.logic_and(finite_sx(pose), ca.fabs(qn - 1) <= 1e-6)
+    pose_ok = pose_ok_sx(pose)
     outs = [z_next, released, ca.mtimes(R.T, f_world), f_world,
-            ca.vertcat(z1n, ca.mtimes(R.T, z2n)), pose_ok, finite_sx(f)]
+            ca.vertcat(z1n, ca.mtimes(R.T, z2n)), pose_ok, entries_finite_sx(f)]
     return dense_function("observer_step", [s[n] for n in IN_NAMES], outs, list(IN_NAMES),
                           list(OUT_NAMES))

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import casadi as ca
 import daqp
 import numpy as np
 import proxsuite
@@ -202,6 +203,13 @@ class DAQPSolver:
                 solved, name = False, name + KKT_REFUSED
         return QPResult(x, float(fval), solved, name, int(info.get("iterations", 0)),
                         flag == -1)
+
+
+def daqp_bounds_sx(v):
+    """v clipped to [-BIG, BIG] (DAQPSolver.BIG): infinite bounds as DAQP takes them, the
+    clip DAQPSolver.solve applies to its bounds, as a casadi expression (a NaN becomes
+    -BIG: callers refuse NaN inputs before)."""
+    return ca.fmin(ca.fmax(v, -DAQPSolver.BIG), DAQPSolver.BIG)
 
 
 def make_solver(backend: str, n: int, n_eq: int, n_in: int, box: bool,

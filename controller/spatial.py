@@ -79,10 +79,3 @@ def quat_to_matrix_sx(q):
         ca.horzcat(2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
         ca.horzcat(2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
 
-
-def finite_sx(v):
-    """casadi SX 1 where every entry of v is finite, else 0 (NaN and inf fail |v| <= max)."""
-    ok = 1
-    for i in range(v.numel()):
-        ok = ca.logic_and(ok, ca.fabs(v[i]) <= 1.7976931348623157e308)
-    return ok

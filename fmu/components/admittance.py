@@ -7,10 +7,11 @@ import numpy as np
 from controller.admittance import AdmittanceParams
 from controller.casadi_call import BufferedFunction
 from controller.laws import step_function
+from controller.pose_checks import check_pose
 
 from ..component import NON_NEGATIVE, POSITIVE, Component, Variable, as_law_kwargs, law_parameters
 from .buffered_inputs import BufferedInputs
-from .geometry import ArmModels, check_pose
+from .geometry import ArmModels
 from .placement import NAMES as PLACEMENT
 from .placement import placement_variables
 

@@ -17,9 +17,10 @@ import numpy as np
 from controller.casadi_call import BufferedFunction
 from controller.codegen import compiled
 from controller.contact_qp import ContactQP, ContactQPParams
+from controller.pose_checks import check_pose
 
 from ..component import NON_NEGATIVE, POSITIVE, Component, Variable, as_law_kwargs, law_parameters
-from .geometry import ArmModels, check_pose, geometry_parameters, grasp_function
+from .geometry import ArmModels, geometry_parameters, grasp_function
 from .placement import NAMES as PLACEMENT
 from .placement import placement_variables
 

@@ -14,10 +14,11 @@ import numpy as np
 from controller.contact_qp import ContactQPParams
 from controller.empc import EMPC
 from controller.mpc import MPCParams
+from controller.pose_checks import check_pose
 from controller.spatial import quat_to_matrix
 
 from ..component import Component, Variable, as_law_kwargs, bind_period_parameter
-from .geometry import ArmModels, check_pose, desired_readings, grasp_in_box
+from .geometry import ArmModels, desired_readings, grasp_in_box
 from .placement import NAMES as PLACEMENT
 from .placement import placement_variables
 from .reference import HORIZON

@@ -16,22 +16,13 @@ from controller.contact_qp import (
     sensor_wrench,
 )
 from controller.kinematics import gen3_urdf_path, load_chain
-from controller.qp import DAQPSolver
-from controller.spatial import quat_to_matrix
+from controller.pose_checks import inputs_refused_sx
+from controller.qp import daqp_bounds_sx
+from controller.spatial import quat_to_matrix, quat_to_matrix_sx
 
 from .placement import base_pose, check_placement, pitch_matrix_sx
 
 PAD_OFFSET = 0.0775  # m, flange face to the pad's contact face along the flange z axis
-
-
-def check_pose(owner: str, box_pose) -> np.ndarray:
-    """``box_pose`` if it is a pose: 3 finite positions and a unit quaternion (w, x, y, z),
-    to 1e-6; otherwise a ValueError that says so (not a misleading error further on)."""
-    v = np.asarray(box_pose, dtype=float)
-    if v.shape != (7,) or not np.all(np.isfinite(v)) or abs(np.linalg.norm(v[3:]) - 1) > 1e-6:
-        raise ValueError(f"{owner}: input box_pose must be a position and a unit quaternion "
-                         f"(w, x, y, z), got {v.tolist()}")
-    return v
 
 
 def pose(box_pose) -> np.ndarray:
@@ -89,25 +80,6 @@ def desired_readings(grasp: Grasp, forces, sensors: dict) -> dict:
     return out
 
 
-def quat_matrix_sx(q) -> ca.SX:
-    """R of a (w, x, y, z) quaternion, normalised first, as a casadi expression (the formula
-    of controller.spatial.quat_to_matrix)."""
-    w, x, y, z = ca.vertsplit(q / ca.sqrt(ca.sumsqr(q)))
-    return ca.blockcat([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-
-
-def pose_checks_sx(box_pose, others) -> ca.SX:
-    """1 when ``box_pose`` is not a finite position and unit quaternion (to 1e-6, as
-    :func:`check_pose`) or an entry of ``others`` is not finite, else 0 (casadi)."""
-    finite = ca.SX(1)
-    for v in [box_pose, *others]:
-        finite = ca.logic_and(finite, ca.dot(v, v) < ca.inf)  # false for inf and NaN
-    unit = ca.fabs(ca.sqrt(ca.sumsqr(box_pose[3:])) - 1) <= 1e-6
-    return 1 - ca.logic_and(finite, unit)
-
-
 #: the ``geometry`` input of :func:`grasp_function`: pad size (2), the left and right arm
 #: base positions (3 + 3), the pad offset (1), the bases' pitch about world y (1)
 GEOMETRY_SIZE = 10
@@ -122,7 +94,7 @@ def geometry_parameters(arms: ArmModels, pad_size) -> np.ndarray:
 
 def _inverse_pose_sx(box_pose):
     """T_bw (4x4): the inverse of the box pose's T_wb, R^T and -R^T p (casadi)."""
-    Rt = quat_matrix_sx(box_pose[3:]).T
+    Rt = quat_to_matrix_sx(box_pose[3:]).T
     return ca.vertcat(ca.horzcat(Rt, -ca.mtimes(Rt, box_pose[:3])), ca.DM([[0, 0, 0, 1]]))
 
 
@@ -165,7 +137,7 @@ def grasp_function(reserve: bool, moment_rows: bool) -> ca.Function:
     f_upper, reserve R); outputs G, C, lo, hi (controller.contact_qp.grasp_matrix and
     grasp_constraints of the grasp :func:`grasp_in_box` finds), W (12 x 24: the desired
     readings of both arms, :func:`desired_readings`, are W f) and ``bad`` (1 when an input
-    is not finite or the quaternion not a unit one, as :func:`check_pose`)."""
+    is not finite or the quaternion not a unit one: controller.pose_checks.inputs_refused_sx)."""
     fk = ArmModels().chain.casadi_function()
     m = 6 if moment_rows else 3
     f_body, box_pose = ca.SX.sym("f_body", m), ca.SX.sym("box_pose", 7)
@@ -179,9 +151,10 @@ def grasp_function(reserve: bool, moment_rows: bool) -> ca.Function:
     C, lo, hi = grasp_constraints_sx(normals, t_o, t_t, fr, reserve)
     G = grasp_matrix_sx(points, moment_rows)
     W = ca.diagcat(*[_readout_sx(corners, T_bs) for corners, _, T_bs in pads])
-    bad = pose_checks_sx(box_pose, [f_body, q_l, q_r])
-    stacked = [ca.vertcat(G, C).T, _finite_sx(ca.vertcat(f_body, lo)),
-               _finite_sx(ca.vertcat(f_body, hi)), C.T, _finite_sx(lo), _finite_sx(hi)]
+    bad = inputs_refused_sx(box_pose, [f_body, q_l, q_r])
+    stacked = [ca.vertcat(G, C).T, daqp_bounds_sx(ca.vertcat(f_body, lo)),
+               daqp_bounds_sx(ca.vertcat(f_body, hi)), C.T, daqp_bounds_sx(lo),
+               daqp_bounds_sx(hi)]
     return dense_function("contact_grasp", [f_body, box_pose, q_l, q_r, geo, fr],
                           [G, C, lo, hi, W, bad, *stacked],
                           ["f_body", "box_pose", "q_l", "q_r", "geometry", "friction"],
@@ -193,7 +166,3 @@ def grasp_function(reserve: bool, moment_rows: bool) -> ca.Function:
 #: then A2' = C' and its bounds; infinite bounds as +-1e20
 STACKED = ("A1t", "lo1", "hi1", "A2t", "lo2", "hi2")
 
-
-def _finite_sx(v):
-    """v with infinities replaced by +-DAQPSolver.BIG (casadi)."""
-    return ca.fmin(ca.fmax(v, -DAQPSolver.BIG), DAQPSolver.BIG)

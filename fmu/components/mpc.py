@@ -20,9 +20,10 @@ import numpy as np
 from controller.casadi_call import BufferedFunction, dense_function
 from controller.codegen import compiled
 from controller.mpc import MPC, QP_OUTPUTS, MPCParams, condensed_qp_function, qp_parameters
+from controller.pose_checks import check_pose, inputs_refused_sx
+from controller.spatial import quat_to_matrix_sx
 
 from ..component import NON_NEGATIVE, POSITIVE, Component, Variable, as_law_kwargs, law_parameters
-from .geometry import check_pose, pose_checks_sx, quat_matrix_sx
 from .reference import HORIZON
 
 
@@ -113,17 +114,17 @@ def measured_qp_function(N: int, model: str, about: str) -> ca.Function:
     """The MPC's condensed QP (controller.mpc.condensed_qp_function) from the component's
     inputs: R = R_wb of the box pose's quaternion, the preview's world velocities rotated
     into {b} (R^T v), and ``bad`` = 1 when an input is not finite or the quaternion is not
-    a unit one to 1e-6 (geometry.pose_checks_sx)."""
+    a unit one to 1e-6 (controller.pose_checks.inputs_refused_sx)."""
     x_est, fe = ca.SX.sym("x_est", 6), ca.SX.sym("f_e", 3)
     box_pose, preview = ca.SX.sym("box_pose", 7), ca.SX.sym("preview", 6 * (N + 1))
     u_prev = ca.SX.sym("u_prev", 3)
     f = condensed_qp_function(N, model, about)
     params = ca.SX.sym("params", f.size1_in(5))
-    R = quat_matrix_sx(box_pose[3:])
+    R = quat_to_matrix_sx(box_pose[3:])
     P = ca.reshape(preview, 6, N + 1)  # column k: x_ref at k (world position, velocity)
     xref = ca.vertcat(P[0:3, :], ca.mtimes(R.T, P[3:6, :]))
     qp = f(x_est, xref, u_prev, fe, R, params)
-    bad = pose_checks_sx(box_pose, [x_est, fe, preview])
+    bad = inputs_refused_sx(box_pose, [x_est, fe, preview])
     return dense_function("mpc_measured_qp", [x_est, fe, box_pose, preview, u_prev, params],
                           [*qp, bad], ["x_est", "f_e", "box_pose", "preview", "u_prev",
                                        "params"], [*QP_OUTPUTS, "bad"])

@@ -57,6 +57,7 @@ import numpy as np
 from controller.casadi_call import BufferedFunction
 from controller.laws import step_function
 from controller.observer import NESO, ESOParams
+from controller.pose_checks import check_pose
 
 from ..component import (
     NON_NEGATIVE,
@@ -68,7 +69,6 @@ from ..component import (
     law_parameters,
 )
 from .buffered_inputs import BufferedInputs
-from .geometry import check_pose
 
 FORCE_INPUTS = ("measured", "commanded")
 RELEASE_RULES = ("one_sided", "camera")

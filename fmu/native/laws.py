@@ -15,14 +15,14 @@ import casadi as ca
 import numpy as np
 
 from controller.laws import symbolic
+from controller.pose_checks import POSE_MESSAGE
 from controller.reference_casadi import PARAM_NAMES
 
 from .spec import NativeLaw
 
 _NAN = ca.DM(np.nan)
-#: the components' words for a box pose that is no pose (fmu.components.geometry.check_pose)
-POSE_GUARD = ("input box_pose must be a position and a unit quaternion (w, x, y, z)",
-              "box_pose")
+#: the components' words for a box pose that is no pose (controller.pose_checks.check_pose)
+POSE_GUARD = (POSE_MESSAGE, "box_pose")
 
 
 def _symbols(variables, names, kind=ca.SX) -> dict:

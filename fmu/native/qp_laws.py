@@ -31,10 +31,11 @@ import functools
 import casadi as ca
 import numpy as np
 
+from controller.finite import squares_finite_sx
 from controller.mpc import MODELS, QP_OUTPUTS, QP_PARAMS
 from controller.observer import ramp_lag
+from controller.pose_checks import pose_ok_sx
 from controller.qp import KKT_TOL, DAQPSolver
-from controller.spatial import finite_sx
 from fmu.components.contact_qp import ContactQPComponent
 from fmu.components.geometry import PAD_OFFSET, STACKED, grasp_function
 from fmu.components.mpc import MPCComponent, measured_qp_function
@@ -76,8 +77,8 @@ def kkt_ok(H, g, A, lba, uba, lbx, ubx, x, lam_x, lam_a, tol: tuple = KKT_TOL):
     stat = stat - td * (1 + ca.mmax(ca.fabs(g)) + ca.mmax(ca.fabs(Hx)))
     comp = ca.fmax(lam, 0) * (hi - vals) + ca.fmax(-lam, 0) * (vals - lo)
     comp = comp - tp * _scale(lam) * _scale(vals)
-    finite = ca.dot(ca.vertcat(x, lam), ca.vertcat(x, lam)) < ca.inf  # false for NaN
-    return ca.logic_and(finite, ca.mmax(ca.vertcat(viol, stat, comp)) <= 0)
+    return ca.logic_and(squares_finite_sx(ca.vertcat(x, lam)),
+                        ca.mmax(ca.vertcat(viol, stat, comp)) <= 0)
 
 
 @functools.lru_cache(maxsize=8)
@@ -105,14 +106,6 @@ def _solve(solver, H, g, A, lba, uba, lbx, ubx):
 def _sym(variables, name: str) -> ca.MX:
     v = next(v for v in variables if v.name == name)
     return ca.MX.sym(name, v.size)
-
-
-def pose_refused(box_pose):
-    """1 when ``box_pose`` is no finite position and unit quaternion (to 1e-6, as
-    fmu.components.geometry.check_pose: each entry finite, so a huge finite position
-    passes), else 0."""
-    unit = ca.fabs(ca.norm_2(box_pose[3:]) - 1) <= 1e-6
-    return 1 - ca.logic_and(finite_sx(box_pose), unit)
 
 
 def _nan_if(bad, x):
@@ -160,7 +153,7 @@ def mpc_step(N: int = HORIZON) -> ca.Function:
     f_body = _nan_if(qp["bad"], ca.if_else(solved, U[:3], u_last))
     symbols = {**ins, "u_prev": u_prev, "fresh": fresh}
     names = list(symbols)
-    guards = ca.vertcat(pose_refused(ins["box_pose"]), qp["bad"])  # in check order
+    guards = ca.vertcat(1 - pose_ok_sx(ins["box_pose"]), qp["bad"])  # in check order
     return ca.Function("mpc_native_step", list(symbols.values()),
                        [f_body, ca.DM.zeros(1), f_body, solved, 1 - solved, guards],
                        names, ["u_prev_next", "fresh_next", "f_body", "solved", "unsolved",
@@ -288,7 +281,7 @@ def contact_step() -> ca.Function:
     g = dict(zip(["G", "C", "lo", "hi", "W", "bad", *STACKED], out, strict=True))
     forces, solved, saturated = _phases(g, s["f_body"], s["ls_regularization"], s["tolerance"])
     w = _nan_if(g["bad"], ca.if_else(solved, ca.mtimes(g["W"], forces), last))
-    guards = ca.vertcat(pose_refused(s["box_pose"]), g["bad"])  # in check order
+    guards = ca.vertcat(1 - pose_ok_sx(s["box_pose"]), g["bad"])  # in check order
     s["last"] = last
     return ca.Function("contact_qp_native_step", list(s.values()),
                        [w, w[:6], w[6:], saturated, 1 - solved, guards], list(s),

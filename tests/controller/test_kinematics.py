@@ -78,7 +78,7 @@ def test_the_casadi_quaternion_rotation_is_the_numpy_one_and_a_rotation(q):
 def test_finite_sx_flags_nan_and_inf_only():
     import casadi as ca
 
-    from controller.spatial import finite_sx
+    from controller.finite import entries_finite_sx as finite_sx
 
     x = ca.SX.sym("x", 3)
     f = ca.Function("ok", [x], [finite_sx(x)])
