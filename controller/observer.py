@@ -34,6 +34,8 @@ import numpy as np
 
 from .casadi_call import BufferedFunction, dense_function
 from .finite import squares_finite
+from .observer_rules import LAW_RULES
+from .rules import check
 
 
 def fal(e, alpha: float, delta: float):
@@ -54,16 +56,7 @@ class ESOParams:
     period: float = 1e-3  # discrete update period h, s
 
     def __post_init__(self):
-        if len(self.beta) != 3 or any((not np.isfinite(b)) or b <= 0 for b in self.beta):
-            raise ValueError(f"observer beta must be three positive gains, got {self.beta}")
-        if len(self.alpha) != 2 or any(not 0.0 <= a <= 1.0 for a in self.alpha):
-            raise ValueError(f"observer alpha must be two values in [0, 1], got {self.alpha}")
-        if not self.delta > 0:
-            raise ValueError(f"observer delta must be positive, got {self.delta}")
-        if not self.mass > 0:
-            raise ValueError(f"observer mass must be positive, got {self.mass}")
-        if not self.period > 0:
-            raise ValueError(f"observer period must be positive, got {self.period}")
+        check(LAW_RULES, vars(self))
 
 
 def ramp_lag(params: ESOParams | None = None, linear: bool = False) -> float:

@@ -57,7 +57,9 @@ import numpy as np
 from controller.casadi_call import BufferedFunction
 from controller.laws import step_function
 from controller.observer import NESO, ESOParams
+from controller.observer_rules import COMPONENT_RULES
 from controller.pose_checks import check_pose
+from controller.rules import check
 
 from ..component import (
     NON_NEGATIVE,
@@ -128,10 +130,7 @@ class ObserverComponent(BufferedInputs, Component):
                              f"got {rule!r}")
         tool = float(p.pop("tool_mass", self.param("tool_mass")))
         release_height = float(p.pop("release_height", self.param("release_height")))
-        if not (np.isfinite(tool) and tool >= 0):
-            raise ValueError(f"observer tool_mass must be >= 0, got {tool}")
-        if not (np.isfinite(release_height) and release_height >= 0):
-            raise ValueError(f"observer release_height must be >= 0, got {release_height}")
+        check(COMPONENT_RULES, {"tool_mass": tool, "release_height": release_height})
         self.p = ESOParams(**p)
         observed = self.p.mass + (tool if self.force_input == "measured" else 0.0)
         self._observed = ESOParams(**{**p, "mass": observed})

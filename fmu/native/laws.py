@@ -15,6 +15,7 @@ import casadi as ca
 import numpy as np
 
 from controller.laws import symbolic
+from controller.observer_rules import COMPONENT_RULES, LAW_RULES
 from controller.pose_checks import POSE_MESSAGE
 from controller.reference_casadi import PARAM_NAMES
 
@@ -84,14 +85,10 @@ def observer_law() -> NativeLaw:
             "guards": ca.vertcat(1 - r["pose_ok"], 1 - r["force_ok"])}
     step = ca.Function("observer_native", [z, started, released, z_first, *s.values()],
                        [ca.densify(ca.SX(v)) for v in outs.values()], names_in, list(outs))
-    b, a = s["beta"], s["alpha"]
+    # the period the FMU checks itself (a finite positive period parameter)
     check, messages = _rules("observer_check", s, [
-        (_all(b > 0), "observer beta must be three positive gains"),
-        (_all(ca.logic_and(a >= 0, a <= 1)), "observer alpha must be two values in [0, 1]"),
-        (s["delta"] > 0, "observer delta must be positive"),
-        (s["mass"] > 0, "observer mass must be positive"),
-        (s["tool_mass"] >= 0, "observer tool_mass must be >= 0"),
-        (s["release_height"] >= 0, "observer release_height must be >= 0")])
+        (_all(r.holds(s[r.name])), r.message) for r in (*LAW_RULES, *COMPONENT_RULES)
+        if r.name != "period"])
     states = {"z": "z", "started": "started", "released": "released", "z_first": "z_first"}
     return NativeLaw(
         name="observer", step=step,
