@@ -120,6 +120,32 @@ def _chol_solve_sx(L, b, n: int):
     return ca.vertcat(*x)
 
 
+def admittance_sx(tw, xe, err, twist_des, M, B, K, dt):
+    """Eq. 23-24 for one sensor frame: the next commanded twist and integrated error."""
+    acc = (1.0 / M) * (err - B * (tw - twist_des) - K * xe)
+    tw_new = tw + dt * acc
+    return tw_new, xe + dt * (tw_new - twist_des)
+
+
+def damped_pinv_sx(J, twist, damping_max, w0):
+    """qdot = J# twist, manipulability-scheduled damping (eq. 25), and w = sqrt(det J J')."""
+    JJt = ca.mtimes(J, J.T)
+    # det(J J') from a Cholesky factor; the 1e-12 shift keeps it defined at singular poses.
+    L = _cholesky_sx(JJt + 1e-12 * ca.SX.eye(6), 6)
+    w = 1
+    for i in range(6):
+        w = w * L[i][i]
+    lam2 = ca.if_else(w < w0, damping_max * damping_max * (1 - (w / w0) ** 2), 0)
+    Ld = _cholesky_sx(JJt + lam2 * ca.SX.eye(6), 6)
+    return ca.mtimes(J.T, _chol_solve_sx(Ld, twist, 6)), w
+
+
+def speed_limited_sx(qd, limits):
+    """qd / max(1, max_i |qd_i| / limit_i): joint speeds within the limits, direction kept."""
+    ratio = ca.mmax(ca.fabs(qd) / limits)
+    return qd / ca.fmax(ratio, 1)
+
+
 def arm_step_function(chain: SerialChain, p: AdmittanceParams) -> ca.Function:
     """casadi Function of one arm's step, eq. 23-25 (same equations as the numpy reference).
 
@@ -133,28 +159,14 @@ def arm_step_function(chain: SerialChain, p: AdmittanceParams) -> ca.Function:
     Fm = ca.SX.sym("wrench_meas", 6)
     Fd = ca.SX.sym("wrench_des", 6)
     td = ca.SX.sym("twist_des", 6)
-    Minv = ca.DM(1.0 / np.asarray(p.M, float))
-    B, K = ca.DM(np.asarray(p.B, float)), ca.DM(np.asarray(p.K, float))
-    acc = Minv * (Fm - Fd - B * (tw - td) - K * xe)
-    tw_new = tw + p.period * acc
-    xe_new = xe + p.period * (tw_new - td)
+    M, B, K = (ca.DM(np.asarray(v, float)) for v in (p.M, p.B, p.K))
+    tw_new, xe_new = admittance_sx(tw, xe, Fm - Fd, td, M, B, K, p.period)
     T, J = chain.casadi_function()(q)
     R = T[:3, :3]
     twist_b = ca.vertcat(ca.mtimes(R, tw_new[:3]), ca.mtimes(R, tw_new[3:]))
-    JJt = ca.mtimes(J, J.T)
-    # det(J J') from a Cholesky factor; the 1e-12 shift keeps it defined at singular poses.
-    L = _cholesky_sx(JJt + 1e-12 * ca.SX.eye(6), 6)
-    w = 1
-    for i in range(6):
-        w = w * L[i][i]
-    w0, lmax = p.manipulability_threshold, p.damping_max
-    lam2 = ca.if_else(w < w0, lmax * lmax * (1 - (w / w0) ** 2), 0)
-    Ld = _cholesky_sx(JJt + lam2 * ca.SX.eye(6), 6)
-    qd = ca.mtimes(J.T, _chol_solve_sx(Ld, twist_b, 6))
+    qd, w = damped_pinv_sx(J, twist_b, p.damping_max, p.manipulability_threshold)
     if p.joint_velocity_limits is not None:
-        lim = ca.DM(np.asarray(p.joint_velocity_limits, float))
-        ratio = ca.mmax(ca.fabs(qd) / lim)
-        qd = qd / ca.fmax(ratio, 1)
+        qd = speed_limited_sx(qd, ca.DM(np.asarray(p.joint_velocity_limits, float)))
     return dense_function("arm_admittance", [q, tw, xe, Fm, Fd, td],
                           [qd, tw_new, xe_new, T, w],
                           ["q", "twist", "x_err", "wrench_meas", "wrench_des", "twist_des"],

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from .admittance import _chol_solve_sx, _cholesky_sx
+from .admittance import admittance_sx, damped_pinv_sx, speed_limited_sx
 from .casadi_call import dense_function
 from .kinematics import SerialChain
 from .pose_checks import pose_ok_sx
@@ -54,25 +54,6 @@ def sensor_twist_sx(v_b, w_b, R_bs, p_bs):
     p_sb = -ca.mtimes(R_sb, p_bs)
     return ca.vertcat(ca.mtimes(R_sb, v_b) + ca.mtimes(ca.mtimes(_skew_sx(p_sb), R_sb), w_b),
                       ca.mtimes(R_sb, w_b))
-
-
-def admittance_sx(tw, xe, err, twist_des, M, B, K, dt):
-    """Eq. 23-24 for one sensor frame: the next commanded twist and integrated error."""
-    acc = (1.0 / M) * (err - B * (tw - twist_des) - K * xe)
-    tw_new = tw + dt * acc
-    return tw_new, xe + dt * (tw_new - twist_des)
-
-
-def damped_pinv_sx(J, twist, damping_max, w0):
-    """qdot = J# twist, manipulability-scheduled damping (eq. 25), and w = sqrt(det J J')."""
-    JJt = ca.mtimes(J, J.T)
-    L = _cholesky_sx(JJt + 1e-12 * ca.SX.eye(6), 6)
-    w = 1
-    for i in range(6):
-        w = w * L[i][i]
-    lam2 = ca.if_else(w < w0, damping_max * damping_max * (1 - (w / w0) ** 2), 0)
-    Ld = _cholesky_sx(JJt + lam2 * ca.SX.eye(6), 6)
-    return ca.mtimes(J.T, _chol_solve_sx(Ld, twist, 6)), w
 
 
 def dual_arm_step_function(chain: SerialChain) -> ca.Function:
@@ -105,8 +86,7 @@ def dual_arm_step_function(chain: SerialChain) -> ca.Function:
         tw_base = ca.vertcat(ca.mtimes(R_s, tw[:3]), ca.mtimes(R_s, tw[3:]))
         q_dot, wk = damped_pinv_sx(J, tw_base, s["damping_max"],
                                    s["manipulability_threshold"])
-        ratio = ca.mmax(ca.fabs(q_dot) / s["velocity_limits"])
-        qd[side] = q_dot / ca.fmax(ratio, 1)
+        qd[side] = speed_limited_sx(q_dot, s["velocity_limits"])
         state += [tw, xe]
         w.append(wk)
     pose_ok = pose_ok_sx(pose)
