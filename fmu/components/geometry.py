@@ -165,4 +165,3 @@ def grasp_function(reserve: bool, moment_rows: bool) -> ca.Function:
 #: A1' ([G; C] transposed, i.e. A1 in C order), its bounds with the demand for G's rows,
 #: then A2' = C' and its bounds; infinite bounds as +-1e20
 STACKED = ("A1t", "lo1", "hi1", "A2t", "lo2", "hi2")
-
