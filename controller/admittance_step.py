@@ -16,7 +16,7 @@ and R_wb, p_wb the measured box pose:
 and f_measured = -R_wb^T sum_k R_s,k f_k, the force both pads apply to the box in {b} (each
 sensor reads the box's force on its tool). Every parameter is an input: tuning M, B, K
 changes an input, nothing is generated again. An infinite joint speed limit means none.
-``pose_ok`` is 1 when the box pose is finite with a unit quaternion (to 1e-6).
+``pose_ok`` is 1 when the box pose is a pose (controller.pose_checks).
 
 Inputs:  state (24: twist_l, x_err_l, twist_r, x_err_r), q_l, q_r (7), ft_l, ft_r,
          wrench_des_l, wrench_des_r (6), v_ref (3), box_pose (7), M, B, K (6), period,
@@ -30,10 +30,11 @@ from __future__ import annotations
 
 import casadi as ca
 
-from .admittance import _chol_solve_sx, _cholesky_sx
+from .admittance import admittance_sx, damped_pinv_sx, speed_limited_sx
 from .casadi_call import dense_function
 from .kinematics import SerialChain
-from .spatial import finite_sx, quat_to_matrix_sx
+from .pose_checks import pose_ok_sx
+from .spatial import quat_to_matrix_sx
 
 IN_NAMES = ("state", "q_l", "q_r", "ft_l", "ft_r", "wrench_des_l", "wrench_des_r", "v_ref",
             "box_pose", "M", "B", "K", "period", "damping_max", "manipulability_threshold",
@@ -53,25 +54,6 @@ def sensor_twist_sx(v_b, w_b, R_bs, p_bs):
     p_sb = -ca.mtimes(R_sb, p_bs)
     return ca.vertcat(ca.mtimes(R_sb, v_b) + ca.mtimes(ca.mtimes(_skew_sx(p_sb), R_sb), w_b),
                       ca.mtimes(R_sb, w_b))
-
-
-def admittance_sx(tw, xe, err, twist_des, M, B, K, dt):
-    """Eq. 23-24 for one sensor frame: the next commanded twist and integrated error."""
-    acc = (1.0 / M) * (err - B * (tw - twist_des) - K * xe)
-    tw_new = tw + dt * acc
-    return tw_new, xe + dt * (tw_new - twist_des)
-
-
-def damped_pinv_sx(J, twist, damping_max, w0):
-    """qdot = J# twist, manipulability-scheduled damping (eq. 25), and w = sqrt(det J J')."""
-    JJt = ca.mtimes(J, J.T)
-    L = _cholesky_sx(JJt + 1e-12 * ca.SX.eye(6), 6)
-    w = 1
-    for i in range(6):
-        w = w * L[i][i]
-    lam2 = ca.if_else(w < w0, damping_max * damping_max * (1 - (w / w0) ** 2), 0)
-    Ld = _cholesky_sx(JJt + lam2 * ca.SX.eye(6), 6)
-    return ca.mtimes(J.T, _chol_solve_sx(Ld, twist, 6)), w
 
 
 def dual_arm_step_function(chain: SerialChain) -> ca.Function:
@@ -104,12 +86,10 @@ def dual_arm_step_function(chain: SerialChain) -> ca.Function:
         tw_base = ca.vertcat(ca.mtimes(R_s, tw[:3]), ca.mtimes(R_s, tw[3:]))
         q_dot, wk = damped_pinv_sx(J, tw_base, s["damping_max"],
                                    s["manipulability_threshold"])
-        ratio = ca.mmax(ca.fabs(q_dot) / s["velocity_limits"])
-        qd[side] = q_dot / ca.fmax(ratio, 1)
+        qd[side] = speed_limited_sx(q_dot, s["velocity_limits"])
         state += [tw, xe]
         w.append(wk)
-    qn = ca.sqrt(ca.sumsqr(pose[3:]))
-    pose_ok = ca.logic_and(finite_sx(pose), ca.fabs(qn - 1) <= 1e-6)
+    pose_ok = pose_ok_sx(pose)
     outs = [ca.vertcat(*state), qd["l"], qd["r"], ca.mtimes(R_wb.T, f_w), ca.vertcat(*w),
             pose_ok]
     return dense_function("admittance_step", [s[k] for k in IN_NAMES], outs, list(IN_NAMES),

@@ -27,13 +27,15 @@ lags a ramp by l2 / l3 seconds: 0.281 s for Table I's gains (:func:`ramp_lag`).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
 from .casadi_call import BufferedFunction, dense_function
+from .finite import squares_finite
+from .observer_rules import LAW_RULES
+from .rules import check
 
 
 def fal(e, alpha: float, delta: float):
@@ -54,16 +56,7 @@ class ESOParams:
     period: float = 1e-3  # discrete update period h, s
 
     def __post_init__(self):
-        if len(self.beta) != 3 or any((not np.isfinite(b)) or b <= 0 for b in self.beta):
-            raise ValueError(f"observer beta must be three positive gains, got {self.beta}")
-        if len(self.alpha) != 2 or any(not 0.0 <= a <= 1.0 for a in self.alpha):
-            raise ValueError(f"observer alpha must be two values in [0, 1], got {self.alpha}")
-        if not self.delta > 0:
-            raise ValueError(f"observer delta must be positive, got {self.delta}")
-        if not self.mass > 0:
-            raise ValueError(f"observer mass must be positive, got {self.mass}")
-        if not self.period > 0:
-            raise ValueError(f"observer period must be positive, got {self.period}")
+        check(LAW_RULES, vars(self))
 
 
 def ramp_lag(params: ESOParams | None = None, linear: bool = False) -> float:
@@ -161,9 +154,9 @@ class NESO:
     def _check(self, y, f_applied_w):
         y = np.asarray(y, dtype=float)
         u = np.asarray(f_applied_w, dtype=float) / self.p.mass
-        if y.shape != (self.axes,) or not math.isfinite(y @ y):
+        if y.shape != (self.axes,) or not squares_finite(y):
             raise ValueError(f"observer: measured position must be {self.axes} finite values")
-        if u.shape != (self.axes,) or not math.isfinite(u @ u):
+        if u.shape != (self.axes,) or not squares_finite(u):
             raise ValueError(f"observer: applied force must be {self.axes} finite values")
         if not self._initialized:
             self.z[0] = y
