@@ -12,14 +12,23 @@ from __future__ import annotations
 TOLERANCE = 1e-9  #: relative, on the number of ticks
 
 
+def whole_ticks(seconds: float, base: float, least: int = 1) -> int | None:
+    """The whole number k >= ``least`` with |T / h0 - k| <= 1e-9 max(1, |T / h0|) (module
+    docstring), or None when there is none (for a caller that words its own error)."""
+    n = float(seconds) / float(base)
+    k = round(n)
+    if abs(n - k) > TOLERANCE * max(1.0, abs(n)) or k < least:
+        return None
+    return int(k)
+
+
 def ticks_of(seconds: float, base: float, where: str = "", least: int = 1,
              error: type[Exception] = ValueError) -> int:
     """The whole number k >= ``least`` of base steps ``base`` in ``seconds``; raises
     ``error`` naming ``where`` when there is none."""
-    n = float(seconds) / float(base)
-    k = round(n)
-    if abs(n - k) > TOLERANCE * max(1.0, abs(n)) or k < least:
+    k = whole_ticks(seconds, base, least)
+    if k is None:
         at_least = f" >= {least}" if least > 1 else ""
         raise error(f"{where + ': ' if where else ''}{float(seconds)!r} s is not a whole "
                     f"multiple{at_least} of the base step {float(base)!r} s")
-    return int(k)
+    return k
