@@ -43,22 +43,19 @@ Options (per component):
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from fmu.component import Component
-
-from .timing import StepTimes
+from ..component import Component
+from . import schedule
+from .schedule import GS_LATE, GS_NOW
+from .step_times import StepTimes
 
 _clock = time.perf_counter
-_MAX_CYCLE = 10_000  # ticks: the longest cycle of due slots tabled (see Master._table_due_slots)
+_MAX_CYCLE = schedule.MAX_CYCLE  # ticks: the longest cycle of due slots tabled
 _FOLD_EVERY = 1024  # ticks between folds of the buffered step times
-#: how a slot's outputs are published: Jacobi (after its delay), Gauss-Seidel at once,
-#: Gauss-Seidel after its latency
-_JACOBI, _GS_NOW, _GS_LATE = 0, 1, 2
 
 
 class ComponentError(RuntimeError):
@@ -100,30 +97,29 @@ class Slot:
     last_step_tick: int = -1
 
     def delay_of_outputs(self) -> int:
-        if self.latency > 0:
-            return self.latency
-        return 1 if self.visible == "next_tick" else self.period
+        """Rule (V) of :mod:`fmu.system.schedule`: ticks from a step to its outputs shown."""
+        return schedule.shown_after(self.period, self.visible, self.latency)
 
 
-class Observer:
-    """What :meth:`Master.run` tells (see there); each method does nothing unless
-    overridden."""
+class _Due:
+    """One slot as the tick loop steps it, resolved once: the slot, its component and
+    period, its undelayed connections as (input, source, output) and its delayed ones as
+    (input, source, output, delay), the ticks until its outputs are shown (rule (V) of
+    :mod:`fmu.system.schedule`), how they are published, its step-time sink and the inputs
+    mapping it is handed."""
 
-    def initialized(self, master: "Master") -> None:
-        pass
+    __slots__ = ("slot", "name", "component", "period", "plain", "delayed", "after", "kind",
+                 "add_time", "inputs")
 
-    def tick_done(self, master: "Master") -> bool | None:
-        return None
-
-    def finished(self, master: "Master") -> None:
-        pass
-
-
-class EachTick(Observer):
-    """An observer that calls ``fn(master)`` after each tick."""
-
-    def __init__(self, fn):
-        self.tick_done = lambda master: fn(master) and None
+    def __init__(self, slot: Slot, connections: list[Connection], kind: int):
+        self.slot, self.name, self.component = slot, slot.name, slot.component
+        self.period = slot.period
+        self.plain = [(c.input, c.source, c.output) for c in connections if not c.delay]
+        self.delayed = [(c.input, c.source, c.output, c.delay) for c in connections if c.delay]
+        self.after = slot.delay_of_outputs()
+        self.kind = kind
+        self.add_time = slot.step_times.sink()
+        self.inputs: dict = {}
 
 
 class Master:
@@ -164,11 +160,9 @@ class Master:
             self._check(c)
         self._inputs_of = {n: [c for c in connections if c.target == n] for n in self.slots}
         gs = set(self.order or ())
-        # Resolved once: the Jacobi slots in declaration order and the GS slots in theirs,
-        # each with its undelayed connections as (input, source, output) tuples and its
-        # delayed ones as (input, source, output, delay) tuples (see _plan).
-        self._jacobi = [self._plan(s) for s in slots if s.name not in gs]
-        self._gauss_seidel = [self._plan(self.slots[n]) for n in self.order or ()]
+        # the stepping order: the Jacobi slots in declaration order, then the GS ones in theirs
+        self._stepping = ([(s, False) for s in slots if s.name not in gs]
+                          + [(self.slots[n], True) for n in self.order or ()])
         max_delay = max([c.delay for c in connections] + [0])
         self._history_len = max_delay + 1
         self.tick = 0
@@ -193,40 +187,24 @@ class Master:
         if c.delay < 0:
             raise ValueError(f"{where}: delay must be >= 0 ticks, got {c.delay}")
 
-    def _plan(self, s: Slot) -> tuple:
-        """A slot with its connections split into undelayed (input, source, output) and
-        delayed (input, source, output, delay) ones, and the delay of its outputs."""
-        conns = self._inputs_of[s.name]
-        return (s, [(c.input, c.source, c.output) for c in conns if not c.delay],
-                [(c.input, c.source, c.output, c.delay) for c in conns if c.delay],
-                s.delay_of_outputs())
-
     def _table_due_slots(self) -> None:
-        """The tick loop's work, resolved once at initialize: for each tick of a cycle of
-        lcm(periods) ticks, the slots due then (the Jacobi ones in declaration order, then
-        the Gauss-Seidel ones in theirs), each as one tuple of what its full call needs, so a
-        tick touches no slot that is not due and tests no period. A cycle longer than
-        ``_MAX_CYCLE`` ticks (periods with a huge common multiple) is not tabled; every slot
-        then tests its period each tick. The step times' sinks are taken here: a slot's
-        ``step_times`` replaced after initialize is not filled.
-
-        An entry: (slot, name, component, period, undelayed connections, delayed ones, delay
-        of its outputs, kind (_JACOBI, _GS_NOW, _GS_LATE), step-time sink, inputs dict)."""
-        def entry(plan, kind):
-            s, plain, delayed, later = plan
-            return (s, s.name, s.component, s.period, plain, delayed, later, kind,
-                    s.step_times.sink(), {})
-
-        every = ([entry(p, _JACOBI) for p in self._jacobi]
-                 + [entry(p, _GS_LATE if p[0].latency > 0 else _GS_NOW)
-                    for p in self._gauss_seidel])
-        cycle = math.lcm(*[s.period for s in self.slots.values()] or [1])
-        if cycle <= _MAX_CYCLE:
-            self._cycle = cycle
-            self._due = [[e for e in every if k % e[3] == 0] for k in range(cycle)]
-        else:
+        """The tick loop's work, resolved once at initialize: each slot as a :class:`_Due`
+        record of what its full call needs, in stepping order, and the table of those due at
+        each tick of the cycle (:func:`fmu.system.schedule.due_table`), so a tick touches no
+        slot that is not due and tests no period. A cycle longer than ``_MAX_CYCLE`` ticks
+        (periods with a huge common multiple) is not tabled; the slots due are then found
+        each tick (:func:`fmu.system.schedule.due_at`). The step times' sinks are taken
+        here: a slot's ``step_times`` replaced after initialize is not filled."""
+        every = [_Due(s, self._inputs_of[s.name], schedule.publishing(gs, s.latency))
+                 for s, gs in self._stepping]
+        self._periods = [e.period for e in every]
+        table = schedule.due_table(self._periods, _MAX_CYCLE)
+        self._every = every
+        if table is None:
             self._cycle = 0
-            self._every = every
+        else:
+            self._cycle = len(table)
+            self._due = [[every[i] for i in row] for row in table]
 
     def initialize(self) -> None:
         """Initialize every component and make its initial outputs visible from tick 0."""
@@ -263,6 +241,7 @@ class Master:
         return outs
 
     def _value(self, src: str, out: str, delay: int, n: int):
+        """u(n) = y(n - d), y_init before tick 0 (module docstring)."""
         if delay == 0:
             return self._visible[src][out]
         m = n - delay
@@ -292,8 +271,8 @@ class Master:
         n = self.tick
         vis = self._visible
         nxt = self._next
-        schedule = self._schedule
-        if nxt or schedule:
+        pending = self._schedule
+        if nxt or pending:
             self._publish_due()
         if self._history_len > 1:
             self._history[n] = dict(vis)
@@ -301,7 +280,7 @@ class Master:
         if self._cycle:
             due = self._due[n % self._cycle]
         else:
-            due = [e for e in self._every if n % e[3] == 0]
+            due = [self._every[i] for i in schedule.due_at(self._periods, n)]
         ns = self._h0_ns
         t = (n * ns) / 1e9
         h1 = ((n + 1) * ns) / 1e9 - t  # = time_of(n + 1) - time_of(n)
@@ -315,26 +294,30 @@ class Master:
         # a GS slot's outputs from the next tick, or after its latency.
         try:
             fresh = None
-            for s, name, comp, p, plain, delayed, later, kind, add_time, inputs in due:
+            for e in due:
+                inputs = e.inputs
                 if fresh is None:
-                    for i, src, o in plain:
+                    for i, src, o in e.plain:
                         inputs[i] = vis[src][o]
                 else:
-                    for i, src, o in plain:
+                    for i, src, o in e.plain:
                         inputs[i] = (fresh[src] if src in fresh else vis[src])[o]
-                if delayed:
-                    for i, src, o, d in delayed:
+                if e.delayed:
+                    for i, src, o, d in e.delayed:
                         inputs[i] = self._value(src, o, d, n)
+                p = e.period
                 h = h1 if p == 1 else ((n + p) * ns) / 1e9 - t
+                s = e.slot
                 if strict_or_faults:
                     self._check_fault(s, n, t)
+                comp = e.component
                 try:
                     if clock is not None:
                         t0 = clock()
                         comp.take_inputs(inputs)
                         comp.do_step(t, h)
                         outs = comp.get_outputs()
-                        add_time(clock() - t0)
+                        e.add_time(clock() - t0)
                     else:
                         comp.take_inputs(inputs)
                         comp.do_step(t, h)
@@ -342,26 +325,28 @@ class Master:
                     if strict_or_faults:
                         self._published(s, outs)
                 except Exception as exc:
-                    raise ComponentError(name, "step", t, exc) from exc
+                    raise ComponentError(e.name, "step", t, exc) from exc
                 s.calls += 1
                 s.last_outputs = outs
                 s.last_step_tick = n
-                if kind == _GS_NOW:
-                    vis[name] = outs
+                kind = e.kind
+                if kind == GS_NOW:
+                    vis[e.name] = outs
                     continue
-                if kind == _GS_LATE:
+                if kind == GS_LATE:
                     if fresh is None:
                         fresh = {}
-                    fresh[name] = outs
+                    fresh[e.name] = outs
+                later = e.after
                 if later == 1:
-                    nxt.append((name, outs))
-                elif n + later in schedule:
-                    schedule[n + later].append((name, outs))
+                    nxt.append((e.name, outs))
+                elif n + later in pending:
+                    pending[n + later].append((e.name, outs))
                 else:
-                    schedule[n + later] = [(name, outs)]
+                    pending[n + later] = [(e.name, outs)]
         except BaseException:  # a failed tick: its 1-tick results stay due at n + 1,
             if nxt:            # so visible() shows the values of tick n, as before it
-                schedule.setdefault(n + 1, []).extend(nxt)
+                pending.setdefault(n + 1, []).extend(nxt)
                 nxt.clear()
             raise
         self.tick = n + 1

@@ -228,7 +228,7 @@ def test_stack_keeps_the_no_copy_contract(mode):
 def _trace(periods, latencies, ticks, max_cycle=None, monkeypatch=None):
     """Counters at ``periods`` feeding a 1-tick probe each: every counter's step ticks and
     every probe's readings, with the master's table of due slots, or without it."""
-    import orchestrator.master as master_module
+    import fmu.system.master as master_module
 
     if max_cycle is not None:
         monkeypatch.setattr(master_module, "_MAX_CYCLE", max_cycle)
