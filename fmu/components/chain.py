@@ -5,7 +5,10 @@ the step and shows its outputs after it (Jacobi). What Duet's master does beyond
 Gauss-Seidel ``order`` (the MPC and the contact QP step one after the other at the same tick,
 the second reading the first's fresh output), ``visible = "next_tick"`` and ``latency``, it
 cannot be told. A chain carries it: one component, stepped by that master at the base step
-h0, that holds the members and does inside what :mod:`orchestrator.master` does.
+h0, that holds the members and steps them with Duet's master (:mod:`fmu.system.master`)
+inside: the members in the chain's order as its Gauss-Seidel order, each with the latency
+v_m (none for v_m = 1, :func:`fmu.system.schedule.member_latency`), behind a source that
+shows the chain's inputs.
 
 The kind names the members in their order: ``chain__mpc__contact_qp`` (:func:`chain_kind`).
 Variables: every member variable as ``MEMBER.NAME`` (FMI structured names, e.g.
@@ -30,12 +33,14 @@ ticks n .. n + k - 1 with the inputs held; anything else is an error.
 
 from __future__ import annotations
 
-from collections import deque
 from functools import cache
 
 import numpy as np
 
 from ..component import Component, Variable
+from ..system.master import ComponentError, Connection, Master, Slot
+from ..system.schedule import member_latency
+from ..system.ticks import whole_ticks
 
 PREFIX = "chain"
 SEP = "__"
@@ -55,13 +60,52 @@ def member_kinds(kind: str) -> tuple[str, ...] | None:
     return tuple(parts[1:])
 
 
-def _ticks(where: str, seconds: float, h0_ns: int, least: int) -> int:
-    ns = float(seconds) * 1e9
-    k = round(ns / h0_ns)
-    if abs(k * h0_ns - ns) > 1.0 or k < least:
+#: the inner master's slot that shows the chain's inputs (no member kind has a space)
+INPUTS = "chain inputs"
+
+
+def _whole(where: str, seconds: float, base: float) -> int:
+    """A chain parameter as a whole number >= 1 of base steps (:mod:`fmu.system.ticks`)."""
+    k = whole_ticks(seconds, base)
+    if k is None:
         raise ValueError(f"chain: {where} = {float(seconds)!r} s is not a whole multiple "
-                         f">= {least} of the base step {h0_ns / 1e9!r} s")
+                         f">= 1 of the base step {base!r} s")
     return k
+
+
+def _unwrapped(call) -> None:
+    """``call()``, a member's failure raised as the member raised it (the inner master
+    wraps it in a ComponentError; the chain's host names the chain)."""
+    try:
+        call()
+    except ComponentError as exc:
+        if exc.__cause__ is None:
+            raise
+        cause = exc.__cause__
+    else:
+        return
+    raise cause
+
+
+class _Inputs(Component):
+    """The chain's inputs that no member feeds, as outputs of a source stepped first at each
+    tick (its outputs are the chain's live input values)."""
+
+    kind = INPUTS
+
+    def __init__(self, chain: Component, variables: list[Variable]):
+        self.variables = tuple(variables)
+        self._chain = chain
+        super().__init__()
+
+    def initialize(self) -> None:
+        pass
+
+    def do_step(self, t: float, h: float) -> None:
+        pass
+
+    def get_outputs(self) -> dict:
+        return self._chain.inputs
 
 
 class ChainComponent(Component):
@@ -94,16 +138,16 @@ class ChainComponent(Component):
         self.parameters = params
         for k, comp in self._comps.items():
             comp.setup(per[k])
-        self._h0_ns = round(float(self.param("base_step")) * 1e9)
-        if self._h0_ns < 1:
+        h0 = float(self.param("base_step"))
+        if round(h0 * 1e9) < 1:
             raise ValueError(f"chain: base_step must be >= 1 ns, got {self.param('base_step')}")
         periods = np.atleast_1d(self.param("periods"))
         after = np.atleast_1d(self.param("visible_after"))
-        self._p = {k: _ticks(f"periods[{i + 1}] ({k})", periods[i], self._h0_ns, 1)
-                   for i, k in enumerate(self.members)}
-        self._v = {k: _ticks(f"visible_after[{i + 1}] ({k})", after[i], self._h0_ns, 1)
-                   for i, k in enumerate(self.members)}
-        self._fed: dict[str, dict[str, tuple[str, str]]] = {k: {} for k in self.members}
+        slots = [Slot(k, comp, _whole(f"periods[{i + 1}] ({k})", periods[i], h0),
+                      latency=member_latency(_whole(f"visible_after[{i + 1}] ({k})", after[i],
+                                                    h0)))
+                 for i, (k, comp) in enumerate(self._comps.items())]
+        fed: dict[str, dict[str, tuple[str, str]]] = {k: {} for k in self.members}
         for item in filter(None, (s.strip() for s in str(self.param("connections")).split(";"))):
             src, arrow, dst = item.partition(">")
             (sm, _, so), (dm, _, di) = src.strip().partition("."), dst.strip().partition(".")
@@ -114,53 +158,49 @@ class ChainComponent(Component):
             if vo.causality != "output" or vi.causality != "input" or vo.size != vi.size:
                 raise ValueError(f"chain: connection {item!r} must join an output to an "
                                  "input of the same size")
-            self._fed[dm][di] = (sm, so)
+            fed[dm][di] = (sm, so)
+        self._master = self._inner_master(h0, slots, fed)
+
+    def _inner_master(self, h0: float, slots: list[Slot], fed: dict) -> Master:
+        """Duet's master of the members in the chain's order (Gauss-Seidel), each input fed
+        by a member or else by the chain's input of its name (the source ``INPUTS``)."""
+        shown, conns = [], []
+        for k, comp in self._comps.items():
+            for var in comp.of("input"):
+                src = fed[k].get(var.name)
+                if src is None:
+                    shown.append(Variable(f"{k}.{var.name}", "output", var.size))
+                    src = (INPUTS, f"{k}.{var.name}")
+                conns.append(Connection(*src, k, var.name))
+        inputs = Slot(INPUTS, _Inputs(self, shown), 1)
+        try:
+            return Master(h0, [inputs, *slots], conns, order=[INPUTS, *self.members],
+                          time_steps=False)
+        except ValueError as exc:
+            raise ValueError(f"chain: {exc}") from None
 
     def initialize(self) -> None:
-        self._visible, self._pending = {}, {}
-        for k, comp in self._comps.items():
-            comp.initialize()
-            self._visible[k] = self._copy(comp.get_outputs())
-            self._pending[k] = deque()
-
-    @staticmethod
-    def _copy(outs: dict) -> dict:
-        return {n: np.array(v, dtype=float) for n, v in outs.items()}
-
-    def _time(self, n: int) -> float:
-        return (n * self._h0_ns) / 1e9
+        _unwrapped(self._master.initialize)
+        self._stepped = False
 
     def do_step(self, t: float, h: float) -> None:
-        n0 = round(t * 1e9 / self._h0_ns)
-        k = round(h * 1e9 / self._h0_ns)
-        if abs(self._time(n0) - t) > 1e-9 or k < 1 or abs(self._time(n0 + k) - t - h) > 1e-9:
+        m = self._master
+        n0, k = whole_ticks(t, m.h0, least=0), whole_ticks(h, m.h0)
+        if n0 is None or k is None:
             raise ValueError(f"chain: a step from t = {t!r} s of h = {h!r} s is not on the grid "
-                             f"of the base step {self._h0_ns / 1e9!r} s")
-        for n in range(n0, n0 + k):
-            fresh = {}
-            for m, comp in self._comps.items():
-                p = self._p[m]
-                if n % p:
-                    continue
-                inputs = {}
-                for var in comp.of("input"):
-                    src = self._fed[m].get(var.name)
-                    if src is None:
-                        inputs[var.name] = self._inputs[f"{m}.{var.name}"]
-                    else:
-                        sm, so = src
-                        inputs[var.name] = (fresh[sm] if sm in fresh else self._visible[sm])[so]
-                comp.set_inputs(inputs)
-                tn = self._time(n)
-                comp.do_step(tn, self._time(n + p) - tn)
-                fresh[m] = self._copy(comp.get_outputs())
-                self._pending[m].append((n + self._v[m], fresh[m]))
-            for m, q in self._pending.items():
-                while q and q[0][0] <= n + 1:
-                    self._visible[m] = q.popleft()[1]
+                             f"of the base step {m.h0!r} s")
+        if n0 != m.tick:
+            if self._stepped:
+                raise ValueError(f"chain: a step from t = {t!r} s does not start where the "
+                                 f"last one ended (t = {m.time_of(m.tick)!r} s)")
+            m.tick = n0  # the first step: the experiment's start time
+        self._stepped = True
+        for _ in range(k):
+            _unwrapped(m.step_tick)
 
     def get_outputs(self) -> dict:
-        return {f"{m}.{n}": v for m, outs in self._visible.items() for n, v in outs.items()}
+        m = self._master
+        return {f"{k}.{n}": v for k in self.members for n, v in m.outputs(k).items()}
 
     def apply_tuning(self, changes: dict) -> None:
         per: dict[str, dict] = {}
