@@ -34,6 +34,8 @@ import numpy as np
 
 from fmu.component import Variable
 from fmu.components.chain import chain_kind
+from fmu.system.schedule import GS_NOW, is_due, member_latency, publishing
+from fmu.system.ticks import ticks_of
 
 from .catalog import LAWS, native_law
 from .spec import NativeLaw
@@ -45,14 +47,6 @@ PERIOD_TOL = 1e-9
 def _c(text: str) -> str:
     """A casadi-side name for ``text`` (a C identifier)."""
     return re.sub(r"\W", "_", text)
-
-
-def _ticks(kind: str, seconds: float, h0: float) -> int:
-    k = round(float(seconds) / h0)
-    if k < 1 or abs(k * h0 - float(seconds)) > 1e-12:
-        raise ValueError(f"native chain: period of {kind} {seconds!r} s is not a whole "
-                         f"multiple of the base step {h0!r} s")
-    return k
 
 
 def member_laws(kinds) -> list[NativeLaw]:
@@ -83,8 +77,10 @@ class _Builder:
         self.initial = {"n": (0.0,)}
         self.variables: list[Variable] = []
         self.choices: dict[str, tuple] = {}
-        self.current: dict[str, dict[str, ca.MX]] = {}  # kind -> its outputs now
-        self.held: dict[str, dict[str, ca.MX]] = {}  # kind -> its outputs before the tick
+        #: kind -> its outputs visible now: those before the tick (the chain's states) until
+        #: it steps, then its new ones (a Gauss-Seidel member without latency, published at
+        #: once: :data:`fmu.system.schedule.GS_NOW`)
+        self.visible: dict[str, dict[str, ca.MX]] = {}
         self.guards: list[tuple[str, str]] = []  # the members' guards, as the chain's
         self.guard_flags: list[ca.MX] = []
 
@@ -122,7 +118,7 @@ def _declare(b: _Builder, kind: str, law: NativeLaw) -> dict[str, ca.MX]:
             state = f"{kind}.out.{v.name}"
             b.initial[state] = tuple(float(x) for x in v.start_value())
             syms[f"out:{v.name}"] = b.symbol(state, v.size, ("state", state))
-            b.held.setdefault(kind, {})[v.name] = syms[f"out:{v.name}"]
+            b.visible.setdefault(kind, {})[v.name] = syms[f"out:{v.name}"]
     for s, x0 in law.initial_state.items():
         b.initial[f"{kind}.x.{s}"] = tuple(float(x) for x in np.ravel(x0))
         syms[f"state:{s}"] = b.symbol(f"{kind}.x.{s}", law.state_sizes()[s],
@@ -141,7 +137,7 @@ def _arguments(b: _Builder, kind: str, law: NativeLaw, syms: dict, fed: dict,
             args[name] = (b.n + p) * b.h0
         elif role == "input" and target in fed:
             src, out = fed[target]  # this tick's outputs if src stepped before, else held
-            args[name] = b.current[src][out] if src in b.current else b.held[src][out]
+            args[name] = b.visible[src][out]
         else:
             args[name] = syms[target]
     return args
@@ -169,17 +165,16 @@ def _member_step(b: _Builder, kind: str, law: NativeLaw, syms: dict, fed: dict,
     if guard is not None:  # a member not due refuses nothing
         outs.append(guard)
         held.append(ca.MX(ca.DM.zeros(len(law.guards))))
-    new = _switch(kind, law, args, outs, held, ca.fmod(b.n, p) == 0)
+    new = _switch(kind, law, args, outs, held, is_due(b.n, p, ca.fmod))
     if guard is not None:
         b.guard_flags.append(new.pop())
         for message, name in law.guards:  # shown when the chain has it as an input
             shown = name and name not in fed and f"{kind}.{name}"
             b.guards.append((f"{kind}: {message}", shown or ""))
-    b.current[kind] = {}
     for (_, t), expr in zip(targets, new, strict=True):
         what, _, name = t.partition(":")
         if what == "out":
-            b.current[kind][name] = expr
+            b.visible[kind][name] = expr
             b.result(f"{kind}.out.{name}", expr, ("state", f"{kind}.out.{name}"))
             b.result(f"{kind}.{name}", expr, ("output", f"{kind}.{name}"))
         else:
@@ -247,6 +242,16 @@ def _feeds(kinds, laws, connections) -> dict[str, dict[str, tuple[str, str]]]:
     return fed
 
 
+def _refuse_latencies(kinds, visible_after, h0: float) -> None:
+    """Every member published as a Gauss-Seidel member without latency (rule (V) of
+    :mod:`fmu.system.schedule`: visible from the next base tick), the one case composed."""
+    for kind, after in zip(kinds, visible_after or (), strict=False):
+        a = ticks_of(after, h0, f"native chain: visible_after of {kind}")
+        if publishing(True, member_latency(a)) != GS_NOW:
+            raise ValueError("native chain: a member's latency (outputs visible later than "
+                             "the next base tick) is not supported")
+
+
 def native_chain_law(kinds, periods, base_step: float, connections=(),
                      visible_after=None) -> NativeLaw:
     """The native chain of member ``kinds`` (in order) with their ``periods`` (s), stepped at
@@ -254,13 +259,12 @@ def native_chain_law(kinds, periods, base_step: float, connections=(),
     kinds, h0 = list(kinds), float(base_step)
     if len(set(kinds)) != len(kinds) or not kinds:
         raise ValueError(f"native chain: each member kind once, got {kinds}")
-    if visible_after is not None and any(abs(v - h0) > 1e-12 for v in visible_after):
-        raise ValueError("native chain: a member's latency (outputs visible later than the "
-                         "next base tick) is not supported")
+    _refuse_latencies(kinds, visible_after, h0)
     laws = member_laws(kinds)
     periods = [float(P) for P in periods]
     _check_fixed_periods(kinds, laws, periods)
-    ticks = [_ticks(k, P, h0) for k, P in zip(kinds, periods, strict=True)]
+    ticks = [ticks_of(P, h0, f"native chain: period of {k}")
+             for k, P in zip(kinds, periods, strict=True)]
     fed = _feeds(kinds, laws, connections)
     b = _Builder(h0)
     syms = {kind: _declare(b, kind, law) for kind, law in zip(kinds, laws, strict=True)}
