@@ -112,12 +112,12 @@ class ChainComponent(Component):
     """Components stepped together in order, with Duet's master's visibility rules."""
 
     members: tuple[str, ...] = ()
+    #: the class of each member, in order
+    member_classes: tuple[type, ...] = ()
     default_period = 1e-3
 
     def __init__(self):
-        from . import BUILTIN
-
-        self._comps = {k: BUILTIN[k]() for k in self.members}
+        self._comps = {k: c() for k, c in zip(self.members, self.member_classes, strict=True)}
         super().__init__()
 
     def accepts_any_parameter(self) -> bool:
@@ -222,7 +222,15 @@ def chain_class(kinds: tuple[str, ...]) -> type:
 
     if not kinds or len(set(kinds)) != len(kinds):
         raise KeyError(chain_kind(kinds))
-    classes = [BUILTIN[k] for k in kinds]  # KeyError for an unknown kind
+    return chain_of(tuple(BUILTIN[k] for k in kinds))  # KeyError for an unknown kind
+
+
+def chain_of(classes: tuple[type, ...]) -> type:
+    """The chain component class of these component classes, in order (their ``kind``s
+    name the members: each once)."""
+    kinds = tuple(c.kind for c in classes)
+    if not kinds or len(set(kinds)) != len(kinds):
+        raise ValueError(f"chain: each member kind once, got {kinds}")
     n = len(kinds)
     own = (
         Variable("base_step", "parameter", 1, "s", "base step of the master that steps the "
@@ -241,6 +249,5 @@ def chain_class(kinds: tuple[str, ...]) -> type:
     doc = (f"Duet components {', '.join(kinds)} stepped in this order at the base step, with "
            "Duet's master's visibility rules (a chain).\n\n" + (ChainComponent.__doc__ or ""))
     return type(chain_kind(kinds), (ChainComponent,),
-                {"members": tuple(kinds), "kind": chain_kind(kinds), "variables": own + members,
-                 "__doc__": doc,
-                 "__module__": __name__})
+                {"members": kinds, "member_classes": tuple(classes), "kind": chain_kind(kinds),
+                 "variables": own + members, "__doc__": doc, "__module__": __name__})

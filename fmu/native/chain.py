@@ -253,14 +253,15 @@ def _refuse_latencies(kinds, visible_after, h0: float) -> None:
 
 
 def native_chain_law(kinds, periods, base_step: float, connections=(),
-                     visible_after=None) -> NativeLaw:
+                     visible_after=None, laws=None) -> NativeLaw:
     """The native chain of member ``kinds`` (in order) with their ``periods`` (s), stepped at
-    ``base_step``; ``connections`` (src kind, output, dst kind, input) feed members inside."""
+    ``base_step``; ``connections`` (src kind, output, dst kind, input) feed members inside;
+    ``laws``: the members' NativeLaws, in order (default: the catalog's of each kind)."""
     kinds, h0 = list(kinds), float(base_step)
     if len(set(kinds)) != len(kinds) or not kinds:
         raise ValueError(f"native chain: each member kind once, got {kinds}")
     _refuse_latencies(kinds, visible_after, h0)
-    laws = member_laws(kinds)
+    laws = member_laws(kinds) if laws is None else list(laws)
     periods = [float(P) for P in periods]
     _check_fixed_periods(kinds, laws, periods)
     ticks = [ticks_of(P, h0, f"native chain: period of {k}")
