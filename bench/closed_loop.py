@@ -31,6 +31,11 @@ Figures (us):
 ``python bench/closed_loop.py [--seconds S] [--fmus DIR] [--json]``: FMI 2 FMUs from DIR
 (default build/fmus/fmi2, built there when missing or out of date). ``--json`` prints one
 JSON object on stdout and nothing else.
+
+``--against COMMIT`` instead compares the in-process tick under this tree's master with the
+same tick under COMMIT's master (``bench/_previous.py``), each stepping a stack of its own,
+alternated tick by tick (who goes first swapped every tick): ``tick_us`` and
+``master_us_per_tick`` of both, and their ratios.
 """
 
 from __future__ import annotations
@@ -162,6 +167,63 @@ def with_trivial(res: dict, fmu_dir: Path, record_s: float) -> dict:
     return res
 
 
+def _remastered(master_module, built):
+    """The stack of ``built`` (this tree's wiring) under ``master_module``'s Master."""
+    mm = master_module
+    return mm.Master(built.h0, [mm.Slot(s.name, s.component, s.period, s.visible, s.latency)
+                                for s in built.slots.values()],
+                     [mm.Connection(c.source, c.output, c.target, c.input, c.delay)
+                      for c in built.connections], order=built.order)
+
+
+def against(seconds: float, commit: str) -> dict:
+    """This tree's master and ``commit``'s, each on its own stack of experiment A, stepped
+    in turn tick by tick, each tick timed (module docstring)."""
+    import orchestrator.master as this_master
+
+    cfg = load(ROOT / "configs" / "experiment_a.toml", MODE, [f"simulation.stop_time={seconds}"])
+    n = cfg.ticks(seconds)
+    sides = {"before": _remastered(_path.previous(commit, "orchestrator.master"),
+                                   build_master(cfg)),
+             "now": _remastered(this_master, build_master(cfg))}
+    for m in sides.values():
+        m.initialize()
+    gc.freeze()
+    ticks = {k: np.empty(n) for k in sides}
+    clock = time.perf_counter
+    order = list(sides.items())
+    for k in range(n):
+        for side, m in order if k % 2 else order[::-1]:
+            t0 = clock()
+            m.step_tick()
+            ticks[side][k] = clock() - t0
+    gc.unfreeze()
+    res = {"mode": MODE, "seconds": seconds, "ticks": n, "against": commit}
+    for side, m in sides.items():
+        comp_total = sum(s.step_times.total for s in m.slots.values())
+        res[side] = {"tick_us": _quantiles(ticks[side]),
+                     "master_us_per_tick": (ticks[side].sum() - comp_total) / n * 1e6,
+                     "held": bool(m.visible("plant", "dropped")[0] == 0)}
+        m.terminate()
+    res["tick_now_per_before"] = (res["now"]["tick_us"]["median"]
+                                  / res["before"]["tick_us"]["median"])
+    res["master_now_per_before"] = (res["now"]["master_us_per_tick"]
+                                    / res["before"]["master_us_per_tick"])
+    return res
+
+
+def _print_against(res: dict) -> None:
+    print(f"experiment A, mode {MODE}, {res['seconds']:g} s: this tree's master against "
+          f"{res['against']}'s, each on its own stack, alternated tick by tick")
+    for side in ("before", "now"):
+        r = res[side]
+        print(f"  {side:<7} tick {r['tick_us']['median']:.1f} us median (p99 "
+              f"{r['tick_us']['p99']:.1f}), master's own cost {r['master_us_per_tick']:.2f} us "
+              f"per tick, held {r['held']}")
+    print(f"  now / before: tick {res['tick_now_per_before']:.3f}, master's own cost "
+          f"{res['master_now_per_before']:.3f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=3.0, help="simulated time")
@@ -169,8 +231,14 @@ def main() -> None:
     ap.add_argument("--record", type=float, default=1.0,
                     help="simulated seconds of recorded inputs for the per-call comparison")
     ap.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    ap.add_argument("--against", metavar="COMMIT",
+                    help="compare this tree's master with COMMIT's instead (module docstring)")
     args = ap.parse_args()
     quiet = io.StringIO()
+    if args.against:
+        res = against(args.seconds, args.against)
+        print(json.dumps(res)) if args.json else _print_against(res)
+        return
     try:
         with contextlib.redirect_stdout(quiet if args.json else sys.stdout):
             build_fmus(2, args.fmus)  # kept when up to date
