@@ -1,2 +1,6 @@
-"""Co-simulation of several components on one integer tick clock (the semantics a master
-and a chain FMU share; see :mod:`fmu.system.ticks` for how seconds become ticks)."""
+"""Co-simulation of several components on one integer tick clock: the semantics the master
+and the chains share. :mod:`.master` steps them (the equations are in its docstring),
+:mod:`.schedule` says who is due at which tick and from when each step's outputs are seen
+(the due-slot tables, also the native chain's), :mod:`.ticks` turns seconds into ticks,
+:mod:`.step_times` keeps each component's step times, :mod:`.observer` is what a run
+tells."""

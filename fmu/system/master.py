@@ -39,6 +39,11 @@ Options (per component):
   others keep the Jacobi rule and see them from the next tick, or, for a component with a
   ``latency`` L, from n + L (a pipeline computed together and applied L later, as the
   paper's MPC + QP on another computer).
+
+Who is due at a tick and from which tick a step's outputs are seen are rules (D) and (V) of
+:mod:`fmu.system.schedule`, tabled once per run; the Python chain FMU steps its members with
+this master (:mod:`fmu.components.chain`) and the native chain is composed by the same rules
+(:mod:`fmu.native.chain`).
 """
 
 from __future__ import annotations

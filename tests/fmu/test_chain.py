@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from fmu.components import BUILTIN
-from orchestrator.master import Master, Slot
+from fmu.system.master import Master, Slot
 
 PARAMS = {"t0": 0.05, "lift": 0.0001, "lift_start": 0.0, "speed": [0.4, 0.0, 0.1]}
 
