@@ -21,14 +21,16 @@ Variables: every member variable as ``MEMBER.NAME`` (FMI structured names, e.g.
 * ``connections``: ``"mpc.f_body>contact_qp.f_body"``, ``;``-separated: member inputs fed by
   member outputs inside the chain (their chain inputs are then ignored).
 
-Semantics, for the doStep over [t_n, t_n + h0] (n = t_n / h0 from integer nanoseconds, as
-the master keeps time): the members due at n (n mod p_m = 0) step in the chain's order over
+Semantics, for the doStep over [t_n, t_n + h0] (n = t_n / h0 in whole ticks,
+:mod:`fmu.system.ticks`; the members' times from integer nanoseconds, as the master keeps
+time): the members due at n (n mod p_m = 0) step in the chain's order over
 [t_n, t_(n + p_m)]; a member input fed from member s reads s's outputs of this tick if s
 stepped before it at n, else the outputs of s visible at n (those of its step at k with
 k + v_s <= n; its initial outputs before). The chain's outputs after the step are each
 member's latest outputs with k + v_m <= n + 1, i.e. visible from tick n + 1 on to the master,
 which is when Duet's master shows them to the other components. A step of h = k h0 does the
-ticks n .. n + k - 1 with the inputs held; anything else is an error.
+ticks n .. n + k - 1 with the inputs held; anything else is an error, as is a step that
+does not start where the last one ended (the first may start at any tick: the start time).
 """
 
 from __future__ import annotations
