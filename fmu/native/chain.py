@@ -4,11 +4,16 @@ What :mod:`fmu.components.chain` does in Python for the case the controller need
 ``[simulation] order`` of members without latency), as one casadi step Function stepped at
 the base step h0 with an internal tick counter n (a state, 0 at the start):
 
-* member m (period P_m = p_m h0) is due when n mod p_m = 0; a due member steps once over
+The timing is :mod:`fmu.system.schedule`'s, the rules Duet's master steps by, composed
+symbolically (tests/fmu/test_three_steppers.py holds the three steppers against each other):
+
+* member m (period P_m = p_m h0) is due when n mod p_m = 0 (rule (D), ``is_due`` on the
+  symbol n with casadi's ``fmod``); a due member steps once over
   [n h0, (n + p_m) h0] (its time role reads (n + p_m) h0), a member not due keeps its state
   and holds its outputs (casadi's short-circuit ``if_else``: its step is not evaluated);
 * a member input fed by a member earlier in the order reads that member's outputs of this
-  tick, one fed by a later member its outputs before this tick (what Duet's master shows);
+  tick, one fed by a later member its outputs before this tick (what Duet's master shows of
+  a Gauss-Seidel member without latency, published at once: ``GS_NOW``);
   a connection from a member to itself is refused;
 * the chain's outputs after the step are every member's latest outputs, so the outside sees
   them from the next base tick on, as Duet's master shows a Gauss-Seidel member's outputs.
