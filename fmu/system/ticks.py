@@ -31,4 +31,4 @@ def ticks_of(seconds: float, base: float, where: str = "", least: int = 1,
         at_least = f" >= {least}" if least > 1 else ""
         raise error(f"{where + ': ' if where else ''}{float(seconds)!r} s is not a whole "
                     f"multiple{at_least} of the base step {float(base)!r} s")
-    return k
+    return int(k)
