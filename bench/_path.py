@@ -25,3 +25,12 @@ def sibling(name: str):
 def previous(commit: str, module: str):
     """``module`` as it was at ``commit`` (``bench/_previous.py``)."""
     return sibling("_previous").load(commit, module)
+
+
+def previous_master(commit: str):
+    """The master module as it was at ``commit``: ``fmu.system.master``, or before it moved
+    there, ``orchestrator.master``."""
+    try:
+        return previous(commit, "fmu.system.master")
+    except ModuleNotFoundError:
+        return previous(commit, "orchestrator.master")

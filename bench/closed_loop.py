@@ -179,11 +179,11 @@ def _remastered(master_module, built):
 def against(seconds: float, commit: str) -> dict:
     """This tree's master and ``commit``'s, each on its own stack of experiment A, stepped
     in turn tick by tick, each tick timed (module docstring)."""
-    import orchestrator.master as this_master
+    import fmu.system.master as this_master
 
     cfg = load(ROOT / "configs" / "experiment_a.toml", MODE, [f"simulation.stop_time={seconds}"])
     n = cfg.ticks(seconds)
-    sides = {"before": _remastered(_path.previous(commit, "orchestrator.master"),
+    sides = {"before": _remastered(_path.previous_master(commit),
                                    build_master(cfg)),
              "now": _remastered(this_master, build_master(cfg))}
     for m in sides.values():

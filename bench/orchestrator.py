@@ -26,7 +26,7 @@ from pathlib import Path
 import _path  # (must come first: keeps this folder from shadowing packages)
 import numpy as np
 
-import orchestrator.master as this_master
+import fmu.system.master as this_master
 from fmu.component import Component, Variable
 from orchestrator.config import load
 from orchestrator.run import build_master, run
@@ -107,7 +107,7 @@ def main(argv=None) -> None:
                     help="experiment A's stop time for the real-time factor")
     args = ap.parse_args(argv)
     try:
-        before = _path.previous(args.against, "orchestrator.master")
+        before = _path.previous_master(args.against)
     except RuntimeError as exc:
         raise SystemExit(f"bench/orchestrator.py: {exc}") from None
     res = alternated(before, args.rounds, args.seconds)

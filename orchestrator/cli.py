@@ -329,7 +329,7 @@ def main(argv=None) -> int:
               f"{len(cfg.data.get('connections', []))} connections, mode "
               f"{cfg.sim.get('mode')})")
         return 0
-    from .master import ComponentError
+    from fmu.system.master import ComponentError
     from .run import run
     from .run_folder import FolderError
 

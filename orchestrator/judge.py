@@ -17,9 +17,9 @@ import math
 import numpy as np
 
 from fmu.components import BUILTIN
+from fmu.system.observer import Observer
 from fmu.system.ticks import nearest_tick
 
-from .master import Observer
 from .plan import RunPlan
 
 #: the Kinova Gen3's continuous joint torque limits (N m): four large actuators, then three

@@ -8,7 +8,8 @@ import time
 
 import numpy as np
 
-from .master import Observer
+from fmu.system.observer import Observer
+
 from .plan import RunPlan
 from .progress import Progress
 from .recorder import Recorder

@@ -22,9 +22,10 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import tomli_w
 
+from fmu.system.master import ComponentError, Connection, Master, Slot
+
 from .config import RunConfig
 from .judge import GEN3_TORQUE_LIMITS, Judge, can_judge, joint_torque_report  # noqa: F401
-from .master import ComponentError, Connection, Master, Slot
 from .observers import (Pacing, ProgressBar, QPEvents, Recording, Signals, StopAfterDrop,
                         recorded_signals)
 from .plan import RunPlan, resolve

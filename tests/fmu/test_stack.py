@@ -5,7 +5,7 @@ import pyarrow.parquet as pq
 
 from fmu.components import BUILTIN
 from orchestrator.config import load
-from orchestrator.master import Connection, Master, Slot
+from fmu.system.master import Connection, Master, Slot
 from orchestrator.run import run
 
 from ..orchestrator.test_config import EXP_A

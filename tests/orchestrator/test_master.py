@@ -9,7 +9,8 @@ from hypothesis import strategies as st
 from scipy.linalg import expm
 
 from fmu.component import Component, Variable
-from orchestrator.master import Connection, EachTick, Master, Slot
+from fmu.system.master import Connection, Master, Slot
+from fmu.system.observer import EachTick
 
 
 class Counter(Component):
@@ -320,7 +321,7 @@ def test_a_tick_that_fails_midway_leaves_the_values_of_its_start_visible(how):
     """A counter steps before the failing slot in tick 2: after the ComponentError the
     values visible are still those of tick 2 (count 2), as the failed tick's results were
     never published; a retried tick 2 steps the counter again (4 steps, shown at tick 3)."""
-    from orchestrator.master import ComponentError
+    from fmu.system.master import ComponentError
 
     slots = [Slot("fast", Counter(), 1), Slot("b", Boom() if how == "raises" else Counter(), 1)]
     m = Master(1e-3, slots, [])

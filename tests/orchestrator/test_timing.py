@@ -10,8 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fmu.component import Component, Variable
-from orchestrator.master import Connection, Master, Slot
-from orchestrator.timing import BINS_PER_DECADE, SERIES_MAX, StepTimes
+from fmu.system.master import Connection, Master, Slot
+from fmu.system.step_times import BINS_PER_DECADE, SERIES_MAX, StepTimes
 
 BIN = 10 ** (1 / BINS_PER_DECADE)  # ratio of one bin's edges
 
