@@ -20,12 +20,17 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-_IMPORT = re.compile(r"^(\s*)(from|import) (controller|fmu|orchestrator|plant_dart|sensors)\b", re.MULTILINE)
+#: the packages of a commit that are extracted (those it has: sensors/ came later)
+PACKAGES = ("controller", "fmu", "orchestrator", "plant_dart", "sensors")
+_IMPORT = re.compile(r"^(\s*)(from|import) (" + "|".join(PACKAGES) + r")\b", re.MULTILINE)
 
 
 def _extract(commit: str, dest: Path) -> None:
-    p = subprocess.run(["git", "-C", str(ROOT), "archive", commit, "controller", "fmu",
-                        "orchestrator", "plant_dart", "sensors"], capture_output=True)
+    listed = subprocess.run(["git", "-C", str(ROOT), "ls-tree", "--name-only", commit],
+                            capture_output=True, text=True).stdout.split()
+    wanted = [p for p in PACKAGES if p in listed] or list(PACKAGES[:3])  # (an error below)
+    p = subprocess.run(["git", "-C", str(ROOT), "archive", commit, *wanted],
+                       capture_output=True)
     if p.returncode:
         why = p.stderr.decode(errors="replace").strip()
         raise RuntimeError(f"cannot extract commit {commit!r} of {ROOT} (a clone with its "
