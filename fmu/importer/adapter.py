@@ -68,6 +68,17 @@ def exit_now(code: int) -> None:
     os._exit(code)
 
 
+class _Buffer:
+    """The real inputs or outputs of an FMU as one ctypes call takes them: value references
+    ``refs``, the values ``values`` (a ctypes array), ``view`` (the same memory as numpy) and
+    each variable's ``slices`` of it."""
+
+    __slots__ = ("refs", "values", "view", "slices")
+
+    def __init__(self, refs, values, view, slices):
+        self.refs, self.values, self.view, self.slices = refs, values, view, slices
+
+
 class FMUComponent(Component):
     """An FMU run through fmpy, stepping like an in-process component."""
 
@@ -135,7 +146,7 @@ class FMUComponent(Component):
             size = len(self._scalars[n])
             slices[n] = slice(k, k + size)
             k += size
-        return vr_arr, val_arr, view, slices
+        return _Buffer(vr_arr, val_arr, view, slices)
 
     def _set_parameters(self, params: dict) -> None:
         f = self._fmu
@@ -197,7 +208,7 @@ class FMUComponent(Component):
         self._out_arr = self._arrays("output")
         self._bind_calls()
         for v in self.of("input"):
-            self._in[2][self._in[3][v.name]] = v.start_value()
+            self._in.view[self._in.slices[v.name]] = v.start_value()
         self._fetch()
 
     def _bind_calls(self) -> None:
@@ -210,7 +221,8 @@ class FMUComponent(Component):
             vals.append(ctypes.c_size_t)
         self._set_fn = _c_function(f, ("fmi2SetReal", "fmi3SetFloat64")[v - 2], vals)
         self._get_fn = _c_function(f, ("fmi2GetReal", "fmi3GetFloat64")[v - 2], vals)
-        (vr, val, _, _), (ovr, oval, _, _) = self._in, self._out_arr
+        vr, val = self._in.refs, self._in.values
+        ovr, oval = self._out_arr.refs, self._out_arr.values
         n, m = ctypes.c_size_t(len(vr)), ctypes.c_size_t(len(ovr))
         self._set_args = (inst, vr, n, val) + ((n,) if v == 3 else ())
         self._get_args = (inst, ovr, m, oval) + ((m,) if v == 3 else ())
@@ -232,7 +244,7 @@ class FMUComponent(Component):
                        ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64"))
 
     def _fetch(self) -> None:
-        vr, _val, view, slices = self._out_arr
+        vr, view, slices = self._out_arr.refs, self._out_arr.view, self._out_arr.slices
         if len(vr):
             status = self._get_fn(*self._get_args)
             if status > _WARNING:
@@ -254,7 +266,7 @@ class FMUComponent(Component):
             raise self._fail(f"tuning {', '.join(changes)}")
 
     def set_inputs(self, values: dict) -> None:
-        _vr, _val, view, slices = self._in
+        view, slices = self._in.view, self._in.slices
         for name, v in values.items():
             sl = slices.get(name)
             if sl is None:
@@ -262,7 +274,7 @@ class FMUComponent(Component):
             view[sl] = v
 
     def do_step(self, t: float, h: float) -> None:
-        status = self._set_fn(*self._set_args) if len(self._in[0]) else 0
+        status = self._set_fn(*self._set_args) if len(self._in.refs) else 0
         if status > _WARNING:
             exc = CallFailed(self._names[0], status)
             raise self._fail(f"doStep at t = {t:.6g} s", exc)
