@@ -5,10 +5,12 @@ drop. The judge is one too (:mod:`orchestrator.judge`). Each only reads the mast
 from __future__ import annotations
 
 import time
-
-import numpy as np
+from collections import deque
+from dataclasses import dataclass
 
 from fmu.system.observer import Observer
+from fmu.system.step_times import StepTimes
+from fmu.system.ticks import nearest_tick
 
 from .plan import RunPlan
 from .progress import Progress
@@ -86,35 +88,96 @@ class ProgressBar(Observer):
         self.bar.close()
 
 
-class Pacing(Observer):
-    """Soft real time: each tick starts no earlier than its simulated time on the wall
-    clock; a tick that starts late adds its lateness (the jitter)."""
+@dataclass(frozen=True)
+class RealTime:
+    """How ``duet run --realtime`` paces: ``factor`` X simulated seconds per wall-clock
+    second (2: twice as fast as real time, 0.5: half as fast), and the last ``spin_us``
+    microseconds before each deadline spent reading the clock instead of sleeping."""
 
-    def __init__(self, ticks: int):
-        self.ticks = ticks
-        self.lateness: list[float] = []
+    factor: float = 1.0
+    spin_us: float = 0.0
+
+
+class Pacing(Observer):
+    """Soft real time to absolute deadlines: tick k starts no earlier than
+    d_k = t_0 + k h0 / X on the wall clock (t_0: the clock when the run's first tick was
+    due, X: the factor), so a late tick shifts no later deadline (no drift).
+
+    The wait sleeps until d_k - s (s: the spin window), then reads the clock until it shows
+    d_k or later; it ends at the first reading r_k >= d_k, and the tick's lateness is
+    L_k = r_k - d_k, never negative, recorded for every tick that completes (an early tick
+    shows the sleep's overshoot or the spin's last reading, a late one how late it was).
+    ``clock`` and ``sleep`` are injectable (a test drives them); the statistics
+    (:meth:`report`) are kept in bounded memory: :class:`fmu.system.step_times.StepTimes`
+    histograms (quantiles to within 1.2 %, exact maximum and counts) and the last second's
+    tick ends for the rolling real-time factor."""
+
+    def __init__(self, ticks: int, pace: RealTime = RealTime(), clock=time.perf_counter,
+                 sleep=time.sleep):
+        self.ticks, self.pace, self.clock, self.sleep = ticks, pace, clock, sleep
+        self.spin = pace.spin_us * 1e-6
+        self.lateness = self.behind = None  # StepTimes of every tick's L_k / of the ticks
+        # already past d_k when their wait began; made when h0 is known
+        self.pending = None  # (L_k, behind) of the tick under way
 
     def initialized(self, master) -> None:
-        self.t_wall = time.perf_counter()
-        self._wait(master)
+        self.h = master.h0
+        self.lateness = StepTimes(budget=self.h / self.pace.factor)  # late: L_k > h0 / X
+        self.behind = StepTimes()
+        self.window = max(1, nearest_tick(1.0, self.h))  # ticks in 1 s of simulated time
+        self.t0 = self.clock()
+        self.ends = deque([self.t0], maxlen=self.window + 1)  # wall time tick k ended
+        self._start(master.tick, self.t0)
 
     def tick_done(self, master) -> None:
+        now = self.clock()
+        lateness, behind = self.pending
+        self.lateness.add(lateness)
+        if behind:
+            self.behind.add(lateness)
+        self.ends.append(now)
         if master.tick < self.ticks:  # (after the last tick there is none to start)
-            self._wait(master)
+            self._start(master.tick, now)
 
-    def _wait(self, master) -> None:
-        ahead = master.tick * master.h0 - (time.perf_counter() - self.t_wall)
-        if ahead > 0:
-            time.sleep(ahead)
-        else:
-            self.lateness.append(-ahead)
+    def _start(self, k: int, now: float) -> None:
+        """Wait for d_k = t_0 + k h0 / X: sleep to d_k - s, read the clock from there on."""
+        deadline = self.t0 + k * self.h / self.pace.factor
+        behind = now > deadline
+        while now < deadline:
+            if deadline - now > self.spin:
+                self.sleep(deadline - now - self.spin)
+            now = self.clock()
+        self.pending = (now - deadline, behind)
 
     def report(self) -> dict:
-        lat = np.asarray(self.lateness) * 1e6
-        return {"late_ticks": int(lat.size), "ticks": self.ticks,
-                "jitter_us_median": float(np.median(lat)) if lat.size else 0.0,
-                "jitter_us_p99": float(np.percentile(lat, 99)) if lat.size else 0.0,
-                "jitter_us_max": float(lat.max()) if lat.size else 0.0}
+        """summary.json's ``realtime`` (its keys explained in run_notes.REALTIME)."""
+        n = self.lateness.count if self.lateness is not None else 0
+        lat = _p50_p99_max_us(self.lateness) if n else (None, None, None)
+        behind = self.behind.count if n else 0
+        jitter = _p50_p99_max_us(self.behind) if behind else (0.0, 0.0, 0.0)
+        return {"late_ticks": self.lateness.misses if n else 0, "ticks": n,
+                **dict(zip(("jitter_us_median", "jitter_us_p99", "jitter_us_max"), jitter,
+                           strict=True)),
+                "lateness_us": dict(zip(("p50", "p99", "max"), lat, strict=True)),
+                "behind_ticks": behind, **self._factors(n), "factor": self.pace.factor,
+                "spin_us": self.pace.spin_us}
+
+    def _factors(self, n: int) -> dict:
+        """rtf_total = n h0 / (e_n-1 - t_0) and rtf_rolling = w h0 / (e_n-1 - e_n-1-w) over
+        the last w = min(n, 1 s / h0) ticks (e_k: the wall time tick k ended)."""
+        if not n or self.ends[-1] <= self.t0:
+            return {"rtf_total": None, "rtf_rolling": None, "rtf_window_s": None}
+        w = len(self.ends) - 1
+        span = self.ends[-1] - self.ends[0]
+        return {"rtf_total": n * self.h / (self.ends[-1] - self.t0),
+                "rtf_rolling": w * self.h / span if span > 0 else None,
+                "rtf_window_s": w * self.h}
+
+
+
+def _p50_p99_max_us(times: StepTimes) -> tuple:
+    """The median, 99th percentile and maximum of ``times``, in microseconds."""
+    return times.quantile(0.5) * 1e6, times.quantile(0.99) * 1e6, times.max * 1e6
 
 
 class Signals(Observer):

@@ -26,8 +26,8 @@ from fmu.system.master import ComponentError, Connection, Master, Slot
 
 from .config import RunConfig
 from .judge import GEN3_TORQUE_LIMITS, Judge, can_judge, joint_torque_report  # noqa: F401
-from .observers import (Pacing, ProgressBar, QPEvents, Recording, Signals, StopAfterDrop,
-                        recorded_signals)
+from .observers import (Pacing, ProgressBar, QPEvents, RealTime, Recording, Signals,
+                        StopAfterDrop, recorded_signals)
 from .plan import RunPlan, resolve
 from .recorder import Recorder, write_csv, write_mat
 from .results import last_words, write_fmu_log, write_results
@@ -59,7 +59,7 @@ _SIGNALLED: list[int] = []  # signals noted during the run (checked after each t
 
 
 def run(cfg: RunConfig | RunPlan, out_dir: str | Path, progress: bool = True,
-        realtime: bool = False, csv: bool = False, overwrite: bool = False,
+        realtime: bool | RealTime = False, csv: bool = False, overwrite: bool = False,
         mat: bool = False) -> dict:
     """Run the configuration into ``out_dir``; returns the summary, whose ``status`` is
     ``completed``, ``failed`` (a component failed: ``error`` says which, where and why) or
@@ -69,10 +69,11 @@ def run(cfg: RunConfig | RunPlan, out_dir: str | Path, progress: bool = True,
     native code): the signals are only noted from here until the summary is written, and a
     bug in Duet leaves a summary ``failed`` that names the exception before it propagates.
 
-    ``realtime`` paces the run to the wall clock; ``csv`` also writes signals.csv, ``mat``
-    signals.mat; ``overwrite`` lets the run replace one in ``out_dir``. A component that
-    fails while being set up raises :class:`ComponentError`; a bad folder
-    :class:`FolderError`."""
+    ``realtime`` paces the run to the wall clock (True: in real time; a ``RealTime``: with
+    its factor and spin, :class:`orchestrator.observers.Pacing`); ``csv`` also writes
+    signals.csv, ``mat`` signals.mat; ``overwrite`` lets the run replace one in
+    ``out_dir``. A component that fails while being set up raises :class:`ComponentError`;
+    a bad folder :class:`FolderError`."""
     plan = cfg if isinstance(cfg, RunPlan) else resolve(cfg)
     _SIGNALLED.clear()
     # the folder first: a folder that cannot take the run is refused before the components
@@ -102,14 +103,15 @@ class _Watch:
     """The observers of one run, in the order they are told of each tick."""
 
     def __init__(self, plan: RunPlan, master: Master, out: Path, progress: bool,
-                 realtime: bool):
+                 realtime: bool | RealTime):
         self.judge = Judge(plan, master) if can_judge(plan) else None
         self.qp = QPEvents(master)
         self.recording = Recording(Recorder(out, recorded_signals(plan, master)),
                                    plan.record_every)
         self.stop = (StopAfterDrop(self.judge, plan.stop_after_drop)
                      if self.judge is not None and plan.stop_after_drop is not None else None)
-        self.pacing = Pacing(plan.stop_ticks) if realtime else None
+        pace = realtime if isinstance(realtime, RealTime) else RealTime()
+        self.pacing = Pacing(plan.stop_ticks, pace) if realtime else None
         every = [Signals(_SIGNALLED), self.judge, self.qp, self.recording,
                  ProgressBar(plan.stop_ticks) if progress else None, self.stop, self.pacing]
         self.observers = [o for o in every if o is not None]
@@ -126,7 +128,7 @@ class _Watch:
         return track
 
 
-def _run_in(plan: RunPlan, master: Master, out: Path, progress: bool, realtime: bool,
+def _run_in(plan: RunPlan, master: Master, out: Path, progress: bool, realtime: bool | RealTime,
             csv: bool, mat: bool = False) -> dict:
     (out / "config.toml").write_text(tomli_w.dumps(plan.config))
     status = {"status": COMPLETED}
