@@ -49,7 +49,15 @@ def _parser() -> argparse.ArgumentParser:
                            help="no progress on stderr")
             q.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
             q.add_argument("--realtime", action="store_true",
-                           help="pace the run to the wall clock and report the jitter")
+                           help="pace each tick to its deadline on the wall clock and report "
+                           "every tick's lateness and the real-time factors")
+            q.add_argument("--realtime-factor", metavar="X",
+                           help="with --realtime: X simulated seconds per wall-clock second "
+                           "(default 1; 2 runs twice as fast as real time, 0.5 half as fast)")
+            q.add_argument("--spin-us", metavar="US",
+                           help="with --realtime: read the clock in a loop for the last US "
+                           "microseconds before each deadline instead of sleeping (closer "
+                           "to the deadline; keeps a core busy; default 0)")
             q.add_argument("--csv", action="store_true",
                            help="also write signals.csv (headers 'name [unit]')")
             q.add_argument("--mat", action="store_true",
@@ -302,6 +310,11 @@ def main(argv=None) -> int:
     if args.command == "describe":
         return _describe(args)
     try:
+        realtime = _realtime(args) if args.command == "run" else False
+    except ValueError as exc:
+        print(f"duet: {exc}", file=sys.stderr)
+        return 2
+    try:
         cfg = load(args.config, args.mode, args.set, getattr(args, "fmus", None))
     except ConfigError as exc:
         print(f"duet: configuration error: {exc}", file=sys.stderr)
@@ -335,7 +348,7 @@ def main(argv=None) -> int:
 
     out = args.out or cfg.sim.get("output") or "runs/latest"
     try:
-        s = run(cfg, out, progress=not args.no_progress, realtime=args.realtime, csv=args.csv,
+        s = run(cfg, out, progress=not args.no_progress, realtime=realtime, csv=args.csv,
                 overwrite=args.overwrite, mat=args.mat)
     except (FMUError, FolderError, ComponentError) as exc:
         print(f"duet: {exc}", file=sys.stderr)
@@ -358,9 +371,7 @@ def main(argv=None) -> int:
 
     print("\n".join(timing_legend()))
     if "realtime" in s:
-        r = s["realtime"]
-        print(f"real time: {r['late_ticks']} of {r['ticks']} ticks late, jitter median "
-              f"{r['jitter_us_median']:.0f} us, p99 {r['jitter_us_p99']:.0f} us")
+        print(_realtime_line(s["realtime"]))
     if args.replay:  # before the plots, so that index.html shows the animation
         from .replay import write_replay
 
@@ -384,6 +395,43 @@ def main(argv=None) -> int:
           f"{s['max_slip_mm']:.1f} mm, rms tracking error from t0 {track}, "
           f"real-time factor {s['rtf']:.2f} (simulated s per wall s)")
     return 0
+
+
+def _realtime(args):
+    """The run's pacing from --realtime, --realtime-factor and --spin-us (False: none);
+    ValueError in one line for a bad value or one given without --realtime."""
+    from .numbers import number
+    from .observers import RealTime
+
+    given = {f: v for f, v in (("--realtime-factor", args.realtime_factor),
+                               ("--spin-us", args.spin_us)) if v is not None}
+    if given and not args.realtime:
+        raise ValueError(f"{' and '.join(given)} needs --realtime")
+    if not args.realtime:
+        return False
+    values = {}
+    for flag, text in given.items():
+        try:
+            values[flag] = float(text)
+        except ValueError:
+            values[flag] = text  # refused below, as not a number
+    factor = number("--realtime-factor", values.get("--realtime-factor", 1.0), 0.0,
+                    lo_open=True)
+    spin = number("--spin-us", values.get("--spin-us", 0.0), 0.0, 1e9,
+                  what="a number of microseconds")
+    return RealTime(factor, spin)
+
+
+def _realtime_line(r: dict) -> str:
+    """The terminal's line of a paced run: lateness quantiles and real-time factors."""
+    if not r["ticks"]:
+        return "real time: no tick ran"
+    lat, f = r["lateness_us"], (lambda v: "-" if v is None else f"{v:.2f}")
+    return (f"real time (factor {r['factor']:g}, spin {r['spin_us']:g} us): tick start "
+            f"lateness p50 {lat['p50']:.1f} us, p99 {lat['p99']:.1f} us, max "
+            f"{lat['max']:.1f} us; {r['late_ticks']} of {r['ticks']} ticks more than a base "
+            f"step late; real-time factor {f(r['rtf_total'])} total, {f(r['rtf_rolling'])} "
+            f"over the last {r['rtf_window_s']:g} s")
 
 
 def _signal_number(name: str | None) -> int:
