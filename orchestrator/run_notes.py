@@ -70,6 +70,39 @@ SUMMARY = {
     "limit_hits": ("joint-limit contacts", "joint-steps at a position limit"),
 }
 
+#: summary.json's ``realtime`` (a ``--realtime`` run only: orchestrator.observers.Pacing):
+#: (name, what it is). Tick k's deadline is d_k = t_0 + k h0 / X on the wall clock, its
+#: lateness L_k = (the clock reading that ended its wait) - d_k >= 0, recorded for every
+#: tick that completed; quantiles come from a log histogram (to within 1.2 %, the sorted
+#: value at rank floor(q (n - 1))), maxima and counts are exact.
+REALTIME = {
+    "ticks": ("paced ticks", "ticks that completed under pacing (formerly: the ticks "
+              "planned)"),
+    "late_ticks": ("late ticks", "ticks that started more than one base step of wall time "
+                   "(h0 / X) after their deadline (formerly: the ticks that started "
+                   "after it at all, now behind_ticks)"),
+    "behind_ticks": ("ticks behind", "ticks whose deadline had passed when their wait "
+                     "began (the previous tick ended late): they started at once"),
+    "jitter_us_median": ("lateness of ticks behind, median [us]", "L_k over the ticks "
+                         "behind only (0 when none), as formerly"),
+    "jitter_us_p99": ("lateness of ticks behind, p99 [us]", "the same, 99th percentile"),
+    "jitter_us_max": ("lateness of ticks behind, max [us]", "the same, largest"),
+    "lateness_us": ("tick start lateness [us]", "p50, p99 and max of L_k over every tick "
+                    "(an early tick's is the sleep's overshoot, or under --spin-us the last "
+                    "clock reading's)"),
+    "rtf_total": ("real-time factor, total", "simulated time of the paced ticks per wall "
+                  "second from d_0 to the end of the last tick (X when every tick kept up, "
+                  "to within a tick)"),
+    "rtf_rolling": ("real-time factor, last second", "the same over the last rtf_window_s "
+                    "of simulated time, from the end of the tick before it"),
+    "rtf_window_s": ("rolling window [s]", "simulated time of rtf_rolling's window: the "
+                     "whole run when shorter than 1 s"),
+    "factor": ("real-time factor asked", "X of --realtime-factor: simulated seconds per "
+               "wall-clock second (2: twice as fast as real time)"),
+    "spin_us": ("spin window [us]", "--spin-us: the last microseconds before a deadline "
+                "spent reading the clock instead of sleeping"),
+}
+
 
 def name_of(key: str) -> tuple[str, str]:
     """(readable name, explanation) of a summary key (the key itself when unknown)."""
