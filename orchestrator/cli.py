@@ -415,8 +415,9 @@ def _realtime(args):
             values[flag] = float(text)
         except ValueError:
             values[flag] = text  # refused below, as not a number
-    factor = number("--realtime-factor", values.get("--realtime-factor", 1.0), 0.0,
-                    lo_open=True)
+    factor = number("--realtime-factor", values.get("--realtime-factor", 1.0), 1e-6)
+    # (at least 1e-6: a million times slower than real time; a smaller one sleeps longer
+    # than the clock counts)
     spin = number("--spin-us", values.get("--spin-us", 0.0), 0.0, 1e9,
                   what="a number of microseconds")
     return RealTime(factor, spin)

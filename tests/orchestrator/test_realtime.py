@@ -231,7 +231,8 @@ def test_the_realtime_flags_parse():
 
 
 @pytest.mark.parametrize("flags, fragment", [
-    (["--realtime", "--realtime-factor", "0"], "--realtime-factor: expected a number in (0"),
+    (["--realtime", "--realtime-factor", "0"], "--realtime-factor: expected a number in [1e-06"),
+    (["--realtime", "--realtime-factor", "1e-300"], "--realtime-factor: expected"),
     (["--realtime", "--realtime-factor", "-2"], "--realtime-factor: expected"),
     (["--realtime", "--realtime-factor", "nan"], "--realtime-factor: expected"),
     (["--realtime", "--realtime-factor", "fast"], "got 'fast'"),
