@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .run_files import read_json, read_signals_table, read_toml  # noqa: E402
-from .run_notes import TIMING, name_of  # noqa: E402
+from .run_notes import REALTIME, TIMING, name_of  # noqa: E402
 
 #: what the run's figures draw (duet plot reads only these columns)
 PLOTTED = ("reference.p_ref", "plant.box_pos", "plant.external_force", "observer.f_e_world",
@@ -214,6 +214,22 @@ def _fmt(v) -> str:
     return html.escape(json.dumps(v))
 
 
+def _realtime_html(realtime: dict | None) -> str:
+    """The paced run's figures (``--realtime``) as a table, each named and explained."""
+    if not realtime:
+        return ""
+    rows = []
+    for k, v in realtime.items():
+        name, what = REALTIME.get(k, (k, ""))
+        if isinstance(v, dict):  # lateness_us: p50, p99, max
+            v = ", ".join(f"{q} {_fmt(x)}" for q, x in v.items())
+        rows.append(f"<tr><td>{html.escape(name)}</td><td>{_fmt(v)}</td>"
+                    f"<td>{html.escape(what)} <code>{html.escape(k)}</code></td></tr>")
+    return ("<h2>Real time (--realtime)</h2><table border=1 cellpadding=3><tr><th>figure</th>"
+            "<th>value</th><th>what it is (summary.json realtime key)</th></tr>"
+            + "".join(rows) + "</table>")
+
+
 def _index_html(run: Path, summary: dict, written, missing, alt) -> str:
     status = summary.get("status", "completed")
     verdict = ("box held" if summary.get("held") else
@@ -234,6 +250,7 @@ def _index_html(run: Path, summary: dict, written, missing, alt) -> str:
                    f"<td>{html.escape(name_of(k)[1])} <code>{html.escape(k)}</code></td></tr>"
                    for k, v in summary.items() if k not in ("components", "realtime"))
     legend = "".join(f"<li><b>{html.escape(h)}</b>: {html.escape(w)}</li>" for h, w in TIMING)
+    paced = _realtime_html(summary.get("realtime"))
     comp_rows = "".join(
         f"<tr><td>{html.escape(n)}</td><td>{c['calls']}</td><td>{c['period_s'] * 1e3:g}</td>"
         f"<td>{_fmt(c['step_us_median'])}</td><td>{_fmt(c['step_us_p99'])}</td>"
@@ -256,5 +273,5 @@ def _index_html(run: Path, summary: dict, written, missing, alt) -> str:
             f"</th><th>what it is (summary.json key)</th></tr>{rows}</table>"
             "<h2>Components</h2><table border=1 cellpadding=3><tr><th>component</th>"
             "<th>calls</th><th>period [ms]</th><th>median step [us]</th><th>p99 step [us]</th>"
-            f"<th>deadline misses</th></tr>{comp_rows}</table><ul>{legend}</ul>{miss}{imgs}"
+            f"<th>deadline misses</th></tr>{comp_rows}</table><ul>{legend}</ul>{paced}{miss}{imgs}"
             "</body></html>")

@@ -271,3 +271,18 @@ def test_every_realtime_key_is_explained():
 
     done, busy, pacing = paced(10, lambda k: 0.0, Clock())
     assert set(pacing.report()) == set(REALTIME)
+
+
+def test_the_run_page_shows_a_paced_runs_figures_by_name(tmp_path):
+    from orchestrator.plots import plot_run
+    from orchestrator.run_notes import REALTIME
+
+    out = tmp_path / "r"
+    assert main(["run", str(EXP_A), "--mode", "ac", "--set", "simulation.stop_time=0.05",
+                 "--realtime", "--realtime-factor", "4", "--out", str(out),
+                 "--no-progress", "--no-plots"]) == 0
+    plot_run(out)
+    page = (out / "index.html").read_text()
+    assert "Real time (--realtime)" in page
+    for key, (name, _) in REALTIME.items():
+        assert f"<code>{key}</code>" in page and name in page
