@@ -22,14 +22,27 @@ solves the 12 feasible ones to KKT residuals ~1e-16 in ~30 ms where ProxQP needs
 and stops at its iteration limit on 3; both prove the other 2 infeasible. As in the MPC, an
 unsolved step leaves ``u_prev`` alone and its answer must not be applied
 (fmu.components.empc holds its last solved outputs).
+
+The stacking is a casadi Function (:func:`stacking_function`, compiled to C by
+controller.codegen, one library for any grasp and weights): from the MPC's condensed QP and
+one stage's grasp rows (Cp, lp, up of controller.contact_qp.grasp_constraints) it gives H, g,
+the rows and their bounds, also as DAQP takes them (A in C order, bounds clipped to +-1e20).
+Gbar holds ones and zeros only, so every entry of Gbar' H Gbar, Gbar' g and C Gbar is one
+entry of H, g or C copied, and the stacked QP is the numpy construction's to the bit. The
+EMPC component builds the same rows from the measured pose (fmu.components.empc), and the
+native EMPC FMU composes that Function with casadi's DAQP (fmu.native.empc_law).
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 
+from .casadi_call import BufferedFunction, dense_function
+from .codegen import compiled
 from .contact_qp import (
     ContactQPParams,
     Grasp,
@@ -37,7 +50,51 @@ from .contact_qp import (
     grasp_constraints,
 )
 from .mpc import MPC, MPCParams
-from .qp import make_solver
+from .qp import DAQPSolver, daqp_bounds_sx, make_solver
+
+#: contact points of the grasp by default (the corners of the two pads)
+CONTACTS = 8
+#: inputs of :func:`stacking_function`: the MPC's condensed QP, one stage's grasp rows, eps
+STACK_INPUTS = ("H", "g", "C", "l", "u", "lb", "ub", "Cp", "lp", "up", "eps")
+#: outputs of :func:`stacking_function`: the EMPC QP over the forces (H_f, g_f, rows A with
+#: bounds l_f, u_f); At = A' (A in C order, as DAQP takes it), lo and hi = l_f, u_f clipped
+#: to +-1e20
+STACK_OUTPUTS = ("H_f", "g_f", "At", "l_f", "u_f", "lo", "hi")
+
+
+def force_rows(N: int, n: int) -> ca.DM:
+    """Gbar = I_N (x) G with G = [I3 ... I3] (3 x 3n), sparse: u_i = G f_i (the grasp
+    matrix's force rows, the same for any grasp)."""
+    return ca.kron(ca.DM.eye(N), ca.repmat(ca.DM.eye(3), 1, n))
+
+
+def stacked_sx(qp: dict, Cp, lp, up, eps, N: int, n: int) -> dict:
+    """The EMPC QP of the module docstring (casadi, SX or MX): H = Gbar' H_mpc Gbar + eps I,
+    g = Gbar' g_mpc, rows A = [C Gbar; Gbar; I_N (x) Cp] with l = [l; lb; lp ...] and
+    u = [u; ub; up ...], from the MPC's condensed QP ``qp`` (H, g, C, l, u, lb, ub)."""
+    Gb = force_rows(N, n)
+    nv = 3 * n * N
+    return {"H": ca.mtimes([Gb.T, qp["H"], Gb]) + eps * ca.DM.eye(nv),
+            "g": ca.mtimes(Gb.T, qp["g"]),
+            "A": ca.vertcat(ca.mtimes(qp["C"], Gb), Gb, ca.diagcat(*[Cp] * N)),
+            "l": ca.vertcat(qp["l"], qp["lb"], ca.repmat(lp, N, 1)),
+            "u": ca.vertcat(qp["u"], qp["ub"], ca.repmat(up, N, 1))}
+
+
+@functools.lru_cache(maxsize=8)
+def stacking_function(N: int, n: int, rows: int) -> ca.Function:
+    """:func:`stacked_sx` as a Function (MX: the products are loops over Gbar's nonzeros)
+    for horizon N, n contacts and ``rows`` grasp rows per contact; inputs
+    :data:`STACK_INPUTS`, outputs :data:`STACK_OUTPUTS`."""
+    m = 3 * N
+    sizes = {"H": (m, m), "g": (m, 1), "C": (m, m), "l": (m, 1), "u": (m, 1), "lb": (m, 1),
+             "ub": (m, 1), "Cp": (rows * n, 3 * n), "lp": (rows * n, 1),
+             "up": (rows * n, 1), "eps": (1, 1)}
+    s = {k: ca.MX.sym(k, *sizes[k]) for k in STACK_INPUTS}
+    q = stacked_sx(s, s["Cp"], s["lp"], s["up"], s["eps"], N, n)
+    return dense_function("empc_stack", list(s.values()),
+                          [q["H"], q["g"], q["A"].T, q["l"], q["u"], daqp_bounds_sx(q["l"]),
+                           daqp_bounds_sx(q["u"])], list(STACK_INPUTS), list(STACK_OUTPUTS))
 
 
 @dataclass
@@ -56,20 +113,20 @@ class EMPC:
     """Single-QP MPC over contact forces for a grasp of ``n_contacts`` points."""
 
     def __init__(self, mpc: MPCParams | None = None, contact: ContactQPParams | None = None,
-                 n_contacts: int = 8, regularization: float = 1e-9, backend: str | None = None):
+                 n_contacts: int = CONTACTS, regularization: float = 1e-9,
+                 backend: str | None = None):
         self.mpc = MPC(mpc)
         self.cp = contact or ContactQPParams()
         self.n = n_contacts
         self.N = self.mpc.p.horizon
         self.reg = regularization
         self.nv = self.N * 3 * n_contacts
-        self.n_rows = 3 * self.N + 3 * self.N + constraint_rows(self.cp) * n_contacts * self.N
+        self.rows = constraint_rows(self.cp)
+        self.n_rows = 3 * self.N + 3 * self.N + self.rows * n_contacts * self.N
         self._solver = make_solver(backend or self.mpc.p.backend, self.nv, 0, self.n_rows, False,
                                    max_iter=500)
-        G = np.tile(np.eye(3), (1, n_contacts))  # grasp_matrix's force rows: any grasp's
-        self._Gbar = np.kron(np.eye(self.N), G)
-        self._reg = self.reg * np.eye(self.nv)
-        self._G = G
+        self._G = np.tile(np.eye(3), (1, n_contacts))  # grasp_matrix's force rows: any grasp's
+        self._stack = None  # the compiled stacking, loaded (or built) at the first use
 
     @property
     def size(self) -> dict:
@@ -81,21 +138,40 @@ class EMPC:
         """Solve the EMPC QP and return the first stage (receding horizon)."""
         if grasp.n != self.n:
             raise ValueError(f"empc: grasp has {grasp.n} contacts, solver built for {self.n}")
-        qp = self.stacked(self.mpc.condensed(x0, xref, f_e, R_wb, u_prev), grasp)
-        res = self._solver.solve(qp["H"], qp["g"], None, None, qp["C"], qp["l"], qp["u"])
+        return self.solve_stacked(self.stacked(self.mpc.condensed(x0, xref, f_e, R_wb, u_prev),
+                                               grasp))
+
+    def stacked(self, mpc_qp: dict, grasp: Grasp) -> dict:
+        """The EMPC QP (module docstring) from the MPC's condensed QP (``MPC.condensed``) and
+        a grasp: H, g and the rows C with bounds l, u (velocity rows, input box, pyramids),
+        and lo, hi (l, u as DAQP takes them); views of buffers, valid until the next call."""
+        return self.stack(mpc_qp, *grasp_constraints(grasp, self.cp))
+
+    def stack(self, mpc_qp: dict, Cp, lp, up) -> dict:
+        """:meth:`stacked` from one stage's grasp rows Cp, lp, up (grasp_constraints)."""
+        if self._stack is None:
+            self._stack = BufferedFunction(compiled(stacking_function(self.N, self.n,
+                                                                      self.rows)))
+        out = self._stack(*(mpc_qp[k] for k in STACK_INPUTS[:7]), Cp, lp, up, self.reg)
+        return unstack(out)
+
+    def solve_stacked(self, qp: dict) -> EMPCResult:
+        """Solve a stacked QP (:meth:`stacked`, or :func:`unstack` of the stacking
+        function's outputs) and take its first stage; ``u_prev`` becomes G f_0 only if
+        solved (as in MPC.solve)."""
+        if isinstance(self._solver, DAQPSolver):
+            res = self._solver.solve_stacked(qp["H"], qp["g"], qp["C"], qp["lo"], qp["hi"])
+        else:
+            res = self._solver.solve(qp["H"], qp["g"], None, None, qp["C"], qp["l"], qp["u"])
         F = res.x.reshape(self.N, self.n, 3)
         u0 = self._G @ res.x[:3 * self.n]
         if res.solved:  # as in MPC.solve: u_prev stays the last solved (applied) input
             self.mpc.u_prev = u0
         return EMPCResult(u0, F[0].copy(), F, res.solved, res.status)
 
-    def stacked(self, mpc_qp: dict, grasp: Grasp) -> dict:
-        """The EMPC QP (module docstring) from the MPC's condensed QP (``MPC.condensed``) and
-        a grasp: H, g and the rows C with bounds l, u (velocity rows, input box, pyramids)."""
-        Gbar = self._Gbar
-        Cp, lp, up = grasp_constraints(grasp, self.cp)
-        return {"H": Gbar.T @ mpc_qp["H"] @ Gbar + self._reg,
-                "g": Gbar.T @ mpc_qp["g"],
-                "C": np.vstack([mpc_qp["C"] @ Gbar, Gbar, np.kron(np.eye(self.N), Cp)]),
-                "l": np.concatenate([mpc_qp["l"], mpc_qp["lb"], np.tile(lp, self.N)]),
-                "u": np.concatenate([mpc_qp["u"], mpc_qp["ub"], np.tile(up, self.N)])}
+
+def unstack(outputs) -> dict:
+    """The stacking function's outputs (:data:`STACK_OUTPUTS`, in order) as the QP dict of
+    :meth:`EMPC.stacked`: C = At' (a C-ordered view)."""
+    H, g, At, l, u, lo, hi = outputs
+    return {"H": H, "g": g, "C": At.T, "l": l, "u": u, "lo": lo, "hi": hi}

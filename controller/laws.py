@@ -41,12 +41,19 @@ def _reference_preview() -> ca.Function:
     return reference_preview_function(PREVIEW_HORIZON)
 
 
+def _empc_stack() -> ca.Function:
+    from .contact_qp import ContactQPParams, constraint_rows
+    from .empc import CONTACTS, stacking_function
+    return stacking_function(PREVIEW_HORIZON, CONTACTS, constraint_rows(ContactQPParams()))
+
+
 #: the MPC's horizon N: the reference's preview has N + 1 points
 PREVIEW_HORIZON = 10
 
 #: name -> builder of the symbolic Function (before compilation)
 FUNCTIONS = {"observer_step": _observer, "admittance_step": _admittance, "grip_step": _grip,
-             "reference_sample": _reference_sample, "reference_preview": _reference_preview}
+             "reference_sample": _reference_sample, "reference_preview": _reference_preview,
+             "empc_stack": _empc_stack}
 
 
 @cache
