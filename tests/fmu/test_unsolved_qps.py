@@ -5,7 +5,6 @@ answers without an optimum, the EMPC replaying a recorded infeasible problem."""
 import numpy as np
 import pytest
 
-import fmu.components.empc as empc_module
 from controller.contact_qp import ContactResult, grasp_constraints
 from fmu.components import BUILTIN
 from fmu.components.reference import HORIZON
@@ -82,12 +81,6 @@ def _unsolved(demand, grasp_):
                          objective=0.0, status="FAILED", solved=False)
 
 
-def with_grasp(monkeypatch, module, g):
-    """The component's grasp is ``g`` (recorded), its sensor poses those of its inputs."""
-    real = module.grasp_in_box
-    monkeypatch.setattr(module, "grasp_in_box", lambda *args: (g, real(*args)[1]))
-
-
 def recorded_rows(monkeypatch, c, g):
     """The contact-QP component's rows are those of the recorded grasp ``g``, its read-out
     that of its inputs."""
@@ -125,11 +118,15 @@ def test_the_contact_qp_keeps_its_last_solved_wrenches_when_no_phase_solves(monk
 
 @pytest.fixture
 def empc_replay(monkeypatch):
-    """Make an EMPC component solve recorded problem i (condensed MPC QP and grasp)."""
+    """Make an EMPC component solve recorded problem i (condensed MPC QP and grasp), its
+    read-out W that of its inputs."""
 
     def replay(c, i):
-        monkeypatch.setattr(c.empc.mpc, "condensed", lambda *a, **k: mpc_qp("empc", i))
-        with_grasp(monkeypatch, empc_module, grasp("empc", i))
+        def qp_data():
+            W = np.array(type(c).qp_data(c)[1])
+            return c.empc.stacked(mpc_qp("empc", i), grasp("empc", i)), W
+
+        monkeypatch.setattr(c, "qp_data", qp_data)
 
     return replay
 
