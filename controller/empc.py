@@ -54,6 +54,8 @@ from .qp import DAQPSolver, daqp_bounds_sx, make_solver
 
 #: contact points of the grasp by default (the corners of the two pads)
 CONTACTS = 8
+#: eps of the module docstring, by default
+REGULARIZATION = 1e-9
 #: inputs of :func:`stacking_function`: the MPC's condensed QP, one stage's grasp rows, eps
 STACK_INPUTS = ("H", "g", "C", "l", "u", "lb", "ub", "Cp", "lp", "up", "eps")
 #: outputs of :func:`stacking_function`: the EMPC QP over the forces (H_f, g_f, rows A with
@@ -113,7 +115,7 @@ class EMPC:
     """Single-QP MPC over contact forces for a grasp of ``n_contacts`` points."""
 
     def __init__(self, mpc: MPCParams | None = None, contact: ContactQPParams | None = None,
-                 n_contacts: int = CONTACTS, regularization: float = 1e-9,
+                 n_contacts: int = CONTACTS, regularization: float = REGULARIZATION,
                  backend: str | None = None):
         self.mpc = MPC(mpc)
         self.cp = contact or ContactQPParams()

@@ -25,6 +25,7 @@ LAWS: dict[str, str] = {
     "admittance": "fmu.native.laws:admittance_law",
     "mpc": "fmu.native.qp_laws:mpc_law",
     "contact_qp": "fmu.native.qp_laws:contact_qp_law",
+    "empc": "fmu.native.empc_law:empc_law",
 }
 
 

@@ -1,0 +1,249 @@
+"""The native EMPC FMU (fmu.native.empc_law), FMI 2 and 3: on experiment A's recorded inputs
+(and with the grip too weak to hold the box: every step unsolved) a C host without Python
+publishes what the in-process component publishes (DAQP backend), to 1e-6 N with the same
+flags, and its saved and serialized states repeat the steps bit for bit; fmpy validates it,
+restores its states, runs its start values; its binary needs no Python; parameter rules and
+bad inputs are refused with the component's words; in closed loop (duet run --fmus) it
+gives the in-process run of mode empc_neso_ac."""
+
+import subprocess
+import zipfile
+
+import fmpy
+import numpy as np
+import pytest
+from fmpy.fmi1 import FMICallException
+from fmpy.validation import validate_fmu
+
+from fmu.native import build_native_fmu
+from fmu.native.empc_law import empc_law
+
+from ..fmi_host import Host
+from ..test_qp_components_replay import component, recorded, replay, stacked
+from .test_c_host import run_host
+
+ERROR = 3
+OUTS = ("f_body", "wrench_des_l", "wrench_des_r", "solved", "unsolved")
+WEAK = {"contact": {"f_upper": 0.5}}  # 8 x 0.5 N of squeeze cannot carry the box with the reserve
+
+
+@pytest.fixture(scope="module")
+def law():
+    return empc_law()
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory, law):
+    """{FMI version: path of the built FMU} (law.c compiled once, controller.ccache)."""
+    root = tmp_path_factory.mktemp("native_empc")
+    return {v: build_native_fmu(law, v, root / f"fmi{v}") for v in (2, 3)}
+
+
+@pytest.fixture(scope="module")
+def inputs():
+    return recorded("empc")[0]
+
+
+def expected(inputs, params=None) -> np.ndarray:
+    """The component's outputs per step (DAQP backend unless ``params`` say otherwise), as
+    the FMU's output scalars."""
+    outs = replay(component("empc", params), inputs)
+    return np.hstack([stacked(outs, n).reshape(len(outs), -1) for n in OUTS])
+
+
+@pytest.fixture(scope="module")
+def component_outputs(inputs):
+    return expected(inputs)
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_c_host_publishes_what_the_component_does(fmus, law, c_host, tmp_path, inputs,
+                                                  component_outputs, version):
+    rep = run_host(c_host[version], fmus[version], law, tmp_path, inputs, 0.1, -1.0)
+    got = np.array(rep["y"])
+    # seen: 3e-16 N on f_body, 3.1e-10 N on the readings (the DAQP casadi bundles)
+    np.testing.assert_allclose(got[:, :-2], component_outputs[:, :-2], rtol=0, atol=1e-6)
+    np.testing.assert_array_equal(got[:, -2:], component_outputs[:, -2:])
+    assert np.all(got[:, -1] == 0)  # every recorded step solved
+    assert rep["state"] == "same" and rep["serialized"].startswith("same")
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_unsolved_steps_keep_the_outputs_as_the_component_does(fmus, law, c_host, tmp_path,
+                                                              inputs, version):
+    """contact.f_upper = 0.5 N leaves no force plan that keeps the reserve: every step is
+    unsolved, f_body stays -m g and the readings zero, in the component and the FMU."""
+    few = inputs[::20]
+    want = expected(few, WEAK)
+    host = Host(fmus[version])
+    host.enter_initialization()
+    host.set({"contact.f_upper": 0.5})
+    host.fmu.exitInitializationMode()
+    got = _steps(host, few, 0.1)
+    host.free()
+    assert np.all(want[:, -1] == 1)
+    np.testing.assert_array_equal(got, want)  # the kept outputs: exact
+
+
+def _steps(host, inputs, h):
+    """One step of h per input; the outputs after each."""
+    names = [n for n in host.vr if n.split("[")[0] in OUTS]
+    out = []
+    for i, x in enumerate(inputs):
+        host.set({f"{n}[{j + 1}]": v for n, val in x.items() for j, v in enumerate(val)})
+        host.step(h * i, h)
+        out.append(host.get(names))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_fmpy_state_round_trip_repeats_the_steps(fmus, inputs, version):
+    host = Host(fmus[version])
+    host.initialize()
+    _steps(host, inputs[:40], 0.1)
+    state = host.get_state()
+    data = host.serialize(state)
+    first = _steps(host, inputs[40:55], 0.1)
+    host.set_state(state)
+    again = _steps(host, inputs[40:55], 0.1)
+    host.set_state(host.deserialize(data))
+    third = _steps(host, inputs[40:55], 0.1)
+    assert np.array_equal(first, again) and np.array_equal(first, third)
+    host.free()
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_fmpy_validates_and_simulates_the_start_values(fmus, law, version):
+    """fmpy's own run on the declared starts (joints at zero, the box at the origin) gives
+    what the component gives on the same inputs with ProxQP (DAQP 0.11 in Python stops there
+    with exit flag 4, "optimal inexact", which the component does not count as solved,
+    though its answer passes the KKT check)."""
+    path = str(fmus[version])
+    assert validate_fmu(path) == []
+    r = fmpy.simulate_fmu(path, stop_time=0.3, output_interval=0.1)
+    assert r["time"][-1] == pytest.approx(0.3)
+    starts = {v.name: v.start_value() for v in law.variables if v.causality == "input"}
+    want = expected([starts] * 3, {"mpc": {"backend": "proxsuite"}})[-1]
+    names = [f"{v.name}[{i + 1}]" if v.size > 1 else v.name for v in law.variables
+             if v.causality == "output" for i in range(v.size)]
+    got = np.array([r[n][-1] for n in names])
+    # seen: 1.0e-6 N on f_body (casadi's DAQP cycles on this problem too), 2e-8 N m
+    np.testing.assert_allclose(got[:-2], want[:-2], rtol=0, atol=1e-5)
+    np.testing.assert_array_equal(got[-2:], want[-2:])
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_binary_needs_no_python(fmus, version, tmp_path):
+    with zipfile.ZipFile(fmus[version]) as z:
+        z.extractall(tmp_path)
+    so = next(tmp_path.glob("binaries/*/*.so"))
+    ldd = subprocess.run(["ldd", str(so)], capture_output=True, text=True, check=True).stdout
+    assert "python" not in ldd.lower() and "casadi" not in ldd.lower()
+    undefined = subprocess.run(["nm", "-D", "--undefined-only", str(so)], capture_output=True,
+                               text=True, check=True).stdout
+    assert "Py" not in undefined and "casadi" not in undefined
+
+
+def _refused_init(path, says, **params):
+    host = Host(path)
+    host.enter_initialization()
+    host.set(params)
+    host.log.clear()
+    with pytest.raises(FMICallException) as e:
+        host.fmu.exitInitializationMode()
+    assert e.value.status == ERROR and says in host.messages(), host.log
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_parameter_rules_are_refused_with_their_message(fmus, version):
+    _refused_init(fmus[version], "needs a positive reserve", **{"contact.reserve": 0.0})
+    _refused_init(fmus[version], "0 <= contact.f_lower < contact.f_upper",
+                  **{"contact.f_lower": 20.0})
+    _refused_init(fmus[version], "mpc.mass", **{"mpc.mass": 0.0})
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("name, value, says", [
+    ("box_pose", [0.3, 0, 0.3, 1.1, 0, 0, 0],
+     "empc: input box_pose must be a position and a unit quaternion (w, x, y, z), "
+     "got [0.3, 0, 0.3, 1.1, 0, 0, 0]"),
+    ("q_l", [0, 0, 1e200, 0, 0, 0, 0], "empc: non-finite value in x_est, f_e, preview, q_l"),
+])
+def test_bad_inputs_are_refused_as_the_component_refuses_them(fmus, inputs, version, name,
+                                                              value, says):
+    """The component raises ValueError with these words; the FMU refuses the step with
+    Error and keeps its outputs."""
+    comp = component("empc")
+    comp.set_inputs({**inputs[0], name: np.array(value, float)})
+    with pytest.raises(ValueError, match=says.split(", got")[0].replace("(", r"\(")
+                       .replace(")", r"\)")):
+        comp.do_step(0.0, 0.1)
+    host = Host(fmus[version])
+    host.initialize()
+    before = _steps(host, inputs[:1], 0.1)
+    host.set({f"{name}[{i + 1}]": v for i, v in enumerate(value)})
+    host.log.clear()
+    with pytest.raises(FMICallException) as e:
+        host.step(0.1, 0.1)
+    assert e.value.status == ERROR and says in host.messages()
+    names = [n for n in host.vr if n.split("[")[0] in OUTS]
+    assert np.array_equal(host.get(names), before[0])
+
+
+def test_the_catalog_names_the_empc():
+    from fmu.native.catalog import LAWS, native_law
+
+    assert "empc" in LAWS and native_law("empc").name == "empc"
+
+
+def test_the_variables_are_the_components_and_its_tables(law):
+    """The component's own variables (a drop-in replacement), then each field of its mpc
+    and contact tables the law reads, named and declared as duet describe lists them; the
+    outputs before the first step are the component's."""
+    from fmu.components import BUILTIN
+    from orchestrator.describe import describe_kind
+
+    def key(v):
+        return (v.name, v.causality, v.size, v.unit, v.type)
+
+    own = BUILTIN["empc"].variables
+    assert [key(v) for v in law.variables[:len(own)]] == [key(v) for v in own]
+    rows = {r["name"]: r for r in describe_kind("empc")["parameters"]}
+    for v in law.variables[len(own):]:
+        r = rows[v.name]
+        assert (v.size, v.type, v.unit, v.tunable) == (r["size"], r["type"], r["unit"], False)
+        if v.name != "mpc.backend":  # 'daqp', its only choice here
+            assert v.default() == pytest.approx(r["default"]) if v.type == "real" \
+                else v.default() == r["default"]
+    c = component("empc")
+    for v in law.variables:
+        if v.causality == "output":
+            np.testing.assert_array_equal(v.start_value(), np.ravel(c.get_outputs()[v.name]))
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_experiment_a_runs_the_same_with_the_native_empc(fmus, tmp_path, version):
+    """Closed loop, the first 1.5 s of experiment A in mode empc_neso_ac: the native empc FMU
+    in place of the component (duet run --fmus) gives the in-process signals (seen: 1.3e-10
+    on every signal; the flags equal)."""
+    import pyarrow.parquet as pq
+
+    from orchestrator.config import load
+    from orchestrator.run import run
+
+    def signals(out):
+        t = pq.read_table(out / "signals.parquet")
+        return {c: t[c].to_numpy() for c in t.column_names}
+
+    cfg = "configs/experiment_a.toml"
+    sets = ["simulation.stop_time=1.5", 'simulation.mode="empc_neso_ac"']
+    run(load(cfg, overrides=sets), tmp_path / "inproc", progress=False)
+    native = load(cfg, overrides=sets, fmu_dir=fmus[version].parent)
+    assert {n for n, c in native.data["components"].items() if "fmu" in c} == {"empc"}
+    summary = run(native, tmp_path / "native", progress=False)
+    want, got = signals(tmp_path / "inproc"), signals(tmp_path / "native")
+    assert list(got) == list(want) and summary["held"]
+    for name, x in want.items():
+        np.testing.assert_allclose(got[name], x, rtol=0, atol=1e-6, err_msg=name)
+        if name.endswith(("solved", "unsolved")):
+            np.testing.assert_array_equal(got[name], x, err_msg=name)
