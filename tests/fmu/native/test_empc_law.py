@@ -61,7 +61,7 @@ def test_c_host_publishes_what_the_component_does(fmus, law, c_host, tmp_path, i
                                                   component_outputs, version):
     rep = run_host(c_host[version], fmus[version], law, tmp_path, inputs, 0.1, -1.0)
     got = np.array(rep["y"])
-    # seen: 3e-16 N on f_body, 3.1e-10 N on the readings (the DAQP casadi bundles)
+    # seen: 5.4e-14 N on f_body, 3.6e-9 N on the readings (the DAQP casadi bundles)
     np.testing.assert_allclose(got[:, :-2], component_outputs[:, :-2], rtol=0, atol=1e-6)
     np.testing.assert_array_equal(got[:, -2:], component_outputs[:, -2:])
     assert np.all(got[:, -1] == 0)  # every recorded step solved
@@ -224,8 +224,8 @@ def test_the_variables_are_the_components_and_its_tables(law):
 @pytest.mark.parametrize("version", [2, 3])
 def test_experiment_a_runs_the_same_with_the_native_empc(fmus, tmp_path, version):
     """Closed loop, the first 1.5 s of experiment A in mode empc_neso_ac: the native empc FMU
-    in place of the component (duet run --fmus) gives the in-process signals (seen: 1.3e-10
-    on every signal; the flags equal)."""
+    in place of the component (duet run --fmus) gives the in-process signals (seen: 1.0e-8
+    on every signal, the wrist torques; the flags equal)."""
     import pyarrow.parquet as pq
 
     from orchestrator.config import load
