@@ -190,6 +190,60 @@ def test_bad_inputs_are_refused_as_the_component_refuses_them(fmus, inputs, vers
     assert np.array_equal(host.get(names), before[0])
 
 
+def test_the_shared_qp_function_is_the_numpy_construction(inputs):
+    """The Function the component evaluates and the FMU composes (empc_qp_function) against
+    the numpy path the component took before the port: the grasp of the numpy geometry
+    (grasp_in_box), its rows (grasp_constraints), the law's condensed MPC QP with the
+    preview's velocities rotated into {b}, stacked with Kronecker products; and the
+    read-out W f against desired_readings (eq. 21) of a force plan."""
+    from controller.contact_qp import grasp_constraints
+    from controller.spatial import quat_to_matrix
+    from fmu.components.geometry import desired_readings, grasp_in_box
+    from fmu.components.reference import HORIZON
+
+    c = component("empc")
+    law, worst = c.empc, 0.0
+    rng = np.random.default_rng(5)
+    for x in inputs[::12]:
+        c.set_inputs(x)
+        qp, W = c.qp_data()
+        g, sensors = grasp_in_box(c.arms, x["box_pose"], x["q_l"], x["q_r"], c.pad_size)
+        R = quat_to_matrix(x["box_pose"][3:])
+        xref = x["preview"].reshape(HORIZON + 1, 6).copy()
+        xref[:, 3:] = xref[:, 3:] @ R
+        mq = law.mpc.condensed(x["x_est"], xref, x["f_e"], R)
+        Gbar = np.kron(np.eye(law.N), np.tile(np.eye(3), (1, law.n)))
+        Cp, lp, up = grasp_constraints(g, law.cp)
+        want = {"H": Gbar.T @ mq["H"] @ Gbar + law.reg * np.eye(law.nv),
+                "g": Gbar.T @ mq["g"],
+                "C": np.vstack([mq["C"] @ Gbar, Gbar, np.kron(np.eye(law.N), Cp)]),
+                "l": np.concatenate([mq["l"], mq["lb"], np.tile(lp, law.N)]),
+                "u": np.concatenate([mq["u"], mq["ub"], np.tile(up, law.N)])}
+        for k, v in want.items():
+            fin = np.isfinite(v)
+            assert np.array_equal(fin, np.isfinite(qp[k])), k
+            scale = np.max(np.abs(v[fin]))
+            worst = max(worst, float(np.max(np.abs(qp[k][fin] - v[fin]))) / scale)
+        f = rng.normal(size=(law.n, 3))
+        readings = desired_readings(g, f, sensors)
+        np.testing.assert_allclose(W @ f.ravel(), np.concatenate(
+            [readings["wrench_des_l"], readings["wrench_des_r"]]), rtol=0, atol=1e-12)
+    assert worst <= 1e-12, worst  # seen: 3.3e-16 of each entry's scale (rounding)
+
+
+def test_the_component_gives_what_it_gave_before_the_port(inputs):
+    """Against the outputs recorded from the numpy EMPC component (components_a.npz)."""
+    _, before = recorded("empc")
+    outs = replay(component("empc"), inputs)
+    np.testing.assert_allclose(stacked(outs, "f_body"), before["f_body"], rtol=0,
+                               atol=1e-9)  # seen: 4.4e-15 N
+    for s in ("l", "r"):  # seen: 2.3e-9 N (the recording predates issue 14's last steps)
+        np.testing.assert_allclose(stacked(outs, f"wrench_des_{s}"), before[f"wrench_des_{s}"],
+                                   rtol=0, atol=1e-7)
+    for name in ("solved", "unsolved"):
+        np.testing.assert_array_equal(stacked(outs, name), before[name])
+
+
 def test_the_catalog_names_the_empc():
     from fmu.native.catalog import LAWS, native_law
 
