@@ -34,11 +34,11 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 
 from bench.native_fmu import c_host  # noqa: E402
+from bench.native_qp import host_us  # noqa: E402
 from fmu.components import BUILTIN  # noqa: E402
 from fmu.importer.adapter import FMUComponent  # noqa: E402
 from fmu.native import build_native_fmu  # noqa: E402
 from fmu.native.empc_law import empc_law  # noqa: E402
-from tests.fmu.native.test_c_host import run_host  # noqa: E402
 from tests.fmu.test_qp_components_replay import recorded  # noqa: E402
 
 
@@ -74,16 +74,6 @@ def alternated(fmu: Path, inputs, passes: int) -> tuple[np.ndarray, np.ndarray, 
         comp.terminate()
         native.terminate()
     return np.array(comp_t), np.array(fmu_t), gap
-
-
-def host_us(exe, fmu, law, x, work: Path, calls: int) -> float:
-    """Best of 3 mean times (us) of the C host's call on the input x repeated."""
-    out = []
-    for r in range(3):
-        d = work / f"r{r}"
-        d.mkdir(parents=True)
-        out.append(float(run_host(exe, fmu, law, d, [x], 0.1, -1.0, bench=calls)["bench_ns"]))
-    return min(out) / 1e3
 
 
 def _stats(t: np.ndarray) -> str:

@@ -6,9 +6,6 @@ restores its states, runs its start values; its binary needs no Python; paramete
 bad inputs are refused with the component's words; in closed loop (duet run --fmus) it
 gives the in-process run of mode empc_neso_ac."""
 
-import subprocess
-import zipfile
-
 import fmpy
 import numpy as np
 import pytest
@@ -20,6 +17,7 @@ from fmu.native.empc_law import empc_law
 
 from ..fmi_host import Host
 from ..test_qp_components_replay import component, recorded, replay, stacked
+from . import test_qp_laws
 from .test_c_host import run_host
 
 ERROR = 3
@@ -85,15 +83,23 @@ def test_unsolved_steps_keep_the_outputs_as_the_component_does(fmus, law, c_host
     np.testing.assert_array_equal(got, want)  # the kept outputs: exact
 
 
+def _set(host, values: dict) -> None:
+    """Set vector inputs by their scalars' names (NAME[1], NAME[2], ...)."""
+    host.set({f"{n}[{j + 1}]": v for n, val in values.items() for j, v in enumerate(val)})
+
+
+def _outputs(host) -> list[float]:
+    return host.get([n for n in host.vr if n.split("[")[0] in OUTS])
+
+
 def _steps(host, inputs, h):
     """One step of h per input; the outputs after each."""
-    names = [n for n in host.vr if n.split("[")[0] in OUTS]
-    out = []
+    rows = []
     for i, x in enumerate(inputs):
-        host.set({f"{n}[{j + 1}]": v for n, val in x.items() for j, v in enumerate(val)})
+        _set(host, x)
         host.step(h * i, h)
-        out.append(host.get(names))
-    return np.array(out)
+        rows.append(_outputs(host))
+    return np.array(rows)
 
 
 @pytest.mark.parametrize("version", [2, 3])
@@ -134,28 +140,13 @@ def test_fmpy_validates_and_simulates_the_start_values(fmus, law, version):
 
 @pytest.mark.parametrize("version", [2, 3])
 def test_binary_needs_no_python(fmus, version, tmp_path):
-    with zipfile.ZipFile(fmus[version]) as z:
-        z.extractall(tmp_path)
-    so = next(tmp_path.glob("binaries/*/*.so"))
-    ldd = subprocess.run(["ldd", str(so)], capture_output=True, text=True, check=True).stdout
-    assert "python" not in ldd.lower() and "casadi" not in ldd.lower()
-    undefined = subprocess.run(["nm", "-D", "--undefined-only", str(so)], capture_output=True,
-                               text=True, check=True).stdout
-    assert "Py" not in undefined and "casadi" not in undefined
-
-
-def _refused_init(path, says, **params):
-    host = Host(path)
-    host.enter_initialization()
-    host.set(params)
-    host.log.clear()
-    with pytest.raises(FMICallException) as e:
-        host.fmu.exitInitializationMode()
-    assert e.value.status == ERROR and says in host.messages(), host.log
+    test_qp_laws.test_binary_needs_no_python({("empc", version): fmus[version]}, "empc",
+                                             version, tmp_path)
 
 
 @pytest.mark.parametrize("version", [2, 3])
 def test_parameter_rules_are_refused_with_their_message(fmus, version):
+    _refused_init = test_qp_laws._refused_init
     _refused_init(fmus[version], "needs a positive reserve", **{"contact.reserve": 0.0})
     _refused_init(fmus[version], "0 <= contact.f_lower < contact.f_upper",
                   **{"contact.f_lower": 20.0})
@@ -181,13 +172,12 @@ def test_bad_inputs_are_refused_as_the_component_refuses_them(fmus, inputs, vers
     host = Host(fmus[version])
     host.initialize()
     before = _steps(host, inputs[:1], 0.1)
-    host.set({f"{name}[{i + 1}]": v for i, v in enumerate(value)})
+    _set(host, {name: value})
     host.log.clear()
     with pytest.raises(FMICallException) as e:
         host.step(0.1, 0.1)
     assert e.value.status == ERROR and says in host.messages()
-    names = [n for n in host.vr if n.split("[")[0] in OUTS]
-    assert np.array_equal(host.get(names), before[0])
+    assert np.array_equal(_outputs(host), before[0])
 
 
 def test_the_shared_qp_function_is_the_numpy_construction(inputs):
