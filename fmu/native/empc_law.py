@@ -64,10 +64,12 @@ def table_variables() -> tuple:
 
 
 def _variables() -> tuple:
+    """The FMU's variables: the component's own, then its tables' (table_variables)."""
     return EMPCComponent.variables + table_variables()
 
 
 def _sym(variables, name: str) -> ca.MX:
+    """A dense MX column of the named variable's size (a C-safe casadi name)."""
     v = next(v for v in variables if v.name == name)
     return ca.MX.sym(name.replace(".", "_"), v.size)
 
