@@ -88,9 +88,14 @@ def test_libcosim_runs_the_native_export_like_duet(cli, build_dir, tmp_path, fmt
     assert lc["plant.dropped"][-1] == 0 and lc["plant.box_pos[3]"][-1] > 0.30
 
 
-def test_a_chain_member_without_a_native_law_is_refused_or_python(cli, tmp_path, capsys):
-    """Mode empc_neso_ac's chain (the explicit MPC) has no native law: exit 2 naming it,
-    nothing written; with --allow-lossy the Python chain FMU and a warning."""
+def test_a_chain_member_without_a_native_law_is_refused_or_python(cli, tmp_path, capsys,
+                                                                  monkeypatch):
+    """A chain member without a native law (mode empc_neso_ac's EMPC with its native law
+    taken out of the catalog): exit 2 naming it, nothing written; with --allow-lossy the
+    Python chain FMU and a warning."""
+    import fmu.native.catalog
+
+    monkeypatch.delitem(fmu.native.catalog.LAWS, "empc")
     args = ["export", str(EXPERIMENT_A), "--format", "osp", "--native", "--out",
             str(tmp_path / "osp"), "--set", 'simulation.mode="empc_neso_ac"']
     assert cli(args) == 2
