@@ -117,6 +117,14 @@ class Variable:
         return self.coerce(self.start)[0]
 
 
+#: the stop time of every FMU's default experiment: experiment A's (configs/experiment_a.toml), s
+EXPERIMENT_STOP = 12.0
+#: the string parameter every FMU has besides the declared ones: the parameters without an FMI
+#: form as one JSON object (a native FMU has none of those: "{}" is its only value)
+JSON_PARAMETER = Variable("parameters", "parameter", 1, "1", "further parameters as a JSON "
+                          "object (those without an FMI variable, e.g. the plant's events)",
+                          start="{}", type="string")
+
 #: common parameter intervals (Variable.bounds)
 POSITIVE = (0.0, math.inf, False, False)
 NON_NEGATIVE = (0.0, math.inf, True, False)

@@ -12,6 +12,7 @@ from controller.pose_checks import check_pose
 from ..component import NON_NEGATIVE, POSITIVE, Component, Variable, as_law_kwargs, law_parameters
 from .buffered_inputs import BufferedInputs
 from .geometry import ArmModels
+from .joints import joint_inputs
 from .placement import NAMES as PLACEMENT
 from .placement import placement_variables
 
@@ -29,8 +30,7 @@ class AdmittanceComponent(BufferedInputs, Component):
         Variable("ft_r", "input", 6, "N|N.m", "measured right wrench, sensor frame"),
         Variable("wrench_des_l", "input", 6, "N|N.m", "desired left reading"),
         Variable("wrench_des_r", "input", 6, "N|N.m", "desired right reading"),
-        Variable("q_l", "input", 7, "rad", "left arm joint positions"),
-        Variable("q_r", "input", 7, "rad", "right arm joint positions"),
+        *joint_inputs(),
         Variable("v_ref", "input", 3, "m/s", "reference box velocity, world"),
         Variable("box_pose", "input", 7, "m|1", "measured box pose", start=(0, 0, 0, 1, 0, 0, 0)),
         Variable("qd_l", "output", 7, "rad/s", "left joint velocity command"),

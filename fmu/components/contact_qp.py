@@ -21,6 +21,7 @@ from controller.pose_checks import check_pose
 
 from ..component import NON_NEGATIVE, POSITIVE, Component, Variable, as_law_kwargs, law_parameters
 from .geometry import ArmModels, geometry_parameters, grasp_function
+from .joints import joint_inputs
 from .placement import NAMES as PLACEMENT
 from .placement import placement_variables
 
@@ -39,8 +40,7 @@ class ContactQPComponent(Component):
         Variable("f_body", "input", 3, "N", "desired contact force on the box, {b}",
                  start=(0.0, 0.0, 0.28 * 9.81)),
         Variable("box_pose", "input", 7, "m|1", "measured box pose", start=(0, 0, 0, 1, 0, 0, 0)),
-        Variable("q_l", "input", 7, "rad", "left arm joint positions"),
-        Variable("q_r", "input", 7, "rad", "right arm joint positions"),
+        *joint_inputs(),
         Variable("wrench_des_l", "output", 6, "N|N.m", "desired left F/T reading"),
         Variable("wrench_des_r", "output", 6, "N|N.m", "desired right F/T reading"),
         Variable("saturated", "output", 1, "1", "1 when the demand was out of reach"),

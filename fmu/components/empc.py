@@ -19,6 +19,7 @@ from controller.spatial import quat_to_matrix
 
 from ..component import Component, Variable, as_law_kwargs, bind_period_parameter
 from .geometry import ArmModels, desired_readings, grasp_in_box
+from .joints import joint_inputs
 from .placement import NAMES as PLACEMENT
 from .placement import placement_variables
 from .reference import HORIZON
@@ -36,8 +37,7 @@ class EMPCComponent(Component):
         Variable("f_e", "input", 3, "N", "estimated external force, {b}"),
         Variable("box_pose", "input", 7, "m|1", "measured box pose", start=(0, 0, 0, 1, 0, 0, 0)),
         Variable("preview", "input", 6 * (HORIZON + 1), "m|m/s", "reference preview"),
-        Variable("q_l", "input", 7, "rad", "left arm joint positions"),
-        Variable("q_r", "input", 7, "rad", "right arm joint positions"),
+        *joint_inputs(),
         Variable("f_body", "output", 3, "N", "first-stage contact force on the box, {b}",
                  start=(0.0, 0.0, 0.28 * 9.81)),
         Variable("wrench_des_l", "output", 6, "N|N.m", "desired left F/T reading"),

@@ -24,6 +24,7 @@ from controller.wrench_window import WrenchWindow, window_samples
 
 from ..component import Component, Variable
 from .geometry import ArmModels
+from .joints import joint_inputs
 from .placement import NAMES as PLACEMENT
 from .placement import placement_variables
 
@@ -36,8 +37,7 @@ class EstimatorComponent(Component):
     variables = (
         Variable("ft_l", "input", 6, "N|N.m", "left wrench, sensor frame"),
         Variable("ft_r", "input", 6, "N|N.m", "right wrench, sensor frame"),
-        Variable("q_l", "input", 7, "rad", "left arm joint positions"),
-        Variable("q_r", "input", 7, "rad", "right arm joint positions"),
+        *joint_inputs(),
         Variable("contact_l", "output", 3, "m", "left centre of pressure, world"),
         Variable("contact_r", "output", 3, "m", "right centre of pressure, world"),
         Variable("mass", "output", 1, "kg", "estimated object mass"),

@@ -25,6 +25,7 @@ from controller.laws import step_function
 from ..component import NON_NEGATIVE, POSITIVE, Component, Variable, as_law_kwargs, law_parameters
 from .buffered_inputs import BufferedInputs
 from .geometry import ArmModels
+from .joints import joint_inputs
 from .placement import NAMES as PLACEMENT
 from .placement import placement_variables
 
@@ -44,8 +45,7 @@ class GripComponent(BufferedInputs, Component):
         Variable("wrench_qp_r", "input", 6, "N|N.m", "contact QP's desired right reading"),
         Variable("ft_l", "input", 6, "N|N.m", "measured left wrench, sensor frame"),
         Variable("ft_r", "input", 6, "N|N.m", "measured right wrench, sensor frame"),
-        Variable("q_l", "input", 7, "rad", "left arm joint positions"),
-        Variable("q_r", "input", 7, "rad", "right arm joint positions"),
+        *joint_inputs(),
         Variable("v_ref", "input", 3, "m/s", "reference box velocity, world"),
         Variable("wrench_des_l", "output", 6, "N|N.m", "desired left reading with the squeeze"),
         Variable("wrench_des_r", "output", 6, "N|N.m", "desired right reading with the squeeze"),

@@ -42,7 +42,8 @@ class MPCComponent(Component):
         Variable("preview", "input", 6 * (HORIZON + 1), "m|m/s", "reference preview"),
         Variable("f_body", "output", 3, "N", "desired contact force on the box, {b}",
                  start=(0.0, 0.0, 0.28 * 9.81)),
-        Variable("solved", "output", 1, "1", "1 when the QP reported an optimum"),
+        Variable("solved", "output", 1, "1", "1 when the QP reported an optimum",
+                 start=1.0),  # initialize's: gravity compensation counts as solved
         Variable("unsolved", "output", 1, "1",
                  "1 when this step's QP was not solved and the last solved f_body was kept"),
         Variable("use_estimate", "parameter", 1, "1", "feed f_e into the prediction",

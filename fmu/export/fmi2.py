@@ -50,6 +50,9 @@ class Fmi2Adapter(SlaveCore, Fmi2Slave):
         for s, el in zip(self.scalars, root.find("ModelVariables"), strict=True):
             if s.unit:
                 el.find(_TAGS[s.type]).set("unit", s.unit)
+            if s.type == "real" and s.start is not None:  # exact (pythonfmu writes 16 digits)
+                el.find("Real").set("start", repr(float(s.start)))
+        self.describe_tool(root)
         # Outputs are computed in doStep and held until the next one: at a communication point
         # none depends on an input directly (no direct feedthrough). FMI 2.0.4 Sec. 2.2.8:
         # ``dependencies`` absent means "depends on all knowns", an empty list "on none".

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import weakref
 from xml.etree.ElementTree import Element
 
 from pythonfmu3 import Boolean, DefaultExperiment, Float64, Fmi3Causality, Fmi3Slave, String
@@ -32,7 +33,13 @@ class Fmi3Adapter(SlaveCore, Fmi3Slave):
         self.register_variable(Float64("time", causality=Fmi3Causality.independent,
                                        variability=Fmi3Variability.continuous,
                                        description="simulation time", unit="s",
-                                       getter=lambda: self.values[self._time_vr]))
+                                       getter=self.time_getter()))
+
+    def time_getter(self):
+        """The time variable's getter (through a weak reference: no cycle keeps the instance
+        alive once its host frees it, fmu.export.slave)."""
+        me = weakref.ref(self)
+        return lambda: me().values[me()._time_vr]
 
     # -- fast value transfer ------------------------------------------------------------------
     def get_float64(self, vrs):
@@ -66,4 +73,8 @@ class Fmi3Adapter(SlaveCore, Fmi3Slave):
         # absent means "depends on all knowns", an empty list "on none".
         for el in root.find("ModelStructure").iter("Output"):
             el.set("dependencies", "")
+        for s, el in zip(self.scalars, root.find("ModelVariables"), strict=False):
+            if s.type == "real" and s.start is not None:  # exact (pythonfmu3 writes 16 digits)
+                el.set("start", repr(float(s.start)))
+        self.describe_tool(root)
         return root

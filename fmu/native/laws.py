@@ -37,12 +37,14 @@ def _poison(ok, value):
     return value + ca.if_else(ok, 0, _NAN)
 
 
-def _rules(name: str, prm: dict, rules: list[tuple[object, str]]):
-    """(check Function of the parameters ``prm``, its messages) from (expression, message)."""
-    used = [n for n, s in prm.items() if any(ca.depends_on(e, s) for e, _ in rules)]
-    f = ca.Function(name, [prm[n] for n in used], [e for e, _ in rules], used,
+def _rules(name: str, prm: dict, rules: list[tuple]) -> dict:
+    """The NativeLaw's check, check_messages and check_shows of the parameters ``prm`` from
+    (expression, message) or (expression, message, the parameter the message shows)."""
+    used = [n for n, s in prm.items() if any(ca.depends_on(r[0], s) for r in rules)]
+    f = ca.Function(name, [prm[n] for n in used], [r[0] for r in rules], used,
                     [f"rule_{k}" for k in range(len(rules))])
-    return f, tuple(m for _, m in rules)
+    return {"check": f, "check_messages": tuple(r[1] for r in rules),
+            "check_shows": tuple(r[2] if len(r) > 2 else "" for r in rules)}
 
 
 def _all(expr):
@@ -86,8 +88,8 @@ def observer_law() -> NativeLaw:
     step = ca.Function("observer_native", [z, started, released, z_first, *s.values()],
                        [ca.densify(ca.SX(v)) for v in outs.values()], names_in, list(outs))
     # the period the FMU checks itself (a finite positive period parameter)
-    check, messages = _rules("observer_check", s, [
-        (_all(r.holds(s[r.name])), r.message) for r in (*LAW_RULES, *COMPONENT_RULES)
+    check = _rules("observer_check", s, [
+        (_all(r.holds(s[r.name])), r.message, r.name) for r in (*LAW_RULES, *COMPONENT_RULES)
         if r.name != "period"])
     states = {"z": "z", "started": "started", "released": "released", "z_first": "z_first"}
     return NativeLaw(
@@ -106,7 +108,7 @@ def observer_law() -> NativeLaw:
         variables=variables, choices={"force_input": FORCE_INPUTS,
                                                     "release_rule": RELEASE_RULES},
         description="the NESO of the transport paper (eq. 7) with its release gate",
-        check=check, check_messages=messages)
+        **check)
 
 
 def admittance_law() -> NativeLaw:
@@ -135,12 +137,13 @@ def admittance_law() -> NativeLaw:
     step = ca.Function("admittance_native", [state, *s.values()], list(outs.values()),
                        ["state", *s], list(outs))
     M, B, K, dt = s["M"], s["B"], s["K"], s["period"]
-    check, messages = _rules("admittance_check", s, [
+    check = _rules("admittance_check", s, [
         (_all(ca.vertcat(M > 0, B >= 0, K >= 0)),
          "admittance M must be positive, B and K non-negative"),
         (_all(B * dt / M < 2), "admittance: B dt / M >= 2 makes the discrete loop unstable"),
-        (s["velocity_limit_scale"] > 0, "admittance velocity_limit_scale must be positive"),
-        (s["base_offset"] > 0, "admittance base_offset must be positive")])
+        (s["velocity_limit_scale"] > 0, "admittance velocity_limit_scale must be positive",
+         "velocity_limit_scale"),
+        (s["base_offset"] > 0, "admittance base_offset must be positive", "base_offset")])
     return NativeLaw(
         name="admittance", step=step,
         roles={"state": ("state", "state"), **{n: ("input", n) for n in _INPUTS},
@@ -151,7 +154,7 @@ def admittance_law() -> NativeLaw:
         guards=(POSE_GUARD,),
         period="period", initial_state={"state": (0.0,) * 24}, variables=variables,
         description="both arms' admittance with inner velocity loop (eq. 21-25)",
-        check=check, check_messages=messages)
+        **check)
 
 
 def reference_law() -> NativeLaw:
@@ -171,19 +174,19 @@ def reference_law() -> NativeLaw:
     c = _symbols(variables, (*PARAM_NAMES, "ts"))
     lift, t0, t1, a = c["lift"], c["t0"], c["lift_start"], c["accel"]
     span = a * (t0 - t1)
-    check, messages = _rules("reference_check", c, [
-        (c["ts"] > 0, "reference ts must be positive"),
-        (_all(c["speed"] >= 0), "reference speed must be non-negative per axis"),
-        (t0 >= 0, "reference t0 must be a non-negative time"),
-        (a >= 0, "reference accel must be >= 0"),
+    check = _rules("reference_check", c, [
+        (c["ts"] > 0, "reference ts must be positive", "ts"),
+        (_all(c["speed"] >= 0), "reference speed must be non-negative per axis", "speed"),
+        (t0 >= 0, "reference t0 must be a non-negative time", "t0"),
+        (a >= 0, "reference accel must be >= 0", "accel"),
         (ca.logic_or(lift == 0, ca.logic_and(t1 >= 0, t1 < t0)),
-         "reference: lift_start must be in [0, t0)"),
+         "reference: lift_start must be in [0, t0)", "lift_start"),
         (ca.logic_or(ca.logic_or(lift == 0, a == 0), span * span - 4 * a * ca.fabs(lift) >= 0),
-         "reference: the lift needs a larger accel to end at t0")])
+         "reference: the lift needs a larger accel to end at t0", "accel")])
     return NativeLaw(
         name="reference", step=step,
         roles={"t": ("time", "time"), **{n: ("parameter", n) for n in s}},
         outputs={n: ("output", n) for n in ("p_ref", "v_ref", "preview")},
-        period=None, initial_state={}, variables=variables,
-        description="the desired box trajectory and the MPC's preview of it",
-        check=check, check_messages=messages)
+        period=None, default_step=ReferenceComponent.default_period, initial_state={},
+        variables=variables, description="the desired box trajectory and the MPC's preview of it",
+        **check)

@@ -10,12 +10,14 @@ from __future__ import annotations
 
 from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
+from ..component import EXPERIMENT_STOP
+from ..export.about import about
 from ..export.units import UNITS
 from .c_tables import TOKEN_PLACEHOLDER
 from .layout import scalars
-from .spec import NativeLaw
+from .spec import NativeLaw, experiment_step
 
-TOOL = "Duet fmu.native"
+LAYER = "fmu.native"
 _TYPES2 = {"real": "Real", "integer": "Integer", "boolean": "Boolean", "string": "String"}
 _TYPES3 = {"real": "Float64", "integer": "Int32", "boolean": "Boolean", "string": "String"}
 
@@ -39,7 +41,21 @@ def _common(root: Element, law: NativeLaw, unit_names: set[str]) -> None:
     _units(root, unit_names)
     cats = SubElement(root, "LogCategories")
     SubElement(cats, "Category", name="logStatusError", description="errors")
-    SubElement(root, "DefaultExperiment", startTime="0.0", stepSize=repr(law.period_value()))
+    SubElement(root, "DefaultExperiment", experiment(law))
+
+
+def experiment(law: NativeLaw) -> dict[str, str]:
+    """The DefaultExperiment's attributes: from 0 to experiment A's stop time, in steps of the
+    component's period (fmu.native.spec.experiment_step), as the Python FMUs have it."""
+    return {"startTime": "0.0", "stopTime": repr(EXPERIMENT_STOP),
+            "stepSize": repr(experiment_step(law))}
+
+
+def _header(law: NativeLaw) -> dict[str, str]:
+    """The root's description, tool, naming and the project's attributes (fmu.export.about)."""
+    project = about()
+    return {"description": _description(law), "generationTool": project.tool(LAYER),
+            "variableNamingConvention": "structured", **project.attributes()}
 
 
 def _description(law: NativeLaw) -> str:
@@ -61,9 +77,7 @@ def fmi2(law: NativeLaw) -> Element:
     """The FMI 2.0 model description."""
     sc = scalars(law)
     root = Element("fmiModelDescription", fmiVersion="2.0", modelName=law.name,
-                   guid=TOKEN_PLACEHOLDER, description=_description(law),
-                   generationTool=TOOL, variableNamingConvention="structured",
-                   numberOfEventIndicators="0")
+                   guid=TOKEN_PLACEHOLDER, **_header(law), numberOfEventIndicators="0")
     SubElement(root, "CoSimulation", modelIdentifier=law.name, needsExecutionTool="false",
                canHandleVariableCommunicationStepSize="true", canInterpolateInputs="false",
                maxOutputDerivativeOrder="0", canRunAsynchronuously="false",
@@ -93,8 +107,7 @@ def fmi3(law: NativeLaw) -> Element:
     """The FMI 3.0 model description (``time`` is the last value reference)."""
     sc = scalars(law)
     root = Element("fmiModelDescription", fmiVersion="3.0", modelName=law.name,
-                   instantiationToken=TOKEN_PLACEHOLDER, description=_description(law),
-                   generationTool=TOOL, variableNamingConvention="structured")
+                   instantiationToken=TOKEN_PLACEHOLDER, **_header(law))
     SubElement(root, "CoSimulation", modelIdentifier=law.name,
                canHandleVariableCommunicationStepSize="true", canGetAndSetFMUState="true",
                canSerializeFMUState="true", hasEventMode="false",

@@ -160,13 +160,6 @@ def mpc_step(N: int = HORIZON) -> ca.Function:
                                "guards"])
 
 
-def _solved_at_start(v):
-    """``solved`` with start 1: the component's output before its first step."""
-    if v.name != "solved":
-        return v
-    return type(v)(v.name, v.causality, v.size, v.unit, v.description, start=1.0)
-
-
 def _mpc_check() -> ca.Function:
     """MPCParams' rules: ts, mass, v_max, a_max, B_t positive; r positive; q, p >= 0."""
     V = MPCComponent.variables
@@ -181,7 +174,7 @@ def _mpc_check() -> ca.Function:
 def mpc_law() -> NativeLaw:
     """The NativeLaw of the MPC component (kind ``mpc``; period: its parameter ts)."""
     f = mpc_step()
-    variables = tuple(_solved_at_start(v) for v in _with_backend(MPCComponent.variables))
+    variables = _with_backend(MPCComponent.variables)
     roles = {n: ("parameter", n) for n in f.name_in()}
     roles.update({n: ("input", n) for n in ("x_est", "f_e", "box_pose", "preview")})
     roles.update({"u_prev": ("state", "u_prev"), "fresh": ("state", "fresh")})
@@ -199,7 +192,8 @@ def mpc_law() -> NativeLaw:
         check=_mpc_check(),
         check_messages=tuple(f"mpc {n} must be positive" for n in (
             "ts", "mass", "v_max", "a_max", "coupling_damping", "weight r"))
-        + ("mpc weights q and p must be non-negative",))
+        + ("mpc weights q and p must be non-negative",),
+        check_shows=("ts", "mass", "v_max", "a_max", "coupling_damping", "r", ""))
 
 
 def _reserve_rule(s: dict) -> tuple:
@@ -231,15 +225,19 @@ def _contact_check() -> ca.Function:
                        [f"rule_{i}" for i in range(len(rules))])
 
 
+#: the rules' messages (the component's words: each starts with the kind, which the FMU then
+#: does not repeat) and the parameter each shows (fmu.native.spec)
 CONTACT_MESSAGES = (
     "contact_qp mu must be positive", "contact_qp disturbance_rate must be >= 0",
     "contact_qp observer_lag must be >= 0", "contact_qp command_delay must be >= 0",
     "contact_qp mass must be positive",
-    "the native contact_qp needs a positive reserve (reserve > 0, or < 0 with the reserve "
-    "rule's disturbance_rate > 0)", "contact_qp margin must be in (0, 1] (0: the rule's)",
+    "contact_qp: the native FMU needs a positive reserve (reserve > 0, or < 0 with the "
+    "reserve rule's disturbance_rate > 0)", "contact_qp margin must be in (0, 1] (0: the rule's)",
     "contact_qp needs 0 <= f_lower < f_upper",
     "contact_qp: moment_rows needs a 6-value demand; this component's f_body has 3",
     "contact_qp base_offset must be positive")
+CONTACT_SHOWS = ("mu", "disturbance_rate", "observer_lag", "command_delay", "mass", "reserve",
+                 "margin", "", "", "base_offset")
 
 
 def _phases(g: dict, d, eps, tol):
@@ -301,21 +299,6 @@ def _with_backend(variables) -> tuple:
     return tuple(out)
 
 
-#: joint positions of the arms holding the box (experiment A's first recorded step)
-Q_HOLD = {"q_l": (0.0126, 1.0079, 0.0077, 2.3121, 1.5883, 1.5674, 1.3924),
-          "q_r": (-0.0807, 1.0078, -0.1296, 2.306, -1.7377, 1.4892, -1.3873)}
-
-
-def _contact_variables() -> tuple:
-    """ContactQPComponent.variables with holding joint starts and backend 'daqp' only."""
-    out = []
-    for v in _with_backend(ContactQPComponent.variables):
-        if v.name in Q_HOLD:
-            v = type(v)(v.name, v.causality, v.size, v.unit, v.description, start=Q_HOLD[v.name])
-        out.append(v)
-    return out
-
-
 def contact_qp_law() -> NativeLaw:
     """The NativeLaw of the contact-QP component (kind ``contact_qp``; no period: any step
     is one evaluation of its inputs)."""
@@ -330,10 +313,12 @@ def contact_qp_law() -> NativeLaw:
                  "saturated": ("output", "saturated"), "unsolved": ("output", "unsolved"),
                  "guards": ("guard", "guards")},
         guards=(POSE_GUARD, ("non-finite value in f_body, q_l or q_r", "")),
-        period=None, initial_state={"last": (0.0,) * 12}, variables=tuple(_contact_variables()),
+        period=None, initial_state={"last": (0.0,) * 12},
+        variables=_with_backend(ContactQPComponent.variables),
         choices={"backend": ("daqp",)},
         description="contact forces in the friction cones (eq. 18-21), DAQP in generated C",
-        check=_contact_check(), check_messages=CONTACT_MESSAGES)
+        check=_contact_check(), check_messages=CONTACT_MESSAGES, check_shows=CONTACT_SHOWS,
+        default_step=ContactQPComponent.default_period)
 
 
 def start_values(law: NativeLaw) -> dict[str, np.ndarray]:

@@ -24,8 +24,9 @@ of a real, fixed (non-tunable) parameter holding it, or None: a law without a pe
 function of the time and its inputs, evaluated once per ``doStep`` of any h > 0; one
 without states also once at ``exitInitializationMode`` (at the start time), so its outputs
 hold y(t) from the start on; one with states (the contact QP's last solved forces) keeps its
-outputs' starts until its first step. Its default experiment step is :data:`DEFAULT_STEP`.
-``initial_state`` gives each state's
+outputs' starts until its first step. Its default experiment step is ``default_step``
+(the component's period, e.g. the contact QP's 100 ms; :data:`DEFAULT_STEP` when not given),
+a law with a period's is that period. ``initial_state`` gives each state's
 values at the start (its size defines the state's size). ``variables`` are the
 :class:`fmu.component.Variable` declarations of the matching Python component: the FMI
 names, units, descriptions, start values and tunability come from them.
@@ -34,7 +35,15 @@ names, units, descriptions, start values and tunability come from them.
 parameter variables, reaching it as they reach ``step``) with one scalar output per rule:
 nonzero when the rule holds. It runs at ``exitInitializationMode`` and before the first step
 after a parameter changed; the first rule that fails refuses that call with its message
-from ``check_messages`` (one per output), e.g. "B dt / M >= 2 makes the loop unstable".
+from ``check_messages`` (one per output), e.g. "B dt / M >= 2 makes the loop unstable";
+``check_shows`` (optional, one per message) names the real parameter whose value the
+message shows ("" none), so that it reads as the component's own, e.g. "reference: lift_start
+must be in [0, t0), got 5" (a vector's values as ``got [v1, v2, ...]``).
+
+Messages. Every message of the FMU starts with the law's name, once: ``NAME: MESSAGE``, or
+MESSAGE as it is when it starts with the name already (the components' parameter messages
+do: "contact_qp mu must be positive, got 0"). Numbers are printed as the shortest text that
+reads back as the same double ("0.0005", not "0.00050000000000000001").
 
 ``guards`` (optional) are the component's checks of its inputs, as (message, variable)
 pairs: the step then has one output with the role ``("guard", "guards")``, one entry per
@@ -81,6 +90,8 @@ class NativeLaw:
     check: ca.Function | None = None
     check_messages: tuple[str, ...] = ()
     guards: tuple[tuple[str, str], ...] = ()
+    default_step: float | None = None
+    check_shows: tuple[str, ...] = ()
 
     def __post_init__(self):
         check(self)
@@ -104,6 +115,13 @@ class NativeLaw:
         if isinstance(self.period, str):
             return float(self.variable(self.period).start_value()[0])
         return float(self.period)
+
+
+def experiment_step(law: NativeLaw) -> float:
+    """The default experiment's step: the period, else ``default_step`` (or DEFAULT_STEP)."""
+    if law.period is None and law.default_step is not None:
+        return float(law.default_step)
+    return law.period_value()
 
 
 def _fail(law: NativeLaw, text: str):
@@ -231,8 +249,8 @@ def _check_period(law: NativeLaw) -> None:
 def _check_check(law: NativeLaw) -> None:
     g = law.check
     if g is None:
-        if law.check_messages:
-            _fail(law, "check_messages given without a check")
+        if law.check_messages or law.check_shows:
+            _fail(law, "check_messages or check_shows given without a check")
         return
     if not isinstance(g, ca.Function) or g.has_free():
         _fail(law, "check must be a casadi.Function without free symbols")
@@ -247,6 +265,12 @@ def _check_check(law: NativeLaw) -> None:
             _fail(law, f"check output {g.name_out(i)!r} must be one dense scalar")
     if len(law.check_messages) != g.n_out():
         _fail(law, f"check has {g.n_out()} outputs, check_messages {len(law.check_messages)}")
+    if law.check_shows and len(law.check_shows) != g.n_out():
+        _fail(law, f"check has {g.n_out()} outputs, check_shows {len(law.check_shows)}")
+    for name in law.check_shows:
+        if name and (law.variable(name).causality != "parameter"
+                     or law.variable(name).type != "real"):
+            _fail(law, f"check_shows names {name!r}, which is not a real parameter")
 
 
 def check(law: NativeLaw) -> None:

@@ -14,6 +14,7 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
+from fmu.components.contact_qp import ContactQPComponent
 from fmu.native import build_native_fmu
 from fmu.native.qp_laws import contact_qp_law, mpc_law
 from fmu.native.spec import DEFAULT_STEP
@@ -150,7 +151,8 @@ def test_fmpy_state_round_trip_repeats_the_steps(qp_fmus, kind, version):
 @pytest.mark.parametrize("version", [2, 3])
 def test_a_law_without_a_period_takes_any_step_as_one_evaluation(qp_fmus, qp_laws, version):
     """contact_qp has period=None: steps of 0.1 s, 0.037 s and 2.5 s give the same outputs,
-    and the description's step size is the default of a law without a period."""
+    and the description's step size is the component's period (issue 26: it was the 1 ms
+    default of a law without a period, where the Python FMU's is 100 ms)."""
     law = qp_laws["contact_qp"]
     assert law.period is None and law.period_value() == DEFAULT_STEP
     inputs = cases("contact_qp")["recorded"][::20]
@@ -162,7 +164,7 @@ def test_a_law_without_a_period_takes_any_step_as_one_evaluation(qp_fmus, qp_law
         host.free()
     assert np.array_equal(runs[0], runs[1]) and np.array_equal(runs[0], runs[2])
     md = fmpy.read_model_description(str(qp_fmus["contact_qp", version]))
-    assert float(md.defaultExperiment.stepSize) == DEFAULT_STEP
+    assert float(md.defaultExperiment.stepSize) == ContactQPComponent.default_period == 0.1
 
 
 def _refused_init(path, says, **params):
