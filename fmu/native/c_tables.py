@@ -113,6 +113,8 @@ def _check_lines(law: NativeLaw) -> list[str]:
     if g is None:
         return ["#define DUET_HAS_CHECK 0", "#define DUET_CHECK_NCVT 1",
                 "#define DUET_CHECK_NOUT 1"]
+    shows = law.check_shows or ("",) * g.n_out()
+    shown = [(first_store(law, v), law.variable(v).size) if v else (-1, 0) for v in shows]
     bind, convert, k = [], [], 0
     for i, n in enumerate(g.name_in()):
         b, cv = _param_arg(law, i, n, k, "cvt")
@@ -129,6 +131,8 @@ def _check_lines(law: NativeLaw) -> list[str]:
                [str(g.sparsity_in(i).numel()) for i in range(g.n_in())]),
         _array("long long", "DUET_CHECK_NNZ_OUT", ["1"] * g.n_out()),
         _array("char *const", "DUET_CHECK_MESSAGES", [c_string(m) for m in law.check_messages]),
+        _array("int", "DUET_CHECK_STORE", [str(k) for k, _ in shown]),
+        _array("int", "DUET_CHECK_SIZE", [str(n) for _, n in shown]),
         "static void duet_check_bind(const double **arg, double **res, double *r, double *cvt,",
         "                            double *out) {",
         "    (void)r, (void)cvt;", *bind, "}",
@@ -151,6 +155,15 @@ def _guard_lines(law: NativeLaw, guard_at: int) -> list[str]:
             _array("char *const", "DUET_GUARD_MESSAGES", [c_string(m) for m, _ in law.guards]),
             _array("int", "DUET_GUARD_STORE", [str(k) for k, _ in shown]),
             _array("int", "DUET_GUARD_SIZE", [str(n) for _, n in shown])]
+
+
+#: the FMI functions of the FMU state as each version spells them (in messages)
+STATE_CALLS = {
+    2: {"GET": "fmi2GetFMUstate", "SET": "fmi2SetFMUstate",
+        "SERIALIZE": "fmi2SerializeFMUstate", "DESERIALIZE": "fmi2DeSerializeFMUstate"},
+    3: {"GET": "fmi3GetFMUState", "SET": "fmi3SetFMUState",
+        "SERIALIZE": "fmi3SerializeFMUState", "DESERIALIZE": "fmi3DeserializeFMUState"},
+}
 
 
 def model_header(law: NativeLaw, version: int) -> str:
@@ -185,6 +198,7 @@ def model_header(law: NativeLaw, version: int) -> str:
         f"#define DUET_N_IN {f.n_in()}",
         f"#define DUET_N_OUT {f.n_out()}",
         f"#define DUET_TIME_VR {len(sc) if version == 3 else -1}",
+        *(f"#define DUET_{k}_STATE {c_string(v)}" for k, v in STATE_CALLS[version].items()),
         period,
         f"#define DUET_HAS_PERIOD {int(law.period is not None)}",
         f"#define DUET_STATELESS {int(not law.initial_state)}",

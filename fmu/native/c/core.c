@@ -104,13 +104,34 @@ static void say(duet_log_fn log, void *env, const char *name, const char *msg) {
     if (log) log(env, name, DUET_ERROR, msg);
 }
 
+/* A real as the shortest text that reads back as the same double (Python's repr of a float,
+ * without its ".0"): "0.0005", not "0.00050000000000000001". */
+static const char *duet_real(char *buf, size_t n, double x) {
+    char e[40];
+    int digits, exp10;
+    for (digits = 1; digits < 17; digits++) {
+        snprintf(e, sizeof e, "%.*e", digits - 1, x);
+        if (strtod(e, NULL) == x) break;
+    }
+    exp10 = isfinite(x) && x != 0 ? atoi(strchr(e, 'e') + 1) : 0;
+    /* as Python: positional from 1e-4 up to 1e16, with at least the integer digits */
+    if (exp10 >= -4 && exp10 < 16 && digits < exp10 + 1) digits = exp10 + 1;
+    snprintf(buf, n, "%.*g", digits, x);
+    return buf;
+}
+
+/* "MODEL: message" (the message as it is when it names the model first already) */
 int duet_fail(duet_instance *c, const char *fmt, ...) {
-    char msg[1024];
-    int k = snprintf(msg, sizeof msg, "%s: ", DUET_MODEL_NAME);
+    char msg[1024], body[1000];
+    size_t len = strlen(DUET_MODEL_NAME);
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(msg + k, sizeof msg - (size_t)k, fmt, ap);
+    vsnprintf(body, sizeof body, fmt, ap);
     va_end(ap);
+    if (strncmp(body, DUET_MODEL_NAME, len) == 0 && (body[len] == ' ' || body[len] == ':'))
+        snprintf(msg, sizeof msg, "%s", body);
+    else
+        snprintf(msg, sizeof msg, "%s: %s", DUET_MODEL_NAME, body);
     c->failed = 1;
     say(c->log, c->env, c->name, msg);
     return DUET_ERROR;
@@ -187,7 +208,23 @@ static int open_all(duet_instance *c) {
     return DUET_OK;
 }
 
-/* The law's parameter check (NativeLaw.check): the message of the first rule that fails. */
+/* "MESSAGE, got V" or "MESSAGE, got [v1, v2, ...]" with the n reals from ``store`` (cut
+ * with "..." when they do not fit); MESSAGE alone for store < 0. */
+static int fail_with_values(duet_instance *c, const char *message, int store, int n,
+                            int bracket) {
+    char got[512], num[32];
+    int j, k = 0;
+    if (store < 0) return duet_fail(c, "%s", message);
+    for (j = 0; j < n && k < (int)sizeof got - 48; j++)
+        k += snprintf(got + k, sizeof got - (size_t)k, "%s%s", j ? ", " : "",
+                      duet_real(num, sizeof num, c->v.r[store + j]));
+    if (j < n) snprintf(got + k, sizeof got - (size_t)k, ", ...");
+    if (!bracket && n == 1) return duet_fail(c, "%s, got %s", message, got);
+    return duet_fail(c, "%s, got [%s]", message, got);
+}
+
+/* The law's parameter check (NativeLaw.check): the message of the first rule that fails,
+ * with the value of the parameter it shows (NativeLaw.check_shows). */
 static int check_parameters(duet_instance *c) {
 #if DUET_HAS_CHECK
     int i;
@@ -195,7 +232,8 @@ static int check_parameters(duet_instance *c) {
     if (fn_eval(c, &c->check) != DUET_OK) return DUET_ERROR;
     for (i = 0; i < DUET_CHECK_N_OUT; i++)
         if (!(c->check_out[i] != 0) || isnan(c->check_out[i]))
-            return duet_fail(c, "%s", DUET_CHECK_MESSAGES[i]);
+            return fail_with_values(c, DUET_CHECK_MESSAGES[i], DUET_CHECK_STORE[i],
+                                    DUET_CHECK_SIZE[i], 0);
 #endif
     c->tuned = 0;
     return DUET_OK;
@@ -269,12 +307,14 @@ static int law_step(duet_instance *c, double time);
 
 int duet_exit_init(duet_instance *c) {
     double p = period(c);
+    char num[32];
     if (c->failed) return duet_fail(c, "exitInitializationMode after a failure");
     if (c->v.mode != DUET_INIT)
         return duet_fail(c, "exitInitializationMode in %s (only in initialization mode)",
                          MODE_NAMES[c->v.mode]);
     if (DUET_HAS_PERIOD && !(isfinite(p) && p > 0))
-        return duet_fail(c, "the period must be positive, got %g s", p);
+        return duet_fail(c, "the period must be positive, got %s s",
+                         duet_real(num, sizeof num, p));
     if (check_parameters(c) != DUET_OK) return DUET_ERROR;
     /* a law without a period nor states (a function of time) holds y(t_start) from here */
     if (!DUET_HAS_PERIOD && DUET_STATELESS && law_step(c, c->v.time) != DUET_OK)
@@ -294,18 +334,11 @@ int duet_terminate(duet_instance *c) {
  * step (a nonzero or NaN flag), with the values of the input it names (cut with "..." when
  * they do not fit). */
 static int check_guards(duet_instance *c) {
-    int i, j, k;
-    char got[512];
-    for (i = 0; i < DUET_N_GUARDS; i++) {
-        if (c->out[DUET_GUARD_OUT + i] == 0) continue;
-        if (DUET_GUARD_STORE[i] < 0) return duet_fail(c, "%s", DUET_GUARD_MESSAGES[i]);
-        k = 0;
-        for (j = 0; j < DUET_GUARD_SIZE[i] && k < (int)sizeof got - 32; j++)
-            k += snprintf(got + k, sizeof got - (size_t)k, "%s%.10g", j ? ", " : "",
-                          c->v.r[DUET_GUARD_STORE[i] + j]);
-        if (j < DUET_GUARD_SIZE[i]) snprintf(got + k, sizeof got - (size_t)k, ", ...");
-        return duet_fail(c, "%s, got [%s]", DUET_GUARD_MESSAGES[i], got);
-    }
+    int i;
+    for (i = 0; i < DUET_N_GUARDS; i++)
+        if (c->out[DUET_GUARD_OUT + i] != 0)
+            return fail_with_values(c, DUET_GUARD_MESSAGES[i], DUET_GUARD_STORE[i],
+                                    DUET_GUARD_SIZE[i], 1);
     return DUET_OK;
 }
 
@@ -329,19 +362,22 @@ int duet_do_step(duet_instance *c, double t, double h, double *t_end) {
     double p = period(c), k;
     long long i;
     duet_values saved;
+    char num[32], num2[32];
     if (c->failed)
         return duet_fail(c, "doStep after a failure (reset the instance or restore a state)");
     if (c->v.mode != DUET_STEP)
         return duet_fail(c, "doStep in %s (only after exitInitializationMode)",
                          MODE_NAMES[c->v.mode]);
     if (!(isfinite(h) && h > 0))
-        return duet_fail(c, "communication step must be positive, got h = %.17g s", h);
+        return duet_fail(c, "communication step must be positive, got h = %s s",
+                         duet_real(num, sizeof num, h));
     if (!isfinite(t)) return duet_fail(c, "communication point %g is not finite", t);
     if (DUET_HAS_PERIOD) {
         k = floor(h / p + 0.5);
         if (k < 1 || fabs(h - k * p) > 1e-9)
-            return duet_fail(c, "communication step h = %.17g s is not a whole multiple of "
-                                "the period %.17g s (within 1 ns)", h, p);
+            return duet_fail(c, "communication step h = %s s is not a whole multiple of the "
+                                "period %s s (within 1 ns)", duet_real(num, sizeof num, h),
+                             duet_real(num2, sizeof num2, p));
     } else {
         k = 1, p = h;  /* no period: one evaluation at t + h */
     }
@@ -483,7 +519,7 @@ void *duet_state_get(duet_instance *c, void *reuse) {
         return NULL;
     }
     if (reuse && s->token != THIS_TOKEN) {
-        duet_fail(c, "getFMUstate was given a state of another FMU to overwrite");
+        duet_fail(c, DUET_GET_STATE " was given a state of another FMU to overwrite");
         return NULL;
     }
     s->token = THIS_TOKEN;
@@ -494,7 +530,7 @@ void *duet_state_get(duet_instance *c, void *reuse) {
 int duet_state_set(duet_instance *c, const void *state) {
     const duet_state *s = state;
     if (!s || s->token != THIS_TOKEN)
-        return duet_fail(c, "setFMUstate was given no state, or one of another FMU");
+        return duet_fail(c, DUET_SET_STATE " was given no state, or one of another FMU");
     c->v = s->v;
     c->failed = 0;
     c->tuned = 1;  /* its parameters are checked again before the next step */
@@ -509,8 +545,8 @@ int duet_state_serialize(duet_instance *c, const void *state, unsigned char *out
     duet_header h;
     if (!state || ((const duet_state *)state)->token != THIS_TOKEN || !out
         || n < duet_state_size())
-        return duet_fail(c, "serializeFMUstate: no state of this FMU, or a buffer smaller "
-                            "than %zu bytes", duet_state_size());
+        return duet_fail(c, DUET_SERIALIZE_STATE ": no state of this FMU, or a buffer "
+                            "smaller than %zu bytes", duet_state_size());
     memset(&h, 0, sizeof h);
     memcpy(h.magic, MAGIC, sizeof MAGIC);
     snprintf(h.token, sizeof h.token, "%s", DUET_TOKEN);
@@ -538,7 +574,7 @@ void *duet_state_deserialize(duet_instance *c, const unsigned char *in, size_t n
     duet_header h;
     duet_state *s;
     if (!in || n != duet_state_size()) {
-        duet_fail(c, "deserializeFMUstate: %zu bytes, a state of this FMU has %zu", n,
+        duet_fail(c, DUET_DESERIALIZE_STATE ": %zu bytes, a state of this FMU has %zu", n,
                   duet_state_size());
         return NULL;
     }
@@ -546,11 +582,11 @@ void *duet_state_deserialize(duet_instance *c, const unsigned char *in, size_t n
     if (memcmp(h.magic, MAGIC, sizeof MAGIC) != 0 || strncmp(h.token, DUET_TOKEN,
                                                              sizeof h.token) != 0
         || h.size != sizeof(duet_values)) {
-        duet_fail(c, "deserializeFMUstate: the bytes are not a state of this FMU");
+        duet_fail(c, DUET_DESERIALIZE_STATE ": the bytes are not a state of this FMU");
         return NULL;
     }
     if (!valid(in + sizeof h)) {
-        duet_fail(c, "deserializeFMUstate: the state's mode or a string's code is corrupt");
+        duet_fail(c, DUET_DESERIALIZE_STATE ": the state's mode or a string's code is corrupt");
         return NULL;
     }
     if (!(s = reuse ? reuse : malloc(sizeof *s))) {
@@ -558,7 +594,7 @@ void *duet_state_deserialize(duet_instance *c, const unsigned char *in, size_t n
         return NULL;
     }
     if (reuse && s->token != THIS_TOKEN) {
-        duet_fail(c, "deserializeFMUstate was given a state of another FMU to overwrite");
+        duet_fail(c, DUET_DESERIALIZE_STATE " was given a state of another FMU to overwrite");
         return NULL;
     }
     s->token = THIS_TOKEN;

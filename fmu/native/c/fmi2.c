@@ -197,7 +197,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     void *s;
     NEED(c);
-    if (!FMUstate) return (fmi2Status)duet_fail(CORE(c), "getFMUstate without a pointer");
+    if (!FMUstate) return (fmi2Status)duet_fail(CORE(c), "fmi2GetFMUstate without a pointer");
     if (!(s = duet_state_get(CORE(c), *FMUstate))) return fmi2Error;
     *FMUstate = s;
     return fmi2OK;
@@ -220,7 +220,7 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
     (void)FMUstate;
     NEED(c);
-    if (!size) return (fmi2Status)duet_fail(CORE(c), "serializedFMUstateSize without a size");
+    if (!size) return (fmi2Status)duet_fail(CORE(c), "fmi2SerializedFMUstateSize without a size");
     *size = duet_state_size();
     return fmi2OK;
 }
@@ -236,7 +236,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
                                    size_t size, fmi2FMUstate *FMUstate) {
     void *s;
     NEED(c);
-    if (!FMUstate) return (fmi2Status)duet_fail(CORE(c), "deSerializeFMUstate without a pointer");
+    if (!FMUstate) return (fmi2Status)duet_fail(CORE(c), "fmi2DeSerializeFMUstate without a pointer");
     s = duet_state_deserialize(CORE(c), (const unsigned char *)serializedState, size, *FMUstate);
     if (!s) return fmi2Error;
     *FMUstate = s;

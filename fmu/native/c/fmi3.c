@@ -269,7 +269,7 @@ fmi3Status fmi3SetClock(fmi3Instance c, const fmi3ValueReference vr[], size_t nv
 fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *FMUState) {
     void *s;
     NEED(c);
-    if (!FMUState) return (fmi3Status)duet_fail(CORE(c), "getFMUState without a pointer");
+    if (!FMUState) return (fmi3Status)duet_fail(CORE(c), "fmi3GetFMUState without a pointer");
     if (!(s = duet_state_get(CORE(c), *FMUState))) return fmi3Error;
     *FMUState = s;
     return fmi3OK;
@@ -292,7 +292,7 @@ fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *FMUState) {
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState FMUState, size_t *size) {
     (void)FMUState;
     NEED(c);
-    if (!size) return (fmi3Status)duet_fail(CORE(c), "serializedFMUStateSize without a size");
+    if (!size) return (fmi3Status)duet_fail(CORE(c), "fmi3SerializedFMUStateSize without a size");
     *size = duet_state_size();
     return fmi3OK;
 }
@@ -307,7 +307,7 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte serializedStat
                                    size_t size, fmi3FMUState *FMUState) {
     void *s;
     NEED(c);
-    if (!FMUState) return (fmi3Status)duet_fail(CORE(c), "deserializeFMUState without a pointer");
+    if (!FMUState) return (fmi3Status)duet_fail(CORE(c), "fmi3DeserializeFMUState without a pointer");
     if (!(s = duet_state_deserialize(CORE(c), serializedState, size, *FMUState)))
         return fmi3Error;
     *FMUState = s;
