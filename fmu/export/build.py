@@ -28,8 +28,10 @@ from pathlib import Path
 
 from controller.ccache import parallel
 
+from ..component import EXPERIMENT_STOP, JSON_PARAMETER
 from ..components import BUILTIN
 from ..components.chain import member_kinds
+from .about import about, licence_files
 from .bundle import (
     LIBRARY_DIR,
     MANIFEST,
@@ -43,6 +45,7 @@ from .bundle import (
     relative_imports,
     requirements,
 )
+from .documentation import component_texts, index_html
 from .host import BUILDING
 from .libraries import probe
 from .user import USER_PACKAGE
@@ -72,15 +75,27 @@ if _OLD is not None and _os.path.dirname(_os.path.abspath(_OLD.__path__[0])) != 
     for _name in [n for n in _sys.modules if n == {package!r} or n.startswith({package!r} + ".")]:
         del _sys.modules[_name]
 
-from {package}.fmu.export.fmi{version} import {adapter}  # noqa: E402
-from {package}.fmu.export.slave import hold_namespace  # noqa: E402
+try:
+    from {package}.fmu.export.fmi{version} import {adapter}  # noqa: E402
+    from {package}.fmu.export.slave import hold_namespace  # noqa: E402
+{user_import}except ImportError as _exc:  # a package it needs is missing: said at instantiation
+    _MISSING = (f"{kind}: this FMU cannot import {{_exc.name or 'a package'}} ({{_exc}}); the "
+                "host's Python needs the packages of the FMU's resources/requirements.txt")
 
-{user_import}hold_namespace(globals())  # works around a reference-count bug of the wrapper
+    class {adapter}:  # in place of the adapter: an instance that only reports it
+        def __init__(self, **kwargs):
+            raise ImportError(_MISSING)  # the wrapper logs it and fails the instantiation
+
+        def do_step(self, current_time, step_size):
+            return False
+{user_missing}else:
+    hold_namespace(globals())  # works around a reference-count bug of the wrapper
 
 
 class {kind}({adapter}, {base}):
     component_kind = {kind!r}
 {user_class}    bundle_fingerprint = {fingerprint!r}
+    about = {about!r}
 '''
 
 
@@ -194,6 +209,7 @@ def build_fmus(version: int = 2, out: Path | None = None, kinds=KINDS + CHAINS, 
     if user is not None:  # the file is part of what the FMU is built from
         fp = hashlib.sha256(fp.encode() + user.read_bytes()).hexdigest()[:16]
     pyproject = roots[0].parent / "pyproject.toml"
+    project = about(pyproject)
     if version == 2:
         from pythonfmu import FmuBuilder
         lib, base, adapter = "pythonfmu", "Fmi2Slave", "Fmi2Adapter"
@@ -229,15 +245,17 @@ def build_fmus(version: int = 2, out: Path | None = None, kinds=KINDS + CHAINS, 
             carried = [work / package / LIBRARY_DIR / p.name for p in carried]
             # The script's module name is the FMU's own too (pythonfmu imports it by name).
             script = work / f"{package}_fmi{version}_{kind}.py"
-            user_import = user_class = ""
+            user_import = user_class = user_missing = ""
             if user is not None:  # the user's module, bundled beside Duet's components
-                user_import = (f"from {package}.{USER_PACKAGE}.{user.stem} import "
-                               f"{user_cls.__name__} as _Component  # noqa: E402\n\n")
+                user_import = (f"    from {package}.{USER_PACKAGE}.{user.stem} import "
+                               f"{user_cls.__name__} as _Component  # noqa: E402\n")
                 user_class = "    component_class = _Component\n"
+                user_missing = "    _Component = None\n"
             script.write_text(_SCRIPT.format(kind=kind, version=version, lib=lib, base=base,
                                              adapter=adapter, fingerprint=bundle_fp,
                                              package=package, user_import=user_import,
-                                             user_class=user_class))
+                                             user_class=user_class, user_missing=user_missing,
+                                             about=project.attributes()))
             members = member_kinds(kind) or (kind,)
             reqs = REQUIREMENTS + (PLANT_REQUIREMENTS if "plant" in members else ())
             (work / "requirements.txt").write_text(
@@ -260,7 +278,9 @@ def build_fmus(version: int = 2, out: Path | None = None, kinds=KINDS + CHAINS, 
                 for name in [n for n in sys.modules if n == script.stem or n == package
                              or n.startswith(package + ".")]:
                     del sys.modules[name]
-            reproducible_archive(Path(tmp_fmu), target, version)
+            cls = user_cls or BUILTIN[kind]
+            reproducible_archive(Path(tmp_fmu), target, version,
+                                 documentation(kind, cls, version, project, bool(carried)))
             log(f"built {target}")
             built.append(target)
     return built
@@ -271,17 +291,35 @@ _ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 _TOKEN = {2: "guid", 3: "instantiationToken"}
 
 
-def reproducible_archive(src: Path, dest: Path, version: int) -> None:
-    """Rewrite pythonfmu's archive ``src`` as ``dest``: members sorted by name, deflated,
-    with one fixed timestamp and mode; no generation time in the model description; and the
-    GUID (FMI 2) or instantiation token (FMI 3) a UUID derived from the archive's content
-    instead of pythonfmu's uuid1 (pythonfmu's wrappers do not compare it: only the importer
-    checks that the model description and the instance agree)."""
+def documentation(kind: str, cls, version: int, project, with_laws: bool) -> dict[str, bytes]:
+    """The FMU's ``documentation/``: index.html (fmu.export.documentation) and the licence
+    files of Duet, of the wrapper it is built on and, when it carries compiled laws, of
+    the code generator that wrote them (fmu.export.about)."""
+    wrapper = "pythonfmu" if version == 2 else "pythonfmu3"
+    files = licence_files(project, (wrapper, "cppfmu") + (("casadi",) if with_laws else ()))
+    page = index_html(
+        kind, component_texts(cls), (*cls.variables, JSON_PARAMETER),
+        f"A Python FMI {version}.0 co-simulation FMU (on {wrapper}: the host needs CPython "
+        "3.11 with the packages of resources/requirements.txt)", project,
+        {"startTime": 0.0, "stopTime": EXPERIMENT_STOP, "stepSize": cls.default_period},
+        sorted(Path(n).name for n in files))
+    return {"documentation/index.html": page.encode(), **files}
+
+
+def reproducible_archive(src: Path, dest: Path, version: int,
+                         extra: dict[str, bytes] | None = None) -> None:
+    """Rewrite pythonfmu's archive ``src``, with the members ``extra`` added (the
+    documentation), as ``dest``: members sorted by name, deflated, with one fixed timestamp
+    and mode; no generation time in the model description; and the GUID (FMI 2) or
+    instantiation token (FMI 3) a UUID derived from the archive's content instead of
+    pythonfmu's uuid1 (pythonfmu's wrappers do not compare it: only the importer checks
+    that the model description and the instance agree)."""
     import re
     import uuid
 
     with zipfile.ZipFile(src) as z:
         members = {i.filename: z.read(i) for i in z.infolist() if not i.is_dir()}
+    members.update(extra or {})
     md = members["modelDescription.xml"].decode()
     attr = _TOKEN[version]
     md = re.sub(r'\s+generationDateAndTime="[^"]*"', "", md, count=1)

@@ -3,14 +3,14 @@ requirements they need.
 
 Each FMU's Python code lives under a package name of its own. The build copies the Duet
 packages into one top-level package ``duet_<hash>`` (``resources/duet_<hash>/controller``,
-``.../sensors``, ``.../plant_dart``, ``.../fmu``), with every import of one Duet package from another turned
-into a relative import (:func:`relative_imports`); ``<hash>`` is taken over those files'
-bytes, the component kind and the FMI version. So an FMU never imports, and never leaves
-behind, a module called ``controller``, ``sensors``, ``plant_dart`` or ``fmu``: a host with modules of
-those names keeps them, and two different FMUs in one process never share a module (each
-may have been extracted to a folder its host has deleted since). Rewriting at build time is
-chosen over an import hook because it needs nothing installed in the host's import system
-and gives plain modules whose names say where they come from.
+``.../sensors``, ``.../plant_dart``, ``.../fmu``), with every import of one Duet package from
+another turned into a relative import (:func:`relative_imports`); ``<hash>`` is taken over
+those files' bytes, the component kind and the FMI version. So an FMU never imports, and
+never leaves behind, a module called ``controller``, ``sensors``, ``plant_dart`` or ``fmu``: a
+host with modules of those names keeps them, and two different FMUs in one process never
+share a module (each may have been extracted to a folder its host has deleted since).
+Rewriting at build time is chosen over an import hook because it needs nothing installed in
+the host's import system and gives plain modules whose names say where they come from.
 
 Beside the packages, ``duet_<hash>/build/casadi`` holds the compiled laws the component
 uses (:mod:`fmu.export.libraries`), named in its manifest ``bundled.txt``. The slave compares

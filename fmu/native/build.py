@@ -13,6 +13,9 @@ the call): the law judges the answer itself. The GUID (FMI 2) or instantiation t
 (FMI 3) is a hash of all those sources, the compiler flags and the model description, so
 equal content gives an equal token, and the archive is written reproducibly (sorted
 entries, fixed timestamps and modes): the same law and toolchain give the same bytes.
+Beside the binary and the model description the archive holds ``documentation/``: the
+component's page and the licences of Duet and of the third-party code in the binary
+(:func:`documentation`).
 """
 
 from __future__ import annotations
@@ -31,8 +34,10 @@ import fmpy
 from controller import ccache
 from controller.codegen import CFLAGS
 
+from ..export.about import about, licence_files
+from ..export.documentation import component_texts, index_html, stepping_text
 from .c_tables import TOKEN_PLACEHOLDER, model_header
-from .model_description import model_description
+from .model_description import experiment, model_description
 from .spec import NativeLaw
 
 C_DIR = Path(__file__).parent / "c"
@@ -80,8 +85,33 @@ def _tolerate_conic_failures(path: Path) -> None:
         path.write_text(text.replace(CONIC_FAILURE, ""))
 
 
-def _sources(law: NativeLaw, version: int, work: Path) -> tuple[list[str], str]:
-    """Write the C sources into ``work``; (their file names, the model description)."""
+def documentation(law: NativeLaw, version: int, links_daqp: bool) -> dict[str, bytes]:
+    """The FMU's ``documentation/``: index.html from the component's declarations (the
+    law's own description for a law without a component, e.g. a chain) and the licences of
+    Duet and of the third-party code in the binary: the FMI headers, CasADi's generated
+    code, DAQP when the law solves a QP (fmu.export.about)."""
+    from ..components import BUILTIN
+
+    project = about()
+    files = licence_files(project, ("casadi", f"fmi{version}") + (("daqp",) if links_daqp
+                                                                   else ()))
+    if law.name in BUILTIN:
+        texts = component_texts(BUILTIN[law.name])
+    else:
+        period = None if law.period is None else law.period_value()
+        texts = (law.description, "", stepping_text(
+            law.period if isinstance(law.period, str) else None, period))
+    page = index_html(law.name, texts, law.variables,
+                      f"A native FMI {version}.0 co-simulation FMU (C, no Python: the "
+                      "binary needs only libc and libm)", project,
+                      {k: float(v) for k, v in experiment(law).items()},
+                      sorted(Path(n).name for n in files))
+    return {"documentation/index.html": page.encode(), **files}
+
+
+def _sources(law: NativeLaw, version: int, work: Path) -> tuple[list[str], str, dict]:
+    """Write the C sources into ``work``; (their file names, the model description, the
+    documentation's archive members)."""
     cg = ca.CodeGenerator("law.c", {"with_header": True, "with_export": False,
                                     "verbose": False})
     cg.add(law.step)
@@ -93,12 +123,15 @@ def _sources(law: NativeLaw, version: int, work: Path) -> tuple[list[str], str]:
         shutil.copyfile(C_DIR / name, work / name)
     header = model_header(law, version)
     xml = model_description(law, version)
+    docs = documentation(law, version, bool(_libraries(work)))
     files = ["law.c", "law.h", "core.c", "core.h", f"fmi{version}.c"]
     parts = [(work / f).read_bytes() for f in files]
     parts += [header.encode(), xml.encode(), " ".join(CFLAGS + EXTRA_CFLAGS).encode()]
+    parts += [docs[k] for k in sorted(docs)]
     token = token_of(parts)
     (work / "model.h").write_text(header.replace(TOKEN_PLACEHOLDER, token))
-    return [f for f in files if f.endswith(".c")], xml.replace(TOKEN_PLACEHOLDER, token)
+    return ([f for f in files if f.endswith(".c")], xml.replace(TOKEN_PLACEHOLDER, token),
+            docs)
 
 
 def _libraries(work: Path) -> list[str]:
@@ -151,6 +184,7 @@ class _Job:
     work: Path
     sources: list[str]
     xml: str
+    docs: dict
 
 
 def build_native_fmu(law: NativeLaw, version: int, out_dir, force: bool = True) -> Path:
@@ -172,15 +206,15 @@ def build_native_fmus_of(items, force: bool = True) -> list[Path]:
             out.mkdir(parents=True, exist_ok=True)
             work = Path(tmp) / str(i)
             work.mkdir()
-            sources, xml = _sources(law, version, work)
+            sources, xml, docs = _sources(law, version, work)
             targets.append(out / f"{law.name}.fmu")
             if force or not _same_model(targets[-1], xml):
-                jobs.append(_Job(law, version, targets[-1], work, sources, xml))
+                jobs.append(_Job(law, version, targets[-1], work, sources, xml, docs))
         units = [_units(j.sources, j.work) for j in jobs]
         objs = iter(ccache.objects([u for us in units for u in us], compiler()))
         for j, us in zip(jobs, units, strict=True):
             so = _link(j.law, [next(objs) for _ in us], j.work)
             _pack({"modelDescription.xml": j.xml.encode(),
-                   f"binaries/{PLATFORM[j.version]}/{j.law.name}.so": so.read_bytes()},
-                  j.target)
+                   f"binaries/{PLATFORM[j.version]}/{j.law.name}.so": so.read_bytes(),
+                   **j.docs}, j.target)
     return targets

@@ -21,10 +21,11 @@ PLATFORM = {2: "linux64", 3: "x86_64-linux"}
 @pytest.mark.parametrize("version", [2, 3])
 @pytest.mark.parametrize("key", ["toy", "arm"])
 def test_archive_holds_the_description_and_one_binary(native, laws, key, version):
+    """... and, since issue 26, its documentation (tests/fmu/test_documentation.py)."""
     name = laws[key].name
     with zipfile.ZipFile(native[key, version]) as z:
-        assert z.namelist() == [f"binaries/{PLATFORM[version]}/{name}.so",
-                                "modelDescription.xml"]
+        code = [n for n in z.namelist() if not n.startswith("documentation/")]
+        assert code == [f"binaries/{PLATFORM[version]}/{name}.so", "modelDescription.xml"]
         assert all(i.date_time == (1980, 1, 1, 0, 0, 0) for i in z.infolist())
 
 
