@@ -51,6 +51,30 @@ def settle(slave) -> None:
     _guard_exit(Path(res))
 
 
+def release_caches(package: str) -> None:
+    """Empty the module-level caches of ``package``'s modules that hold casadi objects: the
+    functools caches (lru_cache, cache) and the dicts whose values are casadi Functions.
+
+    The laws keep their compiled Functions for the rest of a process. When the FMU's
+    wrapper owns the interpreter (a C host), it ends it at exit with Py_FinalizeEx, which
+    frees those modules after casadi's own, and casadi's SXFunction destructor then calls
+    into freed memory (SIGSEGV at exit, 18 runs out of 20). Emptied while the interpreter
+    is whole (the slave does it when its last instance goes, and at exit before the modules
+    are torn down), they are freed in order; the next instance builds them again."""
+    import casadi
+
+    for name, module in list(sys.modules.items()):
+        if module is None or (name != package and not name.startswith(package + ".")):
+            continue
+        for value in list(vars(module).values()):
+            if callable(getattr(value, "cache_clear", None)):
+                value.cache_clear()
+            elif isinstance(value, dict) and any(isinstance(v, casadi.Function | casadi.SX
+                                                            | casadi.MX)
+                                                 for v in list(value.values())):
+                value.clear()
+
+
 def _guard_exit(resources: Path) -> None:
     if not getattr(sys, "orig_argv", None):
         return  # the interpreter was not started as a Python program: leave it alone

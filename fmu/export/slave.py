@@ -42,24 +42,31 @@ text (numbers exactly, arrays tagged), so ``canGetAndSetFMUstate`` and
 
 from __future__ import annotations
 
+import atexit
 import copy
 import json
 import sys
 import traceback
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..component import Variable, scalar_names, scalar_units
+from ..component import EXPERIMENT_STOP, Variable, scalar_names, scalar_units
+from ..component import JSON_PARAMETER as JSON
 from ..components import BUILTIN
 from .bundle import loaded_fingerprint
-from .host import settle
+from .host import release_caches, settle
 from .units import fmi_unit
 
-JSON_PARAMETER = "parameters"
+JSON_PARAMETER = JSON.name
 _MODULE_DICT_REFS: list = []
 #: references that keep an instance alive after it raised into the wrapper (see _fatal)
 _AFTER_FATAL: list = []
+#: the instances of this FMU's package alive in the process (ids)
+_LIVE: set[int] = set()
+# and at exit, before the interpreter tears the modules down (an instance its host never freed)
+atexit.register(release_caches, __name__.split(".")[0])
 
 
 @dataclass(frozen=True)
@@ -98,9 +105,8 @@ def scalars(kind: str, cls=None) -> list[Scalar]:
                               else None,
                               var.description + (f" [{i + 1}]" if var.size > 1 else ""),
                               var.name))
-    out.append(Scalar(JSON_PARAMETER, "string", "parameter", "fixed", "{}", None,
-                      "further parameters as a JSON object (those without an FMI "
-                      "variable, e.g. the plant's events)", ""))
+    out.append(Scalar(JSON.name, JSON.type, JSON.causality, "fixed", JSON.default(), None,
+                      JSON.description, ""))
     return out
 
 
@@ -128,6 +134,9 @@ class SlaveCore:
     #: the component's class when it is not a built-in kind (a user's, fmu.export.user)
     component_class: type | None = None
     bundle_fingerprint: str = ""
+    #: the model description's author, version, copyright and license (the generated script
+    #: sets them from fmu.export.about; pythonfmu3 reads them from the instance)
+    about: dict = {}
 
     def _component_type(self) -> type:
         return self.component_class or BUILTIN[self.component_kind]
@@ -139,6 +148,9 @@ class SlaveCore:
         if module is not None:
             hold_namespace(vars(module))
         settle(self)  # the host's sys.path and sys.modules as they were (fmu.export.host)
+        _LIVE.add(id(self))
+        for name, value in self.about.items():
+            setattr(self, name, value)
         #: the error that makes this instance unusable (logged when it happens, then raised
         #: or returned as the module docstring says)
         self.error: str | None = None
@@ -165,10 +177,17 @@ class SlaveCore:
         self._ready = False
         self._exited = False  # initialization mode ended
         self._tuned: set[str] = set()  # tunable parameters set since the last step
-        self.default_experiment = default_experiment(start_time=0.0,
+        self.default_experiment = default_experiment(start_time=0.0, stop_time=EXPERIMENT_STOP,
                                                      step_size=cls.default_period)
         if self.error is not None:
             self.report(self.error)
+
+    def __del__(self):
+        """The last instance of this FMU in the process is gone: its casadi Functions go
+        now, while the interpreter is whole (fmu.export.host.release_caches)."""
+        _LIVE.discard(id(self))
+        if not _LIVE:
+            release_caches(__name__.split(".")[0])
 
     # -- what both adapters share --------------------------------------------------------
     def register_scalars(self, types: dict, causality, variability, calculated,
@@ -178,17 +197,25 @@ class SlaveCore:
         extra = extra or {}
         cls = self._component_type()
         self.description = (cls.__doc__ or self.component_kind).strip().split("\n\n")[0]
+        me = weakref.ref(self)  # no cycle through the variables: freed when the host frees it
         for vr, s in enumerate(self.scalars):
             kw = dict(causality=getattr(causality, s.causality),
                       variability=getattr(variability, s.variability),
                       description=s.description,
-                      getter=lambda vr=vr: self._value_at(vr),
-                      setter=lambda x, vr=vr: self.core_set((vr,), (x,)), **extra.get(s, {}))
+                      getter=lambda vr=vr: me()._value_at(vr),
+                      setter=lambda x, vr=vr: me().core_set((vr,), (x,)), **extra.get(s, {}))
             if s.causality == "output":
                 kw["initial"] = calculated
             else:
                 kw["start"] = s.start
             self.register_variable(types[s.type](s.name, **kw))
+
+    def describe_tool(self, root) -> None:
+        """The model description's generationTool: Duet's version (set by the generated
+        script, fmu.export.about) and the wrapper's name pythonfmu wrote there."""
+        if getattr(self, "version", None):
+            root.set("generationTool", f"Duet {self.version} (fmu.export, on "
+                                       f"{root.get('generationTool')})")
 
     # FMI calls (a failure is logged, then raised or returned: see the module docstring)
     def exit_initialization_mode(self):
