@@ -1,10 +1,27 @@
 """The native FMUs of every component that has a native law, FMI 2 and 3, built once per
 session for all workers (kept when up to date, fmu.native.catalog), for the tests that hold
-them beside the Python FMUs (the ``fmus`` fixture of tests/conftest.py)."""
+them beside the Python FMUs (the ``fmus`` fixture of tests/conftest.py); and how the
+project's C hosts of FMUs are compiled."""
+
+import subprocess
+from pathlib import Path
 
 import pytest
 
 from ..conftest import locked, shared_folder
+
+
+def compile_host(source: Path, folder: Path) -> dict:
+    """{FMI version: the C host ``source`` compiled for it into ``folder``} (with the FMI
+    headers fmpy ships and host_common.h)."""
+    from fmu.native.build import HEADERS, compiler
+
+    out = {v: folder / f"{source.stem}{v}" for v in (2, 3)}
+    for v, target in out.items():
+        subprocess.run([compiler(), "-O2", "-Wall", "-Werror", f"-DFMI_VERSION={v}",
+                        f"-I{HEADERS}", f"-I{Path(__file__).parent}", "-o", str(target),
+                        str(source), "-ldl"], check=True)
+    return out
 
 
 @pytest.fixture(scope="session")
@@ -12,9 +29,6 @@ def native_fmus(tmp_path_factory):
     """{2: folder of the native FMI 2 FMUs, 3: of the FMI 3 ones} (catalog's kinds)."""
     from fmu.native.catalog import build_native_fmus
 
-    root = shared_folder(tmp_path_factory, "native_fmus")
-    out = {v: root / f"fmi{v}" for v in (2, 3)}
-    with locked(root):
-        for v in (2, 3):
-            build_native_fmus(v, out[v], log=lambda *_: None)
-    return out
+    with locked(shared_folder(tmp_path_factory, "native_fmus")) as root:
+        return {v: build_native_fmus(v, root / f"fmi{v}", log=lambda *_: None)[0].parent
+                for v in (2, 3)}

@@ -14,22 +14,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#if FMI_VERSION == 2
-#include "fmi2FunctionTypes.h"
-#else
-#include "fmi3FunctionTypes.h"
-#endif
+#include "host_common.h"
 
-static void *lib;
-
-static void *sym(const char *name) {
-    void *p = dlsym(lib, name);
-    if (!p) {
-        fprintf(stderr, "missing symbol %s\n", name);
-        exit(2);
-    }
-    return p;
-}
 
 #define CALL(T, name, ...)                                                                  \
     do {                                                                                    \
@@ -40,24 +26,9 @@ static void *sym(const char *name) {
         }                                                                                   \
     } while (0)
 
-#if FMI_VERSION == 2
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
-                   fmi2String category, fmi2String message, ...) {
-    va_list ap;
-    (void)env, (void)name, (void)category;
-    va_start(ap, message);
-    printf("log %d: ", (int)status);
-    vprintf(message, ap);
-    printf("\n");
-    va_end(ap);
+static void on_message(int status, const char *message) {
+    printf("log %d: %s\n", status, message);
 }
-#else
-static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category,
-                   fmi3String message) {
-    (void)env, (void)category;
-    printf("log %d: %s\n", (int)status, message);
-}
-#endif
 
 int main(int argc, char **argv) {
     int i, n;

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 from fmpy import read_model_description
 
-from fmu.native.build import HEADERS, compiler
+from .conftest import compile_host
 
 PLATFORM = {2: "linux64", 3: "x86_64-linux"}
 KIND = "observer"  # its laws live in module-level caches (controller.laws.symbolic)
@@ -46,14 +46,8 @@ def python_host(tmp_path_factory):
     """{FMI version: the compiled host}."""
     if libpython() is None:
         pytest.skip("this Python has no shared libpython to preload")
-    root = tmp_path_factory.mktemp("python_host")
-    out = {}
-    for v in (2, 3):
-        out[v] = root / f"host{v}"
-        subprocess.run([compiler(), "-O1", "-Wall", "-Werror", f"-DFMI_VERSION={v}",
-                        f"-I{HEADERS}", "-o", str(out[v]),
-                        str(Path(__file__).with_name("python_host.c")), "-ldl"], check=True)
-    return out
+    return compile_host(Path(__file__).with_name("python_host.c"),
+                        tmp_path_factory.mktemp("python_host"))
 
 
 def _run(host, fmu: Path, folder: Path, env: dict, steps: int = 20):

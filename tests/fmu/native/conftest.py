@@ -1,14 +1,13 @@
 """Native FMUs of the toy, the one-arm law and two QP laws (qrqp, daqp), FMI 2 and 3,
 built once per session, and the C host (host.c) compiled once per FMI version."""
 
-import subprocess
 from pathlib import Path
 
 import pytest
 
 from fmu.native import build_native_fmu
-from fmu.native.build import HEADERS, compiler
 
+from ..conftest import compile_host
 from .laws import arm_law, guarded_toy_law, qp_law, toy_law
 
 
@@ -29,11 +28,4 @@ def native(tmp_path_factory, laws):
 @pytest.fixture(scope="session")
 def c_host(tmp_path_factory):
     """{FMI version: path of the compiled C host}."""
-    root = tmp_path_factory.mktemp("host")
-    out = {}
-    for v in (2, 3):
-        out[v] = root / f"host{v}"
-        subprocess.run([compiler(), "-O2", "-Wall", "-Werror", f"-DFMI_VERSION={v}",
-                        f"-I{HEADERS}", "-o", str(out[v]),
-                        str(Path(__file__).with_name("host.c")), "-ldl"], check=True)
-    return out
+    return compile_host(Path(__file__).with_name("host.c"), tmp_path_factory.mktemp("host"))

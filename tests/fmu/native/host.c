@@ -20,41 +20,22 @@
 #include <string.h>
 #include <time.h>
 
-#if FMI_VERSION == 2
-#include "fmi2FunctionTypes.h"
-#else
-#include "fmi3FunctionTypes.h"
-#endif
+#include "host_common.h"
 
 #define MAXV 256
 
 static char last_msg[2048];
 static int n_errors;
-static void *lib;
-
-static void *sym(const char *name) {
-    void *p = dlsym(lib, name);
-    if (!p) {
-        fprintf(stderr, "missing symbol %s\n", name);
-        exit(2);
-    }
-    return p;
-}
 
 /* the function NAME of type T, looked up once (a GNU statement expression) */
 #define FN(T, name) ({ static T *p_; if (!p_) p_ = (T *)sym(name); p_; })
 
-#if FMI_VERSION == 2
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
-                   fmi2String category, fmi2String message, ...) {
-    va_list ap;
-    (void)env, (void)name, (void)category;
-    va_start(ap, message);
-    vsnprintf(last_msg, sizeof last_msg, message, ap);
-    va_end(ap);
-    if (status == fmi2Error) n_errors++;
+static void on_message(int status, const char *message) {
+    snprintf(last_msg, sizeof last_msg, "%s", message);
+    if (status == 3) n_errors++;  /* fmi2Error, fmi3Error */
 }
 
+#if FMI_VERSION == 2
 static void *new_instance(const char *token) {
     static fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
     fmi2InstantiateTYPE *f = (fmi2InstantiateTYPE *)sym("fmi2Instantiate");
@@ -79,13 +60,6 @@ typedef fmi2FMUstate state_t;
 typedef fmi2ValueReference vr_t;
 typedef fmi2Byte byte_t;
 #else
-static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category,
-                   fmi3String message) {
-    (void)env, (void)category;
-    snprintf(last_msg, sizeof last_msg, "%s", message);
-    if (status == fmi3Error) n_errors++;
-}
-
 static void *new_instance(const char *token) {
     fmi3InstantiateCoSimulationTYPE *f =
         (fmi3InstantiateCoSimulationTYPE *)sym("fmi3InstantiateCoSimulation");
