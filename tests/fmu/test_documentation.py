@@ -63,7 +63,7 @@ def test_every_fmu_carries_the_licences_of_what_it_holds(fmus, native_fmus):
         assert all(name in listed for name in lic if name != "README.txt")
         if what == "native":
             assert {"casadi.txt", f"fmi{version}.txt"} <= set(lic)
-            assert (lic.get("daqp.txt") == daqp) == (kind in ("mpc", "contact_qp")), kind
+            assert (lic.get("daqp.txt") == daqp) == (kind in ("mpc", "contact_qp", "empc")), kind
         else:
             assert f"pythonfmu{'3' if version == 3 else ''}.txt" in lic
             assert b"MPL/2.0" in lic["cppfmu.txt"]

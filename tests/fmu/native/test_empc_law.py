@@ -120,16 +120,15 @@ def test_fmpy_state_round_trip_repeats_the_steps(fmus, inputs, version):
 
 @pytest.mark.parametrize("version", [2, 3])
 def test_fmpy_validates_and_simulates_the_start_values(fmus, law, version):
-    """fmpy's own run on the declared starts (joints at zero, the box at the origin) gives
-    what the component gives on the same inputs with ProxQP (DAQP 0.11 in Python stops there
-    with exit flag 4, "optimal inexact", which the component does not count as solved,
-    though its answer passes the KKT check)."""
+    """fmpy's own run on the declared starts (the joints at the home pose of
+    fmu/components/joints.py, the box at the origin) gives what the component gives on the
+    same inputs."""
     path = str(fmus[version])
     assert validate_fmu(path) == []
     r = fmpy.simulate_fmu(path, stop_time=0.3, output_interval=0.1)
     assert r["time"][-1] == pytest.approx(0.3)
     starts = {v.name: v.start_value() for v in law.variables if v.causality == "input"}
-    want = expected([starts] * 3, {"mpc": {"backend": "proxsuite"}})[-1]
+    want = expected([starts] * 3)[-1]
     names = [f"{v.name}[{i + 1}]" if v.size > 1 else v.name for v in law.variables
              if v.causality == "output" for i in range(v.size)]
     got = np.array([r[n][-1] for n in names])
