@@ -40,6 +40,50 @@ Options (per component):
   ``latency`` L, from n + L (a pipeline computed together and applied L later, as the
   paper's MPC + QP on another computer).
 
+Execution time (per component: ``Slot.timing``; or for the Gauss-Seidel group:
+``order_timing``; either is a *unit* of period p with releases at the ticks n of rule (D)).
+Job j of a unit has the execution time e_j >= 0 s of its model (:mod:`.execution`), E_j =
+ceil(e_j / h0) base ticks (a time within 1e-9 of a tick is on it). Let b be the tick at which
+the unit's last job finishes (b = 0 before the first):
+
+    (R) at a release n >= b a job starts, s = n; at a release n < b (a job runs):
+        skip:  the release is dropped: the unit does not step at n and its zero-order
+               hold keeps the outputs last made visible;
+        queue: its job waits, keeping the inputs sampled at n, if no job waits yet;
+               else it is dropped as under skip;
+    (Q) a waiting job, released at r, starts at the first release s >= b, in place of the
+        release at s (whose own sample is dropped, counted as skipped), with u(r): the
+        inputs sampled at r (for the group, those from outside it; the members' outputs
+        to each other are computed at s). So a queued step comes a whole number of
+        periods after the last one, with data older by s - r;
+    (F) a job started at s reads its inputs at s ((Q): at r), its members step in the
+        order at s as one computation, each once: do_step(t_s, t_(s+p) - t_s), and it
+        finishes at f = s + E_j;
+    (P) its outputs become visible at
+            v = max(V(s), s + E_j) = s + max(a, E_j)
+        with a of rule (V) of :mod:`.schedule` (a = 0 for a Gauss-Seidel member without
+        a latency, seen at once), and are held until the next job's v (the rules above
+        keep v increasing); connection delays apply on top, u(n) = y(n - d). E_j = 0 is
+        the rule without a model. With E_j >= 1 the group's members hand their outputs
+        to the members after them at once (they compute in one job) and everyone sees
+        them at v; a Gauss-Seidel member with a model of its own hands them to no one
+        before v (its computation has not finished);
+    (A) abort: every release starts a job; a job with f > s + p, still running at its
+        next release, is abandoned there: its outputs never appear, and its members'
+        states are restored to those before it (get_state / set_state; a component that
+        cannot restore its state is refused).
+
+A job with E_j > p is an overrun; its latency is v - r (r = s but under (Q)). Why one
+period per job, even after skipped releases: a job is one execution of the component's
+code, as on the target computer, whose law runs once per activation with its configured
+period (the MPC solves once, an observer integrates one period, the measured wall time is
+one job's); stepping the skipped time as well (h = s - s_prev) would make a law with its
+own period compute h / P times with held inputs, a catch-up the target never does. The
+component's time then jumps over skipped releases: FMI does not require contiguous
+communication points (the Reference FMUs decided not to check them, modelica/Reference-FMUs
+#461), and no Duet component or FMU checks them; a law that integrates over time falls
+behind by the skipped periods, as the real task would.
+
 Who is due at a tick and from which tick a step's outputs are seen are rules (D) and (V) of
 :mod:`fmu.system.schedule`, tabled once per run; the Python chain FMU steps its members with
 this master (:mod:`fmu.components.chain`) and the native chain is composed by the same rules
@@ -55,12 +99,15 @@ import numpy as np
 
 from ..component import Component
 from . import schedule
+from .execution import Timing
+from .jobs import Jobs, can_restore
 from .schedule import GS_LATE, GS_NOW
 from .step_times import StepTimes
 
 _clock = time.perf_counter
 _MAX_CYCLE = schedule.MAX_CYCLE  # ticks: the longest cycle of due slots tabled
 _FOLD_EVERY = 1024  # ticks between folds of the buffered step times
+_TIMED = 3  # a slot of a timed unit, published by rule (P) (beside schedule's kinds)
 
 
 class ComponentError(RuntimeError):
@@ -100,6 +147,8 @@ class Slot:
     #: outputs of the latest step, whenever they become visible (for judging a run)
     last_outputs: dict = field(default_factory=dict)
     last_step_tick: int = -1
+    #: its execution-time model and overrun policy (module docstring), None: none
+    timing: Timing | None = None
 
     def delay_of_outputs(self) -> int:
         """Rule (V) of :mod:`fmu.system.schedule`: ticks from a step to its outputs shown."""
@@ -111,10 +160,11 @@ class _Due:
     period, its undelayed connections as (input, source, output) and its delayed ones as
     (input, source, output, delay), the ticks until its outputs are shown (rule (V) of
     :mod:`fmu.system.schedule`), how they are published, its step-time sink and the inputs
-    mapping it is handed."""
+    mapping it is handed; for a slot of a timed unit, its jobs, how it would be published
+    without them (``base``) and after how many ticks (``shown``, a of rule (P))."""
 
     __slots__ = ("slot", "name", "component", "period", "plain", "delayed", "after", "kind",
-                 "add_time", "inputs")
+                 "add_time", "inputs", "job", "base", "shown")
 
     def __init__(self, slot: Slot, connections: list[Connection], kind: int):
         self.slot, self.name, self.component = slot, slot.name, slot.component
@@ -122,9 +172,11 @@ class _Due:
         self.plain = [(c.input, c.source, c.output) for c in connections if not c.delay]
         self.delayed = [(c.input, c.source, c.output, c.delay) for c in connections if c.delay]
         self.after = slot.delay_of_outputs()
-        self.kind = kind
+        self.kind = self.base = kind
+        self.shown = 0 if kind == GS_NOW else self.after
         self.add_time = slot.step_times.sink()
         self.inputs: dict = {}
+        self.job: Jobs | None = None
 
 
 class Master:
@@ -139,7 +191,7 @@ class Master:
 
     def __init__(self, base_step: float, slots: list[Slot], connections: list[Connection],
                  order: list[str] | None = None, time_steps: bool = True,
-                 strict: bool = False):
+                 strict: bool = False, order_timing: Timing | None = None):
         if not base_step > 0:
             raise ValueError(f"base step must be positive, got {base_step}")
         self.h0 = float(base_step)
@@ -151,6 +203,7 @@ class Master:
         self.order = list(order) if order else None
         self.time_steps = time_steps
         self.strict = strict
+        self.order_timing = order_timing
         for s in slots:
             if int(s.period) != s.period or s.period < 1:
                 raise ValueError(f"component {s.name}: period must be a whole number >= 1 of "
@@ -163,6 +216,7 @@ class Master:
             s.step_times = StepTimes(s.period * self.h0)
         for c in connections:
             self._check(c)
+        self._check_timing()
         self._inputs_of = {n: [c for c in connections if c.target == n] for n in self.slots}
         gs = set(self.order or ())
         # the stepping order: the Jacobi slots in declaration order, then the GS ones in theirs
@@ -172,6 +226,7 @@ class Master:
         self._history_len = max_delay + 1
         self.tick = 0
         self.faults: dict[str, tuple[int, str]] = {}  # scenario-injected component faults
+        self.jobs: dict[str, Jobs] = {}  # the timed units' jobs, made at initialize
 
     def _check(self, c: Connection) -> None:
         """A connection joins an output and an input of one size (checked once, so that the
@@ -192,6 +247,56 @@ class Master:
         if c.delay < 0:
             raise ValueError(f"{where}: delay must be >= 0 ticks, got {c.delay}")
 
+    def _units(self) -> list[tuple[str, Timing, list[Slot]]]:
+        """The timed units: each slot with a model of its own (named as it), then the
+        Gauss-Seidel group with ``order_timing`` (named by its members joined with '+')."""
+        units = [(s.name, s.timing, [s]) for s in self.slots.values() if s.timing is not None]
+        if self.order_timing is not None and self.order:
+            units.append(("+".join(self.order), self.order_timing,
+                          [self.slots[n] for n in self.order]))
+        return units
+
+    def _check_timing(self) -> None:
+        """What rules (R) to (A) need: a Timing per unit, the group's members of one period
+        and without a model of their own, a clock for a measured model, components that can
+        restore their state for abort."""
+        if self.order_timing is not None and not self.order:
+            raise ValueError("order_timing: a model for the Gauss-Seidel group needs an order")
+        for name, timing, members in self._units():
+            if not isinstance(timing, Timing):
+                raise ValueError(f"{name}: timing must be an fmu.system.execution.Timing, got "
+                                 f"{type(timing).__name__}")
+            if len({m.period for m in members}) > 1:
+                raise ValueError(f"order_timing: the members of the order ({name}) must share "
+                                 f"one period, got {[m.period for m in members]} ticks")
+            own = [m.name for m in members if len(members) > 1 and m.timing is not None]
+            if own:
+                raise ValueError(f"order_timing: {', '.join(own)} has a model of its own; the "
+                                 "group's model is the one of its members")
+            if timing.model.measured and not self.time_steps:
+                raise ValueError(f"{name}: a measured execution time needs time_steps=True")
+            for m in members if timing.overrun == "abort" else ():
+                if not can_restore(m.component):
+                    raise ValueError(f"component {m.name}: overrun = 'abort' restores an "
+                                     "abandoned job's state (get_state / set_state), which "
+                                     f"{type(m.component).__name__} cannot")
+
+    def _make_jobs(self, every: list[_Due]) -> dict[str, Jobs]:
+        """One :class:`Jobs` per timed unit, its members' records marked as timed (their
+        inputs kept by a waiting job: all of a component's, the group's from outside it)."""
+        by_name = {e.name: e for e in every}
+        jobs = {}
+        for name, timing, members in self._units():
+            inside = {m.name for m in members} if len(members) > 1 else set()
+            kept = {m.name: tuple(c.input for c in self._inputs_of[m.name]
+                                  if c.source not in inside) for m in members}
+            job = Jobs(name, timing, members[0].period, self.h0,
+                       [(m, by_name[m.name].shown) for m in members], kept)
+            for m in members:
+                by_name[m.name].job, by_name[m.name].kind = job, _TIMED
+            jobs[name] = job
+        return jobs
+
     def _table_due_slots(self) -> None:
         """The tick loop's work, resolved once at initialize: each slot as a :class:`_Due`
         record of what its full call needs, in stepping order, and the table of those due at
@@ -202,6 +307,7 @@ class Master:
         here: a slot's ``step_times`` replaced after initialize is not filled."""
         every = [_Due(s, self._inputs_of[s.name], schedule.publishing(gs, s.latency))
                  for s, gs in self._stepping]
+        self.jobs = self._make_jobs(every)
         self._periods = [e.period for e in every]
         table = schedule.due_table(self._periods, _MAX_CYCLE)
         self._every = every
@@ -291,6 +397,7 @@ class Master:
         h1 = ((n + 1) * ns) / 1e9 - t  # = time_of(n + 1) - time_of(n)
         clock = _clock if self.time_steps else None
         strict_or_faults = self.strict or self.faults
+        special = strict_or_faults or self.jobs
         # Jacobi (first): every due component reads the values visible at n; their new
         # outputs become visible at n + delay >= n + 1, so reading in turn is reading before
         # any writes. Gauss-Seidel (after, in the configured order): each sees the ones
@@ -313,7 +420,11 @@ class Master:
                 p = e.period
                 h = h1 if p == 1 else ((n + p) * ns) / 1e9 - t
                 s = e.slot
-                if strict_or_faults:
+                if special:
+                    if e.job is not None:  # rules (R), (Q): does it step, with what
+                        inputs = e.job.release(e.name, n, inputs)
+                        if inputs is None:
+                            continue
                     self._check_fault(s, n, t)
                 comp = e.component
                 try:
@@ -322,11 +433,13 @@ class Master:
                         comp.take_inputs(inputs)
                         comp.do_step(t, h)
                         outs = comp.get_outputs()
-                        e.add_time(clock() - t0)
+                        dt = clock() - t0
+                        e.add_time(dt)
                     else:
                         comp.take_inputs(inputs)
                         comp.do_step(t, h)
                         outs = comp.get_outputs()
+                        dt = 0.0
                     if strict_or_faults:
                         self._published(s, outs)
                 except Exception as exc:
@@ -335,11 +448,14 @@ class Master:
                 s.last_outputs = outs
                 s.last_step_tick = n
                 kind = e.kind
-                if kind == GS_NOW:
-                    vis[e.name] = outs
-                    continue
-                if kind == GS_LATE:
-                    if fresh is None:
+                if kind:
+                    if kind == GS_NOW:
+                        vis[e.name] = outs
+                        continue
+                    if kind == _TIMED:
+                        fresh = self._job_done(e, n, outs, dt, fresh)
+                        continue
+                    if fresh is None:  # GS_LATE
                         fresh = {}
                     fresh[e.name] = outs
                 later = e.after
@@ -358,6 +474,30 @@ class Master:
         if not self.tick % _FOLD_EVERY:  # step times into their figures, memory bounded
             for s in self.slots.values():
                 s.step_times.flush()
+
+    def _job_done(self, e: _Due, n: int, outs: dict, wall: float, fresh: dict | None):
+        """Rule (P) after a timed slot's step at n: a group member's outputs to the members
+        after it at once; the job's outputs, once its last member has stepped, visible at
+        n + max(a, E) (at once for a = E = 0, and to the later members for a latency and
+        E = 0, as without a model); nothing of an abandoned job (A). Returns ``fresh``."""
+        job = e.job
+        if job.group:
+            fresh = {} if fresh is None else fresh
+            fresh[e.name] = outs
+        finished = job.done(e, n, outs, wall)
+        if finished is None:
+            return fresh
+        E, published = finished
+        for d, o in published:
+            v = max(d.shown, E)
+            if v == 0:
+                self._visible[d.name] = o
+                continue
+            if E == 0 and d.base == GS_LATE:
+                fresh = {} if fresh is None else fresh
+                fresh[d.name] = o
+            self._schedule.setdefault(n + v, []).append((d.name, o))
+        return fresh
 
     def inject_fault(self, name: str, tick: int, why: str) -> None:
         """Make component ``name`` fail at its first step at or after ``tick``."""
