@@ -2,9 +2,12 @@
 overrides, and validation before anything runs.
 
 An experiment file has ``[simulation]`` (stop_time, base_step, seed, output, mode, and
-optionally order, and stop_after_drop: end the run that many seconds after the box
-dropped), ``[components.NAME]`` (kind or fmu, period, visible, latency, and a
-``parameters`` table; ``fmu`` is a path relative to the working directory, as ``output``),
+optionally order, order_timing (one execution-time model for the order's group), and
+stop_after_drop: end the run that many seconds after the box dropped),
+``[components.NAME]`` (kind or fmu, period, visible, latency, a ``parameters`` table and a
+``timing`` table: the execution-time model and overrun policy,
+:mod:`orchestrator.execution_config`; ``fmu`` is a path relative to the working directory,
+as ``output``),
 an FMU component also ``isolate`` (true: run it in a child process of its own, for an
 FMU that crashes its host) and ``max_unpacked_mb`` (the most it may unpack to, default
 1024 MiB); ``[[connections]]`` (from, to, delay), ``[scenario]`` (events for the
@@ -34,15 +37,17 @@ from fmu.components import BUILTIN
 from fmu.components.placement import NAMES as PLACEMENT
 from fmu.components.placement import check_placement
 from fmu.importer import DEFAULT_MAX_UNPACKED_MB, FMUError, describe
+from fmu.system.jobs import can_restore
 from fmu.system.ticks import nearest_tick, ticks_of
 
 from . import numbers
+from .execution_config import check_order_timing, timing_of
 
 SECTIONS = {"simulation", "components", "connections", "scenario", "record", "scene"}
 SIMULATION_KEYS = {"stop_time", "base_step", "seed", "output", "mode", "order",
-                   "stop_after_drop"}
+                   "order_timing", "stop_after_drop"}
 COMPONENT_KEYS = {"kind", "fmu", "period", "visible", "latency", "parameters", "isolate",
-                  "max_unpacked_mb"}
+                  "max_unpacked_mb", "timing"}
 CONNECTION_KEYS = {"from", "to", "delay"}
 RECORD_KEYS = {"signals", "period", "rate"}
 SCENARIO_KEYS = {"events"}
@@ -423,6 +428,9 @@ def validate(cfg: RunConfig, inputs_connected: bool = True) -> None:
                                       f"once, in [scene] (scene.{k}), not in the plant's "
                                       "parameters")
         _check_parameter_types(where, c)
+        if "timing" in c:
+            _check_timed(where, c, timing_of(f"{where[:-1]}.timing]", c["timing"],
+                                             int(sim.get("seed", 0)), ConfigError))
         if is_plant(c):
             _check_plant_step(where, c)
         binder = period_binder(c)
@@ -446,6 +454,9 @@ def validate(cfg: RunConfig, inputs_connected: bool = True) -> None:
         if n not in comps:
             raise ConfigError(f"{src}: [simulation] order names unknown component {n!r}")
     _no_repeats(f"{src}: [simulation] order", order)
+    group = check_order_timing(f"{src}: [simulation", sim, comps, ConfigError)
+    for n in order if group is not None else ():
+        _check_timed(f"{src}: [simulation.order_timing] ({n})", comps[n], group)
     for k in d.get("scenario", {}):
         if k not in SCENARIO_KEYS:
             raise ConfigError(f"{src}: [scenario] unknown key {k!r}; expected events")
@@ -501,6 +512,22 @@ def _check_parameter_types(where: str, comp: dict) -> None:
         for x in v if isinstance(v, list) else [v]:
             if isinstance(x, bool):
                 raise ConfigError(f"{where} parameters.{k}: expected a number, got {v!r}")
+
+
+def _check_timed(where: str, comp: dict, timing) -> None:
+    """A component with an execution-time model is not the plant (the physics takes no
+    computation time) and, for overrun = "abort", can restore its state (fmu.system.master
+    rule (A)): a built-in that can, not an FMU (Duet's import saves no FMU state)."""
+    if is_plant(comp):
+        raise ConfigError(f"{where} timing: the plant is the physics, which takes no "
+                          "computation time; an execution-time model is a controller's")
+    if timing.overrun != "abort":
+        return
+    if "fmu" in comp or not can_restore(BUILTIN[comp["kind"]]()):
+        what = "an FMU component" if "fmu" in comp else f"kind {comp['kind']!r}"
+        raise ConfigError(f"{where} timing: overrun = \"abort\" restores an abandoned job's "
+                          f"state, which {what} cannot (Duet saves no FMU state); use skip "
+                          "or queue")
 
 
 def _check_plant_step(where: str, comp: dict) -> None:

@@ -6,8 +6,10 @@ mapping: each component with its factory, its period, visibility and latency in 
 and its parameters as it is set up (the run's seed and the scenario's events for the plant,
 ``[scene]``'s placement, the configured period bound to the law's period parameter); each
 connection with its delay in ticks; what is recorded and how often; the master's fault
-events in ticks; the plant's and the controller's roles. Every time in the plan is converted
-to ticks by :func:`fmu.system.ticks.ticks_of`, once.
+events in ticks; the plant's and the controller's roles; each execution-time model (a
+component's, and the Gauss-Seidel group's) as :class:`fmu.system.execution.Timing`, its trace
+read. Every time in the plan is converted to ticks by :func:`fmu.system.ticks.ticks_of`,
+once (an execution time is turned into ticks by the master, job by job).
 """
 
 from __future__ import annotations
@@ -17,10 +19,12 @@ from dataclasses import dataclass, field
 from fmu.component import Component
 from fmu.components import BUILTIN
 from fmu.importer import DEFAULT_MAX_UNPACKED_MB, describe
+from fmu.system.execution import Timing
 from fmu.system.ticks import first_tick_at, ticks_of
 
 from .config import (ConfigError, RunConfig, component_parameters, is_plant, master_events,
                      period_binder, scenario_events)
+from .execution_config import check_order_timing, timing_of
 
 
 @dataclass(frozen=True)
@@ -39,6 +43,7 @@ class ComponentPlan:
     latency: int  # ticks
     parameters: dict  # as the component is set up
     is_plant: bool
+    timing: Timing | None = None  # its execution-time model and overrun policy
 
     def build(self) -> Component:
         """The component, set up with its parameters (a ValueError naming what is wrong)."""
@@ -91,6 +96,8 @@ class RunPlan:
     faults: tuple[FaultPlan, ...]
     #: the scenario's events that start at or after the stop time (they never happen)
     never_happening: tuple[dict, ...] = field(default=())
+    #: the Gauss-Seidel group's execution-time model ([simulation.order_timing])
+    order_timing: Timing | None = None
 
     def ticks(self, seconds: float, where: str = "", least: int = 0) -> int:
         """``seconds`` in base ticks (a ConfigError naming ``where`` if not whole)."""
@@ -127,7 +134,9 @@ def _component(cfg: RunConfig, name: str, c: dict, base: float) -> ComponentPlan
         period=ticks_of(c["period"], base, f"{where} period", 1, ConfigError),
         visible=c.get("visible", "period"),
         latency=ticks_of(c.get("latency", 0.0), base, f"{where} latency", 0, ConfigError),
-        parameters=params, is_plant=is_plant(c))
+        parameters=params, is_plant=is_plant(c),
+        timing=timing_of(f"{where[:-1]}.timing]", c["timing"], int(cfg.sim.get("seed", 0)),
+                         ConfigError) if "timing" in c else None)
 
 
 def _connection(cfg: RunConfig, i: int, c: dict, base: float) -> ConnectionPlan:
@@ -171,4 +180,6 @@ def resolve(cfg: RunConfig) -> RunPlan:
                           for i, c in enumerate(cfg.data.get("connections", []))),
         record_every=every, record_signals=signals, faults=_faults(cfg, base),
         never_happening=tuple(ev for ev in scenario_events(cfg)
-                              if isinstance(ev, dict) and ev.get("start", 0.0) >= stop))
+                              if isinstance(ev, dict) and ev.get("start", 0.0) >= stop),
+        order_timing=check_order_timing(f"{cfg.source}: [simulation", sim,
+                                        cfg.data["components"], ConfigError))

@@ -60,6 +60,22 @@ def _timing(master) -> tuple[dict, dict]:
     return comps, timing
 
 
+def _execution(master) -> tuple[dict, dict]:
+    """Per timed unit (a component, or the group named by its members joined with '+'): its
+    figures (summary) and every job's release, start, finish and visible time (s; visible
+    None for an abandoned job), execution time (s) and outcome (timing.json)."""
+    h0 = master.h0
+    figures = {name: job.figures() for name, job in master.jobs.items()}
+    jobs = {}
+    for name, job in master.jobs.items():
+        log = job.log
+        jobs[name] = {k: [None if v is None else master.time_of(v) for v in log[k]]
+                      for k in ("release", "start", "finish", "visible")}
+        jobs[name].update(execution_s=log["execution_s"], outcome=log["outcome"],
+                          jobs=job.jobs, period_s=job.period * h0)
+    return figures, jobs
+
+
 def _events(plan: RunPlan, track: dict, comps: dict) -> list[dict]:
     """events.json: the drop, events that never happened, saturated and unsolved QPs,
     deadline misses."""
@@ -118,7 +134,10 @@ def write_results(plan: RunPlan, master, out: Path, wall: float, track: dict) ->
         summary["realtime"] = track["realtime"]
     if track.get("stopped_after_drop"):
         summary["stopped_after_drop"] = True
+    files = {"rtf": rtf, "components": timing}
+    if master.jobs:  # (a run without a model writes what it wrote before)
+        summary["execution_timing"], files["execution_timing"] = _execution(master)
     (out / "events.json").write_text(json.dumps(_events(plan, track, comps), indent=1))
-    (out / "timing.json").write_text(json.dumps({"rtf": rtf, "components": timing}))
+    (out / "timing.json").write_text(json.dumps(files))
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     return summary

@@ -43,11 +43,12 @@ def build_master(plan: RunPlan | RunConfig, strict: bool = False) -> Master:
         plan = resolve(plan)
     slots = []
     for c in plan.components.values():
-        slots.append(Slot(c.name, c.build(), c.period, c.visible, c.latency))
+        slots.append(Slot(c.name, c.build(), c.period, c.visible, c.latency,
+                          timing=c.timing))
     conns = [Connection(c.source, c.output, c.target, c.input, c.delay)
              for c in plan.connections]
     master = Master(plan.base_step, slots, conns, order=list(plan.order) or None,
-                    strict=strict)
+                    strict=strict, order_timing=plan.order_timing)
     for f in plan.faults:
         master.inject_fault(f.component, f.tick, f.why)
     return master

@@ -68,6 +68,12 @@ SUMMARY = {
     "clipped_commands": ("clipped joint commands", "joint velocity commands cut to the arms' "
                          "speed limits (joint-steps)"),
     "limit_hits": ("joint-limit contacts", "joint-steps at a position limit"),
+    "execution_timing": ("execution times", "per component (or Gauss-Seidel group, its "
+                         "members joined by +) with an execution-time model: the model, the "
+                         "overrun policy, jobs, overruns (jobs longer than the period), "
+                         "skipped releases, aborted jobs (abort), latency_ms p50/p99/max "
+                         "(visible time - release time) and bit_identical (false for a "
+                         "measured model: reruns differ)"),
 }
 
 
