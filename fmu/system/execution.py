@@ -31,14 +31,14 @@ import numpy as np
 OVERRUNS = ("skip", "queue", "abort")
 
 
-def _time(name: str, v, positive: bool = False) -> float:
-    """``v`` as seconds: a finite number >= 0 (> 0 with ``positive``), else a ValueError
-    that starts with the field's name."""
+def _time(name: str, v, positive: bool = False, what: str = "a time", unit: str = " s"
+          ) -> float:
+    """``v`` as a finite number >= 0 (> 0 with ``positive``), else a ValueError that
+    starts with the field's name."""
     ok = (not isinstance(v, bool) and isinstance(v, int | float) and math.isfinite(v)
           and (v > 0 if positive else v >= 0))
     if not ok:
-        need = "a time > 0 s" if positive else "a time >= 0 s"
-        raise ValueError(f"{name} = {v!r}: expected {need}")
+        raise ValueError(f"{name} = {v!r}: expected {what} {'>' if positive else '>='} 0{unit}")
     return float(v)
 
 
@@ -114,9 +114,7 @@ class LogNormal:
 
     def __post_init__(self):
         _time("median", self.median, positive=True)
-        if not (not isinstance(self.sigma, bool) and isinstance(self.sigma, int | float)
-                and math.isfinite(self.sigma) and self.sigma >= 0):
-            raise ValueError(f"sigma = {self.sigma!r}: expected a number >= 0")
+        _time("sigma", self.sigma, what="a number", unit="")
 
     def draw(self, rng, j: int, wall: float) -> float:
         """e_j = median exp(sigma z) (module docstring)."""
@@ -156,7 +154,7 @@ class Measured:
     measured = True
 
     def __post_init__(self):
-        _time("scale", self.scale, positive=True)
+        _time("scale", self.scale, positive=True, what="a factor", unit="")
 
     def draw(self, rng, j: int, wall: float) -> float:
         """e_j = scale w_j (module docstring)."""
