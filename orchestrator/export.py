@@ -249,16 +249,30 @@ def plan_chains(cfg: RunConfig) -> tuple[list[Chain], list[str]]:
                          "exported connection has none)")
         if s in in_chain and in_chain.get(t) is in_chain[s]:
             in_chain[s].internal.append((s, o, t, i))
+    notes += timing_notes(cfg)
     for name, c in comps.items():
-        for k in sorted(set(c) - EXPRESSED_KEYS):
+        for k in sorted(set(c) - EXPRESSED_KEYS - {"timing"}):
             notes.append(f"[components.{name}] {k} (not said by the exported system)")
-    for k in sorted(set(cfg.sim) - EXPRESSED_SIMULATION):
+    for k in sorted(set(cfg.sim) - EXPRESSED_SIMULATION - {"order_timing"}):
         notes.append(f"[simulation] {k} (not said by the exported system)")
     for ev in master_events(cfg):
         notes.append(f"[scenario] event {ev['type']} of {ev.get('component')!r} at "
                      f"{ev.get('start')} s (Duet's master injects it; the exported system "
                      "has no such event)")
     return chains, notes
+
+
+def timing_notes(cfg: RunConfig) -> list[str]:
+    """The execution-time models, which the exported system cannot say: its master shows a
+    simulator's outputs after its step, whatever the computation would have taken, and has
+    no overrun policy (skip, queue, abort are Duet's master's, fmu.system.master)."""
+    why = ("an execution-time model: Duet's master shows the outputs when the computation "
+           "would have finished and applies the overrun policy; the exported system's master "
+           "has neither (it would show them as without the model)")
+    tables = [f"[components.{n}.timing]" for n, c in cfg.data["components"].items()
+              if "timing" in c]
+    tables += ["[simulation.order_timing]"] if "order_timing" in cfg.sim else []
+    return [f"{t} ({why})" for t in tables]
 
 
 def dropped_features(cfg: RunConfig) -> list[str]:
