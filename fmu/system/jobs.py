@@ -151,7 +151,7 @@ class Jobs:
         out = {"model": self.model.describe(), "overrun": self.policy, "jobs": self.jobs,
                "overruns": self.overruns, "skipped": self.skipped,
                "bit_identical": not self.model.measured,
-               "latency_ms": {q: _rank(self.latency, f) * self.h0 * 1e3
+               "latency_ms": {q: round(_rank(self.latency, f) * self.h0 * 1e3, 9)
                               if self.latency else None
                               for q, f in (("p50", 0.5), ("p99", 0.99), ("max", 1.0))}}
         if self.policy == "abort":
