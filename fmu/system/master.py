@@ -63,7 +63,8 @@ the unit's last job finishes (b = 0 before the first):
             v = max(V(s), s + E_j) = s + max(a, E_j)
         with a of rule (V) of :mod:`.schedule` (a = 0 for a Gauss-Seidel member without
         a latency, seen at once), and are held until the next job's v (the rules above
-        keep v increasing); connection delays apply on top, u(n) = y(n - d). E_j = 0 is
+        never make a later job's v earlier; at one tick the later job's outputs are
+        published last); connection delays apply on top, u(n) = y(n - d). E_j = 0 is
         the rule without a model. With E_j >= 1 the group's members hand their outputs
         to the members after them at once (they compute in one job) and everyone sees
         them at v; a Gauss-Seidel member with a model of its own hands them to no one

@@ -174,11 +174,12 @@ def test_every_visible_value_every_call_and_every_job_follow_the_rules(p, vis, l
     assert ("aborted" in figures) == (policy == "abort")
 
 
-def reference_group(p, policy, E, N, own):
-    """Two members in the order (echo e1 <- clock, e2 <- e1), period p, with one job for
-    the group (``own`` False) or a model for e1 alone (``own`` True, e2 then steps at every
-    release on e1's output visible when it steps): the values the probes (Jacobi: they read
-    before the order steps) see at each tick."""
+def reference_group(p, policy, E, N, own, lat2):
+    """Two members in the order (echo e1 <- clock, e2 <- e1; e2 with a latency of lat2
+    ticks, 0: none), period p, with one job for the group (``own`` False) or a model for e1
+    alone (``own`` True, e2 then steps at every release on e1's output visible when it
+    steps): the values the probes (Jacobi: they read before the order steps) see at each
+    tick."""
     V = {1: (-1.0, 0.0), 2: (-1.0, -1.0, 0.0)}
     events, seen = {}, []
     busy, waiting, c1, c2, j = 0, None, 0, 0, 0
@@ -207,38 +208,45 @@ def reference_group(p, policy, E, N, own):
             elif out1 is not None:
                 events.setdefault(n + e, []).append((1, out1))
             c2 += 1
-            V[2] = (*V[1], float(c2))
+            show(events, V, n, lat2, 2, (*V[1], float(c2)))
         elif out1 is not None:  # the group's job: e2 on e1's fresh output
             c2 += 1
-            out2 = (*out1, float(c2))
-            if e == 0:
-                V[1], V[2] = out1, out2
-            else:
-                events.setdefault(n + e, []).extend([(1, out1), (2, out2)])
+            show(events, V, n, e, 1, out1)
+            show(events, V, n, max(lat2, e), 2, (*out1, float(c2)))
     return seen
+
+
+def show(events, V, n, after, k, value):
+    """Member k's value seen at once (after = 0) or from tick n + after."""
+    if after:
+        events.setdefault(n + after, []).append((k, value))
+    else:
+        V[k] = value
 
 
 @settings(max_examples=100, deadline=None)
 @given(p=st.integers(1, 5), policy=st.sampled_from(["skip", "queue", "abort"]),
        ticks=st.lists(st.integers(0, 12), min_size=1, max_size=5), N=st.integers(1, 60),
-       own=st.booleans())
-def test_a_gauss_seidel_group_computes_in_order_and_appears_together(p, policy, ticks, N, own):
+       own=st.booleans(), lat2=st.sampled_from([0, 0, 1, 2, 7]))
+def test_a_gauss_seidel_group_computes_in_order_and_appears_together(p, policy, ticks, N, own,
+                                                                    lat2):
     clock, e1, e2, p1, p2 = Clock(), Echo(), Echo2(), Probe(2), Probe(3)
     timing = Timing(Trace(durations(ticks, [False] * len(ticks)), "test"), policy)
     m = Master(H0, [Slot("clock", clock, 1), Slot("e1", e1, p, timing=timing if own else None),
-                    Slot("e2", e2, p), Slot("p1", p1, 1), Slot("p2", p2, 1)],
+                    Slot("e2", e2, p, latency=lat2), Slot("p1", p1, 1), Slot("p2", p2, 1)],
                [Connection("clock", "k", "e1", "x"), Connection("e1", "y", "e2", "x"),
                 Connection("e1", "y", "p1", "x"), Connection("e2", "y", "p2", "x")],
                order=["e1", "e2"], order_timing=None if own else timing)
     m.initialize()
     m.run(N)
-    expected = reference_group(p, policy, ticks, N, own)
+    expected = reference_group(p, policy, ticks, N, own, lat2)
     assert list(zip(p1.seen, p2.seen, strict=True)) == expected
 
 
 @pytest.mark.parametrize("visible, latency, order", [
     ("period", 0, None), ("next_tick", 0, None), ("period", 7, None),
-    ("period", 0, ["echo", "clock"]), ("period", 3, ["echo"])])
+    ("period", 0, ["echo", "clock"]), ("period", 3, ["echo"]), ("period", 3, ["echo", "probe"]),
+    ("period", 0, ["clock", "echo", "probe"])])
 def test_an_execution_time_of_zero_changes_nothing(visible, latency, order):
     def run(timing, order_timing=None):
         clock, echo, probe = Clock(), Echo(), Probe(2)
