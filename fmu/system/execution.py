@@ -42,35 +42,44 @@ def _time(name: str, v, positive: bool = False, what: str = "a time", unit: str 
     return float(v)
 
 
+class _Model:
+    """What every model shares: ``CHECKS``, its fields' checks as arguments of
+    :func:`_time` after the field's name (a field named there alone is a time >= 0 s), and
+    ``TEXT``, how the summary names it (formatted with its fields)."""
+
+    measured = False
+    CHECKS: tuple = ()
+    TEXT = ""
+
+    def __post_init__(self):
+        for name, *how in self.CHECKS:
+            _time(name if name != "seconds" else "execution", getattr(self, name), *how)
+
+    def describe(self) -> str:
+        return self.TEXT.format(**{n: getattr(self, n) for n, *_ in self.CHECKS})
+
+
 @dataclass(frozen=True)
-class Constant:
+class Constant(_Model):
     """e_j = seconds."""
 
     seconds: float
-    measured = False
-
-    def __post_init__(self):
-        _time("execution", self.seconds)
+    CHECKS = (("seconds",),)
+    TEXT = "constant {seconds:g} s"
 
     def draw(self, rng, j: int, wall: float) -> float:
         """e_j = e (module docstring)."""
         return self.seconds
 
-    def describe(self) -> str:
-        return f"constant {self.seconds:g} s"
-
 
 @dataclass(frozen=True)
-class Normal:
+class Normal(_Model):
     """e_j ~ N(mean, std^2) truncated at 0."""
 
     mean: float
     std: float
-    measured = False
-
-    def __post_init__(self):
-        _time("mean", self.mean)
-        _time("std", self.std)
+    CHECKS = (("mean",), ("std",))
+    TEXT = "normal mean {mean:g} s, std {std:g} s, truncated at 0"
 
     def draw(self, rng, j: int, wall: float) -> float:
         """e_j ~ N(mean, std^2) conditioned on e_j >= 0, by drawing again (module docstring)."""
@@ -79,58 +88,47 @@ class Normal:
             if e >= 0.0:
                 return float(e)
 
-    def describe(self) -> str:
-        return f"normal mean {self.mean:g} s, std {self.std:g} s, truncated at 0"
-
 
 @dataclass(frozen=True)
-class Uniform:
+class Uniform(_Model):
     """e_j ~ U[low, high]."""
 
     low: float
     high: float
-    measured = False
 
     def __post_init__(self):
-        _time("low", self.low)
-        if _time("high", self.high) < self.low:
+        super().__post_init__()
+        if self.high < self.low:
             raise ValueError(f"high = {self.high!r}: expected high >= low ({self.low!r})")
+
+    CHECKS = (("low",), ("high",))
+    TEXT = "uniform {low:g} to {high:g} s"
 
     def draw(self, rng, j: int, wall: float) -> float:
         """e_j ~ U[low, high] (module docstring)."""
         return float(rng.uniform(self.low, self.high))
 
-    def describe(self) -> str:
-        return f"uniform {self.low:g} to {self.high:g} s"
-
 
 @dataclass(frozen=True)
-class LogNormal:
+class LogNormal(_Model):
     """e_j = median exp(sigma z), z ~ N(0, 1)."""
 
     median: float
     sigma: float
-    measured = False
-
-    def __post_init__(self):
-        _time("median", self.median, positive=True)
-        _time("sigma", self.sigma, what="a number", unit="")
+    CHECKS = (("median", True), ("sigma", False, "a number", ""))
+    TEXT = "lognormal median {median:g} s, sigma {sigma:g}"
 
     def draw(self, rng, j: int, wall: float) -> float:
         """e_j = median exp(sigma z) (module docstring)."""
         return float(self.median * math.exp(self.sigma * rng.standard_normal()))
 
-    def describe(self) -> str:
-        return f"lognormal median {self.median:g} s, sigma {self.sigma:g}"
-
 
 @dataclass(frozen=True)
-class Trace:
+class Trace(_Model):
     """e_j = durations[j mod K]: a recorded trace, cycled."""
 
     durations: tuple
     source: str = ""
-    measured = False
 
     def __post_init__(self):
         if not self.durations:
@@ -147,21 +145,17 @@ class Trace:
 
 
 @dataclass(frozen=True)
-class Measured:
+class Measured(_Model):
     """e_j = scale times the job's own wall time."""
 
     scale: float = 1.0
     measured = True
-
-    def __post_init__(self):
-        _time("scale", self.scale, positive=True, what="a factor", unit="")
+    CHECKS = (("scale", True, "a factor", ""),)
+    TEXT = "measured wall time x {scale:g} (not bit-identical on rerun)"
 
     def draw(self, rng, j: int, wall: float) -> float:
         """e_j = scale w_j (module docstring)."""
         return self.scale * wall
-
-    def describe(self) -> str:
-        return f"measured wall time x {self.scale:g} (not bit-identical on rerun)"
 
 
 @dataclass(frozen=True)
