@@ -3,4 +3,5 @@ and the chains share. :mod:`.master` steps them (the equations are in its docstr
 :mod:`.schedule` says who is due at which tick and from when each step's outputs are seen
 (the due-slot tables, also the native chain's), :mod:`.ticks` turns seconds into ticks,
 :mod:`.step_times` keeps each component's step times, :mod:`.observer` is what a run
-tells."""
+tells, :mod:`.execution` holds the execution-time models and :mod:`.jobs` the jobs of a
+component (or Gauss-Seidel group) that has one (the master's rules (R) to (A))."""
