@@ -21,13 +21,13 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from fmu.system.execution import (OVERRUNS, Constant, LogNormal, Measured, Normal, Timing,
-                                  Trace, Uniform)
+from fmu.system import execution as ex
+from fmu.system.execution import OVERRUNS, Timing
 
 TIMING_KEYS = {"execution", "overrun", "scale"}
 #: each distribution's fields, in the order its model takes them
-DISTRIBUTIONS = {"normal": (Normal, ("mean", "std")), "uniform": (Uniform, ("low", "high")),
-                 "lognormal": (LogNormal, ("median", "sigma"))}
+DISTRIBUTIONS = {"normal": (ex.Normal, ("mean", "std")), "uniform": (ex.Uniform, ("low", "high")),
+                 "lognormal": (ex.LogNormal, ("median", "sigma"))}
 _FORMS = ('a time in s, "measured", {distribution = "normal", mean, std} (or "uniform" low, '
           'high; "lognormal" median, sigma) or {trace = "file.csv"}')
 
@@ -68,14 +68,14 @@ def _model(where: str, v, scale, error):
     if isinstance(v, str):
         if v != "measured":
             raise error(f"{where} execution: {v!r} is not a model; expected {_FORMS}")
-        return _made(f"{where} ", lambda: Measured(scale), error)
+        return _made(f"{where} ", lambda: ex.Measured(scale), error)
     if not isinstance(v, dict):
-        return _made(f"{where} ", lambda: Constant(v), error)
+        return _made(f"{where} ", lambda: ex.Constant(v), error)
     if "trace" in v:
         if set(v) != {"trace"} or not isinstance(v["trace"], str):
             raise error(f"{where} execution: a trace is {{trace = \"file.csv\"}} alone, got "
                         f"{v!r}")
-        return Trace(read_trace(f"{where} execution.trace", v["trace"], error), v["trace"])
+        return ex.Trace(read_trace(f"{where} execution.trace", v["trace"], error), v["trace"])
     name = v.get("distribution")
     if name not in DISTRIBUTIONS:
         raise error(f"{where} execution.distribution: {name!r} is not one of "
