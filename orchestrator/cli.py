@@ -343,6 +343,7 @@ def main(argv=None) -> int:
               f"{cfg.sim.get('mode')})")
         return 0
     from fmu.system.master import ComponentError
+
     from .run import run
     from .run_folder import FolderError
 

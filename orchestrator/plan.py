@@ -22,8 +22,15 @@ from fmu.importer import DEFAULT_MAX_UNPACKED_MB, describe
 from fmu.system.execution import Timing
 from fmu.system.ticks import first_tick_at, ticks_of
 
-from .config import (ConfigError, RunConfig, component_parameters, is_plant, master_events,
-                     period_binder, scenario_events)
+from .config import (
+    ConfigError,
+    RunConfig,
+    component_parameters,
+    is_plant,
+    master_events,
+    period_binder,
+    scenario_events,
+)
 from .execution_config import check_order_timing, timing_of
 
 

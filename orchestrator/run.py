@@ -26,8 +26,16 @@ from fmu.system.master import ComponentError, Connection, Master, Slot
 
 from .config import RunConfig
 from .judge import GEN3_TORQUE_LIMITS, Judge, can_judge, joint_torque_report  # noqa: F401
-from .observers import (Pacing, ProgressBar, QPEvents, RealTime, Recording, Signals,
-                        StopAfterDrop, recorded_signals)
+from .observers import (
+    Pacing,
+    ProgressBar,
+    QPEvents,
+    RealTime,
+    Recording,
+    Signals,
+    StopAfterDrop,
+    recorded_signals,
+)
 from .plan import RunPlan, resolve
 from .recorder import Recorder, write_csv, write_mat
 from .results import last_words, write_fmu_log, write_results

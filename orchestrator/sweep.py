@@ -57,12 +57,11 @@ from .run_notes import SUMMARY
 from .signals import Interrupted, signal_name
 
 SWEEP_KEYS = {"base", "modes", "seed", "metrics", "set", "timeout"}
-#: what a sweep may collect from each run: the figures of its summary.json
-#: (orchestrator.run._write_results; a test runs one and checks every name is there)
-#: the summary figures a sweep may tabulate: run_notes.SUMMARY's, less those that are tables
-#: or appear only when a run failed
+#: the summary figures a sweep may tabulate (a test runs one and checks every name is
+#: there): run_notes.SUMMARY's, less those that are tables, appear only when a run failed,
+#: or only with an execution-time model
 METRICS = tuple(k for k in SUMMARY if k not in ("error", "signal", "joint_torques",
-                                                "model_mismatch"))
+                                                "model_mismatch", "execution_timing"))
 MAX_POINTS = 10**6  #: the most draws of a [random] sweep
 DEFAULT_METRICS = ("held", "dropped_at", "max_slip_mm", "rms_tracking_error_mm",
                    "max_friction_cone_violation", "rtf")

@@ -4,8 +4,8 @@ import numpy as np
 import pyarrow.parquet as pq
 
 from fmu.components import BUILTIN
-from orchestrator.config import load
 from fmu.system.master import Connection, Master, Slot
+from orchestrator.config import load
 from orchestrator.run import run
 
 from ..orchestrator.test_config import EXP_A

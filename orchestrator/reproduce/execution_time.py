@@ -1,0 +1,163 @@
+"""The transport paper's timing question as an outcome: what the MPC's computation time does
+to the box.
+
+The paper reports the average computation time of one control loop, 0.0764 s (experiment
+A) and 0.0771 s (B) for the split MPC + contact QP against 0.857 s and 0.901 s for the EMPC
+(one QP of the contact forces), and calls that the advantage of its approach. Here the
+simulated controller is given that time: the output of a step released at t appears at
+t + e (rounded up to the base tick), and releases that fall while a step still computes are
+skipped (policy ``skip``, as a ROS node that drops messages while busy). For MPC + NESO + AC
+the model is the Gauss-Seidel group's (``[simulation.order_timing]``: the MPC and the QP
+computed together, as the paper's 76.4 ms is), for EMPC + NESO + AC the EMPC's own
+(``[components.empc.timing]``). Everything in the table and the note is read from the runs'
+rows.
+"""
+
+from __future__ import annotations
+
+from ..config import toml_value
+from .tables import phase
+from .transport import QUICK_STOP, Job
+
+EXEC_MODES = ("mpc_neso_ac", "empc_neso_ac")
+MODE_NAMES = {"mpc_neso_ac": "MPC + NESO + AC", "empc_neso_ac": "EMPC + NESO + AC"}
+#: the paper's average computation time per control loop (s): experiment -> mode -> time
+PAPER = {"A": {"mpc_neso_ac": 0.0764, "empc_neso_ac": 0.857},
+         "B": {"mpc_neso_ac": 0.0771, "empc_neso_ac": 0.901}}
+GRID = (0.05, 0.1, 0.15, 0.2, 0.3, 0.5, 1.0)  # s, beside the paper's and 0
+MEASURED = "measured"  # Duet's own wall time of each call (this machine)
+#: where each mode's model goes
+PREFIX = {"mpc_neso_ac": "simulation.order_timing", "empc_neso_ac": "components.empc.timing"}
+
+
+def times(experiment: str) -> list:
+    """The execution times of one experiment's runs: 0 (the main run), the grid, both
+    papers' figures for that experiment, and Duet's measured time."""
+    grid = sorted({0.0, *GRID, *PAPER[experiment].values()})
+    return [*grid, MEASURED]
+
+
+def overrides(mode: str, execution) -> tuple[str, ...]:
+    """The run configuration's fields for one execution time under policy skip."""
+    p = PREFIX[mode]
+    return (f"{p}.execution={toml_value(execution)}", f'{p}.overrun="skip"')
+
+
+def execution_jobs(quick: bool) -> list[Job]:
+    """Experiments A and B in both modes over :func:`times` (group ``execution``, value =
+    the time, -1 for measured); ``quick``: experiment A at the paper's EMPC time in both
+    modes (the 0 s rows are the main runs)."""
+    out = []
+    for exp in PAPER:
+        for mode in EXEC_MODES:
+            todo = times(exp) if not quick else (
+                [PAPER[exp]["empc_neso_ac"]] if exp == "A" else [])
+            for e in todo:
+                if e == 0.0:
+                    continue  # the main run of that experiment and mode
+                value = -1.0 if e == MEASURED else float(e)
+                label = "measured" if e == MEASURED else f"{1e3 * e:g} ms"
+                over = overrides(mode, e) + ((QUICK_STOP,) if quick else ())
+                out.append(Job(exp, mode, "execution", label, value, over))
+    return out
+
+
+def _row(rows, exp, mode, value):
+    if value == 0.0:
+        return next((r for r in rows if r["group"] == "main" and r["experiment"] == exp
+                     and r["mode"] == mode), None)
+    return next((r for r in rows if r["group"] == "execution" and r["experiment"] == exp
+                 and r["mode"] == mode and r["value"] == value), None)
+
+
+def _values(rows, exp, mode) -> list[float]:
+    found = {r["value"] for r in rows if r["group"] == "execution" and r["experiment"] == exp
+             and r["mode"] == mode}
+    return [0.0, *sorted(v for v in found if v >= 0), *([-1.0] if -1.0 in found else [])]
+
+
+def _timing(r, mode) -> dict:
+    """The execution-time figures of the component that carries the model."""
+    t = r.get("execution_timing") or {}
+    return t.get("order" if mode == "mpc_neso_ac" else "empc") or next(iter(t.values()), {})
+
+
+def _outcome(r) -> str:
+    if r is None:
+        return "-"
+    if r.get("status") != "completed":
+        return "failed"
+    if r["held"]:
+        return "held"
+    return f"dropped at {r['dropped_at']:.2f} s, {phase(r['dropped_at'], r['events'])}"
+
+
+def _f(v, fmt="{:.1f}"):
+    return "-" if v is None else fmt.format(v)
+
+
+def _label(r, value) -> str:
+    if value == -1.0:
+        lat = (_timing(r, r["mode"]).get("latency_ms") or {}) if r else {}
+        return f"measured (p50 {_f(lat.get('p50'), '{:.1f}')} ms)"
+    return f"{1e3 * value:g} ms"
+
+
+def execution_table(rows: list[dict]):
+    """Per experiment, mode and execution time: outcome, slip, tracking, overruns."""
+    header = ["experiment", "mode", "execution time", "outcome", "max slip [mm]",
+              "rms tracking [mm]", "overruns", "skipped releases", "latency p50 / max [ms]"]
+    body = []
+    for exp in PAPER:
+        for mode in EXEC_MODES:
+            for v in _values(rows, exp, mode):
+                r = _row(rows, exp, mode, v)
+                if r is None:
+                    continue
+                ok = r.get("status") == "completed"
+                t = _timing(r, mode) if ok else {}
+                lat = t.get("latency_ms") or {}
+                paper = " (paper)" if v in PAPER[exp].values() else ""
+                body.append([exp, MODE_NAMES[mode], _label(r, v) + paper, _outcome(r),
+                             _f(r.get("max_slip_mm") if ok else None),
+                             _f(r.get("rms_tracking_error_mm") if ok else None),
+                             str(t.get("overruns", 0 if v == 0.0 else "-")),
+                             str(t.get("skipped", 0 if v == 0.0 else "-")),
+                             f"{_f(lat.get('p50'))} / {_f(lat.get('max'))}" if lat else "-"])
+    return header, body
+
+
+def first_drop(rows, exp, mode) -> float | None:
+    """The smallest execution time of the grid at which the box is not held (None: held at
+    every time run)."""
+    for v in (x for x in _values(rows, exp, mode) if x >= 0):
+        r = _row(rows, exp, mode, v)
+        if r is not None and r.get("status") == "completed" and not r["held"]:
+            return v
+    return None
+
+
+def execution_note(rows: list[dict]) -> str:
+    """Where each controller stops holding the box, beside the paper's claim."""
+    parts = ["The paper measures 76.4 ms (A) and 77.1 ms (B) per control loop for the split "
+             "MPC + contact QP against 857 ms and 901 ms for the EMPC, and calls that the "
+             "advantage of its approach; its MPC ran on another computer in MATLAB, "
+             "connected by ROS. Here each controller's output appears that long after its "
+             "release and releases during a computation are skipped."]
+    for exp in PAPER:
+        for mode in EXEC_MODES:
+            vals = [v for v in _values(rows, exp, mode) if v >= 0]
+            if len(vals) < 2:
+                continue
+            d = first_drop(rows, exp, mode)
+            paper = PAPER[exp][mode]
+            pr = _row(rows, exp, mode, paper)
+            at_paper = f"; at the paper's {1e3 * paper:g} ms it {_outcome(pr)}" if pr else ""
+            if d is None:
+                parts.append(f"{exp}, {MODE_NAMES[mode]}: held at every time up to "
+                             f"{1e3 * max(vals):g} ms{at_paper}.")
+            else:
+                below = max((v for v in vals if v < d), default=0.0)
+                parts.append(f"{exp}, {MODE_NAMES[mode]}: held up to {1e3 * below:g} ms, "
+                             f"not at {1e3 * d:g} ms{at_paper}.")
+    return " ".join(parts)
