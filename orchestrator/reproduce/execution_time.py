@@ -26,8 +26,9 @@ PAPER = {"A": {"mpc_neso_ac": 0.0764, "empc_neso_ac": 0.857},
          "B": {"mpc_neso_ac": 0.0771, "empc_neso_ac": 0.901}}
 GRID = (0.05, 0.1, 0.15, 0.2, 0.3, 0.5, 1.0)  # s, beside the paper's and 0
 MEASURED = "measured"  # Duet's own wall time of each call (this machine)
-#: where each mode's model goes
+#: where each mode's model goes, and the unit summary.json's execution_timing names it by
 PREFIX = {"mpc_neso_ac": "simulation.order_timing", "empc_neso_ac": "components.empc.timing"}
+UNIT = {"mpc_neso_ac": "mpc+contact_qp", "empc_neso_ac": "empc"}
 
 
 def times(experiment: str) -> list:
@@ -79,7 +80,7 @@ def _values(rows, exp, mode) -> list[float]:
 def _timing(r, mode) -> dict:
     """The execution-time figures of the component that carries the model."""
     t = r.get("execution_timing") or {}
-    return t.get("order" if mode == "mpc_neso_ac" else "empc") or next(iter(t.values()), {})
+    return t.get(UNIT[mode]) or {}
 
 
 def _outcome(r) -> str:
@@ -161,3 +162,36 @@ def execution_note(rows: list[dict]) -> str:
                 parts.append(f"{exp}, {MODE_NAMES[mode]}: held up to {1e3 * below:g} ms, "
                              f"not at {1e3 * d:g} ms{at_paper}.")
     return " ".join(parts)
+
+
+def execution_figure(rows: list[dict], path):
+    """Per experiment: each controller's max slip over its execution time (dropped: a
+    cross at 20 mm), the paper's times as dotted lines."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), sharey=True)
+    for ax, exp in zip(axes, PAPER, strict=True):
+        for k, mode in enumerate(EXEC_MODES):
+            pts = [(v, _row(rows, exp, mode, v)) for v in _values(rows, exp, mode) if v >= 0]
+            pts = [(v, r) for v, r in pts if r is not None and r.get("status") == "completed"]
+            held = [(1e3 * v, r["max_slip_mm"]) for v, r in pts if r["held"]]
+            drop = [(1e3 * v, 20.0) for v, r in pts if not r["held"]]
+            c = f"C{k}"
+            ax.plot([x for x, _ in held], [y for _, y in held], "o-", color=c, ms=5,
+                    label=f"{MODE_NAMES[mode]} held")
+            ax.plot([x for x, _ in drop], [y for _, y in drop], "x", color=c, ms=9, mew=2,
+                    label=f"{MODE_NAMES[mode]} dropped" if drop else None)
+            ax.axvline(1e3 * PAPER[exp][mode], color=c, ls=":", lw=1)
+        ax.set_xscale("symlog", linthresh=50.0)
+        ax.set_xlabel("execution time of one control step [ms] (dotted: the paper's)")
+        ax.set_ylabel("max slip [mm] (x: dropped)")
+        ax.set_title(f"Experiment {exp}, policy skip", fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from .. import batch
 from ..replay import write_animation
-from . import estimation, figures, removal, sensitivity, tables, unknown_load
+from . import estimation, execution_time, figures, removal, sensitivity, tables, unknown_load
 from .diagnosis import diagnosis_text, reserve_rule_text
 from .report_folder import add_entries, claim
 from .transport import batch_job, jobs
@@ -139,6 +139,10 @@ def _sections(out, rows, est, figs, quick):
               "(MATLAB on another computer). Both run every 100 ms; the runs share the "
               "machine's cores, one run per core, one thread per run.",
               tables.timing_table(rows), []))
+    if any(r["group"] == "execution" for r in rows):
+        s.append(("What the computation time does to the box (policy skip)",
+                  execution_time.execution_note(rows), execution_time.execution_table(rows),
+                  [figs[k] for k in ("execution",) if k in figs]))
     s.append(("Estimation paper: centre of gravity from the F/T sensors",
               tables.estimation_note(), tables.estimation_table(est["cases"], est["noise_free"]),
               [figs[k] for k in sorted(figs) if k.startswith("cog_")]))
@@ -256,6 +260,8 @@ def reproduce(out: str | Path = "report", quick: bool = False, workers: int | No
                 fig_dir / f"{key}.png")
             figs[f"anim_{exp}"] = write_animation(out / "runs" / name,
                                                   fig_dir / f"anim_{exp}.gif")
+    if any(r["group"] == "execution" for r in rows):
+        figs["execution"] = execution_time.execution_figure(rows, fig_dir / "execution_time.png")
     if any(r["group"] == "rate" for r in rows):
         figs["rate"] = sensitivity.rate_figure(rows, fig_dir / "reserve_rate.png")
     rm = next((r for r in rows if r["group"] == "removal" and r.get("status") == "completed"),

@@ -140,8 +140,11 @@ def jobs(quick: bool) -> list[Job]:
                     out.append(Job(exp, mode, "main", label, None, over))
             else:
                 out.append(Job(exp, mode))
+    from .execution_time import execution_jobs  # its runs build on this module's Job
+
     if quick:  # a dropped box's runs end 0.5 s after the drop: the rest is the box falling
-        return [replace(j, overrides=(*j.overrides, QUICK_STOP)) for j in out]
+        return [replace(j, overrides=(*j.overrides, QUICK_STOP)) for j in out] \
+            + execution_jobs(quick=True)
     def varied(group, values):
         return [v for v in values if v != DEFAULTS[group]]  # the default is the main run
 
@@ -174,6 +177,7 @@ def jobs(quick: bool) -> list[Job]:
     from .unknown_load import load_jobs  # its cases build on this module's Job
 
     out += load_jobs()
+    out += execution_jobs(quick=False)
     pushes = _experiment_a_pushes()
     for i, (label, ev) in enumerate(FAULTS.items()):
         out.append(Job("A", PARAMETER_MODE, "faults", label, float(i),
@@ -241,7 +245,8 @@ def read_row(run: batch.Finished) -> dict:
         "min_friction_reserve_n", "rms_disturbance_error_n", "rms_true_disturbance_n",
         "unsolved_qps", "clipped_commands", "time_reached_s")})
     row.update({k: summary.get(k) for k in (
-        "liftoff_at_s", "liftoff_slip_mm", "mean_squeeze_n", "model_mismatch")})
+        "liftoff_at_s", "liftoff_slip_mm", "mean_squeeze_n", "model_mismatch",
+        "execution_timing")})
     row["torque_nearest"] = (summary.get("joint_torques") or {}).get("nearest")
     row["dist_rms_N"] = summary["rms_disturbance_error_n"]  # from t0 to the drop or end
     row.update(loop_times_ms(run.folder, summary["dropped_at"]))
