@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from ..config import toml_value
 from .tables import phase
-from .transport import QUICK_STOP, Job
+from .transport import Job
 
 EXEC_MODES = ("mpc_neso_ac", "empc_neso_ac")
 MODE_NAMES = {"mpc_neso_ac": "MPC + NESO + AC", "empc_neso_ac": "EMPC + NESO + AC"}
@@ -44,22 +44,18 @@ def overrides(mode: str, execution) -> tuple[str, ...]:
     return (f"{p}.execution={toml_value(execution)}", f'{p}.overrun="skip"')
 
 
-def execution_jobs(quick: bool) -> list[Job]:
+def execution_jobs() -> list[Job]:
     """Experiments A and B in both modes over :func:`times` (group ``execution``, value =
-    the time, -1 for measured); ``quick``: experiment A at the paper's EMPC time in both
-    modes (the 0 s rows are the main runs)."""
+    the time, -1 for measured; the 0 s rows are the main runs). The full reproduction's."""
     out = []
     for exp in PAPER:
         for mode in EXEC_MODES:
-            todo = times(exp) if not quick else (
-                [PAPER[exp]["empc_neso_ac"]] if exp == "A" else [])
-            for e in todo:
+            for e in times(exp):
                 if e == 0.0:
                     continue  # the main run of that experiment and mode
                 value = -1.0 if e == MEASURED else float(e)
                 label = "measured" if e == MEASURED else f"{1e3 * e:g} ms"
-                over = overrides(mode, e) + ((QUICK_STOP,) if quick else ())
-                out.append(Job(exp, mode, "execution", label, value, over))
+                out.append(Job(exp, mode, "execution", label, value, overrides(mode, e)))
     return out
 
 
@@ -147,7 +143,8 @@ def execution_note(rows: list[dict]) -> str:
              "release and releases during a computation are skipped."]
     for exp in PAPER:
         for mode in EXEC_MODES:
-            vals = [v for v in _values(rows, exp, mode) if v >= 0]
+            vals = [v for v in _values(rows, exp, mode) if v >= 0 and
+                    (_row(rows, exp, mode, v) or {}).get("status") == "completed"]
             if len(vals) < 2:
                 continue
             d = first_drop(rows, exp, mode)

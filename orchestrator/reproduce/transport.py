@@ -140,11 +140,8 @@ def jobs(quick: bool) -> list[Job]:
                     out.append(Job(exp, mode, "main", label, None, over))
             else:
                 out.append(Job(exp, mode))
-    from .execution_time import execution_jobs  # its runs build on this module's Job
-
     if quick:  # a dropped box's runs end 0.5 s after the drop: the rest is the box falling
-        return [replace(j, overrides=(*j.overrides, QUICK_STOP)) for j in out] \
-            + execution_jobs(quick=True)
+        return [replace(j, overrides=(*j.overrides, QUICK_STOP)) for j in out]
     def varied(group, values):
         return [v for v in values if v != DEFAULTS[group]]  # the default is the main run
 
@@ -177,7 +174,9 @@ def jobs(quick: bool) -> list[Job]:
     from .unknown_load import load_jobs  # its cases build on this module's Job
 
     out += load_jobs()
-    out += execution_jobs(quick=False)
+    from .execution_time import execution_jobs  # (its runs build on this module's Job)
+
+    out += execution_jobs()
     pushes = _experiment_a_pushes()
     for i, (label, ev) in enumerate(FAULTS.items()):
         out.append(Job("A", PARAMETER_MODE, "faults", label, float(i),
