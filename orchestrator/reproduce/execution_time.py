@@ -24,7 +24,11 @@ MODE_NAMES = {"mpc_neso_ac": "MPC + NESO + AC", "empc_neso_ac": "EMPC + NESO + A
 #: the paper's average computation time per control loop (s): experiment -> mode -> time
 PAPER = {"A": {"mpc_neso_ac": 0.0764, "empc_neso_ac": 0.857},
          "B": {"mpc_neso_ac": 0.0771, "empc_neso_ac": 0.901}}
-GRID = (0.05, 0.1, 0.15, 0.2, 0.3, 0.5, 1.0)  # s, beside the paper's and 0
+GRID = (0.05, 0.1, 0.11, 0.13, 0.15, 0.2, 0.3, 0.5, 1.0)  # s, beside the paper's and 0
+#: the explanation's test (experiment A, MPC + NESO + AC): the same delays as a pure latency
+#: of the MPC and the QP (results keep coming every 100 ms, several in flight), against
+#: the execution time under skip (a delay beyond the period also halves the updates)
+LATENCIES = (0.11, 0.13, 0.15, 0.2, 0.25, 0.3)
 MEASURED = "measured"  # Duet's own wall time of each call (this machine)
 #: where each mode's model goes, and the unit summary.json's execution_timing names it by
 PREFIX = {"mpc_neso_ac": "simulation.order_timing", "empc_neso_ac": "components.empc.timing"}
@@ -56,6 +60,9 @@ def execution_jobs() -> list[Job]:
                 value = -1.0 if e == MEASURED else float(e)
                 label = "measured" if e == MEASURED else f"{1e3 * e:g} ms"
                 out.append(Job(exp, mode, "execution", label, value, overrides(mode, e)))
+    for lat in LATENCIES:
+        out.append(Job("A", "mpc_neso_ac", "latency", f"latency {1e3 * lat:g} ms", lat,
+                       (f"components.mpc.latency={lat}", f"components.contact_qp.latency={lat}")))
     return out
 
 
@@ -134,6 +141,33 @@ def first_drop(rows, exp, mode) -> float | None:
     return None
 
 
+def _latency_row(rows, value):
+    return next((r for r in rows if r["group"] == "latency" and r["value"] == value), None)
+
+
+def _slip(r) -> str:
+    if r is None or r.get("status") != "completed":
+        return "-"
+    if r["held"]:
+        return f"held, {r['max_slip_mm']:.1f} mm"
+    return f"dropped at {r['dropped_at']:.2f} s"
+
+
+def latency_note(rows: list[dict]) -> str:
+    """The explanation's test: each delay as an execution time under skip and as a pure
+    latency (experiment A, MPC + NESO + AC), read from the rows."""
+    pairs = [(v, _row(rows, "A", "mpc_neso_ac", v), _latency_row(rows, v)) for v in LATENCIES]
+    pairs = [(v, e, lat) for v, e, lat in pairs if lat is not None]
+    if not pairs:
+        return ""
+    told = "; ".join(f"{1e3 * v:g} ms: {_slip(e)} under skip, {_slip(lat)} as a latency"
+                     for v, e, lat in pairs)
+    return ("The test of the explanation, experiment A with MPC + NESO + AC: the same delay "
+            "as an execution time under skip (beyond the 100 ms period every other release "
+            "is skipped, so the answers also come half as often) and as a pure latency of "
+            "the MPC and the QP (an answer every 100 ms, several in flight): " + told + ".")
+
+
 def execution_note(rows: list[dict]) -> str:
     """Where each controller stops holding the box, beside the paper's claim."""
     parts = ["The paper measures 76.4 ms (A) and 77.1 ms (B) per control loop for the split "
@@ -158,7 +192,8 @@ def execution_note(rows: list[dict]) -> str:
                 below = max((v for v in vals if v < d), default=0.0)
                 parts.append(f"{exp}, {MODE_NAMES[mode]}: held up to {1e3 * below:g} ms, "
                              f"not at {1e3 * d:g} ms{at_paper}.")
-    return " ".join(parts)
+    later = latency_note(rows)
+    return " ".join(parts + ([later] if later else []))
 
 
 def execution_figure(rows: list[dict], path):

@@ -63,3 +63,15 @@ def test_a_controller_held_at_every_time_says_so():
     note = et.execution_note(rows)
     assert "B, EMPC + NESO + AC: held at every time up to 1000 ms; at the paper's 901 ms it " \
            "held." in note
+
+
+def test_the_explanations_test_sets_each_delay_as_a_latency_beside_skip():
+    m = "mpc_neso_ac"
+    rows = [_row(m, 0.0, True), _row(m, 0.13, False, dropped_at=4.67),
+            {**_row(m, 0.13, True), "group": "latency", "max_slip_mm": 5.4}]
+    note = et.latency_note(rows)
+    assert "130 ms: dropped at 4.67 s under skip, held, 5.4 mm as a latency" in note
+    lat = [j for j in et.execution_jobs() if j.group == "latency"]
+    assert [j.value for j in lat] == list(et.LATENCIES)
+    assert all(j.overrides == (f"components.mpc.latency={j.value}",
+                               f"components.contact_qp.latency={j.value}") for j in lat)
