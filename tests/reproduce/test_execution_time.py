@@ -13,7 +13,8 @@ def test_the_runs_cover_both_experiments_modes_and_the_papers_times():
     jobs = et.execution_jobs()
     for exp, times in et.PAPER.items():
         for mode, paper in times.items():
-            mine = [j for j in jobs if j.experiment == exp and j.mode == mode]
+            mine = [j for j in jobs if j.experiment == exp and j.mode == mode
+                    and j.group == "execution"]
             values = [j.value for j in mine]
             assert paper in values and -1.0 in values and 1.0 in values
             assert 0.0 not in values  # the main run is the 0 s row
