@@ -6,7 +6,7 @@ load change on this shared machine hits both alike): the component (set_inputs +
 get_outputs, its DAQP in Python) and the native FMU through Duet's FMU adapter
 (fmu.importer.adapter.FMUComponent: what ``duet run --fmus`` calls), FMI 2 and 3, each from
 the start through the 120 recorded steps, ``--passes`` times. Also, from a C host without
-Python (tests/fmu/native/host.c), the recorded step k = 60 repeated (best mean of 3 runs).
+Python (fixtures/host.c), the recorded step k = 60 repeated (best mean of 3 runs).
 Prints median, mean and 90th percentile of each side, their ratio, and the largest output
 difference between the sides (the same answers: seen 3.6e-9 N).
 ``python bench/native_empc.py [--passes N] [--calls N]``.
@@ -35,11 +35,11 @@ import numpy as np  # noqa: E402
 
 from bench.native_fmu import c_host  # noqa: E402
 from bench.native_qp import host_us  # noqa: E402
+from fixtures.recorded import recorded  # noqa: E402
 from fmu.components import BUILTIN  # noqa: E402
 from fmu.importer.adapter import FMUComponent  # noqa: E402
 from fmu.native import build_native_fmu  # noqa: E402
 from fmu.native.empc_law import empc_law  # noqa: E402
-from tests.fmu.test_qp_components_replay import recorded  # noqa: E402
 
 
 def _call(c, x, t) -> tuple[float, np.ndarray]:

@@ -3,7 +3,7 @@ C host without Python and through fmpy, FMI 2 and FMI 3, beside the law's casadi
 called from Python (controller.casadi_call.BufferedFunction) with the same inputs.
 
 Laws: the toy integrator, one arm's admittance step (7-DoF kinematics) and a qrqp QP
-(tests/fmu/native/laws.py); Duet's reference, observer and admittance (fmu.native.laws),
+(fixtures/native_laws.py); Duet's reference, observer and admittance (fmu.native.laws),
 beside their in-process component's do_step + reading every output.
 ``python bench/native_fmu.py [--calls N] [--laws toy,arm,...]``.
 """
@@ -11,7 +11,6 @@ beside their in-process component's do_step + reading every output.
 from __future__ import annotations
 
 import argparse
-import subprocess
 import sys
 import tempfile
 import time
@@ -26,22 +25,18 @@ import numpy as np  # noqa: E402
 from fmpy import read_model_description  # noqa: E402
 
 from controller.casadi_call import BufferedFunction  # noqa: E402
+from fixtures.c_host import HOST_C, compile_host, run_host  # noqa: E402
+from fixtures.fmi_host import Host  # noqa: E402
+from fixtures.native_laws import arm_law, qp_law, toy_law  # noqa: E402
+from fixtures.native_reference import parameter_values  # noqa: E402
 from fmu.components import BUILTIN  # noqa: E402
 from fmu.importer.adapter import FMUComponent  # noqa: E402
 from fmu.native import build_native_fmu  # noqa: E402
-from fmu.native.build import HEADERS, compiler  # noqa: E402
 from fmu.native.catalog import native_law  # noqa: E402
-from tests.fmu.fmi_host import Host  # noqa: E402
-from tests.fmu.native.laws import arm_law, qp_law, toy_law  # noqa: E402
-from tests.fmu.native.reference import parameter_values  # noqa: E402
-from tests.fmu.native.test_c_host import run_host  # noqa: E402
 
 
 def c_host(tmp: Path, version: int) -> Path:
-    exe = tmp / f"host{version}"
-    subprocess.run([compiler(), "-O2", f"-DFMI_VERSION={version}", f"-I{HEADERS}", "-o",
-                    str(exe), str(ROOT / "tests/fmu/native/host.c"), "-ldl"], check=True)
-    return exe
+    return compile_host(HOST_C, tmp)[version]
 
 
 def fmpy_us(fmu: Path, law, calls: int) -> float:

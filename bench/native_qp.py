@@ -32,12 +32,12 @@ import numpy as np  # noqa: E402
 from fmpy import read_model_description  # noqa: E402
 
 from bench.native_fmu import c_host  # noqa: E402
+from fixtures.c_host import run_host  # noqa: E402
+from fixtures.fmi_host import Host  # noqa: E402
+from fixtures.recorded import cases, component  # noqa: E402
 from fmu.component import scalar_names  # noqa: E402
 from fmu.native import build_native_fmu  # noqa: E402
 from fmu.native.qp_laws import contact_qp_law, mpc_law  # noqa: E402
-from tests.fmu.fmi_host import Host  # noqa: E402
-from tests.fmu.native.test_c_host import run_host  # noqa: E402
-from tests.fmu.native.test_qp_laws import cases, component  # noqa: E402
 
 
 def component_us(kind: str, inputs, passes: int = 5) -> float:

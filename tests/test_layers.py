@@ -11,7 +11,7 @@ ROOT = Path(__file__).resolve().parents[1]
 MAY_IMPORT = {"controller": set(), "sensors": set(), "plant_dart": {"sensors"},
               "fmu": {"controller", "plant_dart", "sensors"},
               "orchestrator": {"controller", "plant_dart", "sensors", "fmu"}}
-OURS = set(MAY_IMPORT) | {"tests", "bench", "tools"}
+OURS = set(MAY_IMPORT) | {"tests", "bench", "tools", "fixtures"}
 
 
 def _imports(path: Path) -> set[str]:
@@ -32,12 +32,14 @@ def test_a_package_imports_only_the_layers_below_it(package):
     assert {k: v for k, v in wrong.items() if v} == {}
 
 
-@pytest.mark.xfail(reason="bench/native_fmu.py, native_qp.py and native_empc.py still take the C "
-                   "host, the fmpy host and the test laws from tests/fmu (to move into a "
-                   "module both import)", strict=True)
-def test_no_benchmark_imports_a_test():
+def test_no_benchmark_imports_a_test_and_no_test_a_benchmark():
+    """What both need is in fixtures/ (the FMI hosts, small native laws, recorded inputs)."""
     assert [str(p.relative_to(ROOT)) for p in (ROOT / "bench").glob("*.py")
             if "tests" in _imports(p)] == []
+    assert [str(p.relative_to(ROOT)) for p in (ROOT / "tests").rglob("*.py")
+            if "bench" in _imports(p)] == []
+    assert [str(p.relative_to(ROOT)) for p in (ROOT / "fixtures").rglob("*.py")
+            if _imports(p) & {"tests", "bench"}] == []
 
 
 def test_no_function_of_the_run_module_is_over_40_lines():

@@ -3,25 +3,10 @@ session for all workers (kept when up to date, fmu.native.catalog), for the test
 them beside the Python FMUs (the ``fmus`` fixture of tests/conftest.py); and how the
 project's C hosts of FMUs are compiled."""
 
-import subprocess
-from pathlib import Path
 
 import pytest
 
 from ..conftest import locked, shared_folder
-
-
-def compile_host(source: Path, folder: Path) -> dict:
-    """{FMI version: the C host ``source`` compiled for it into ``folder``} (with the FMI
-    headers fmpy ships and host_common.h)."""
-    from fmu.native.build import HEADERS, compiler
-
-    out = {v: folder / f"{source.stem}{v}" for v in (2, 3)}
-    for v, target in out.items():
-        subprocess.run([compiler(), "-O2", "-Wall", "-Werror", f"-DFMI_VERSION={v}",
-                        f"-I{HEADERS}", f"-I{Path(__file__).parent}", "-o", str(target),
-                        str(source), "-ldl"], check=True)
-    return out
 
 
 @pytest.fixture(scope="session")

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 from fmpy import read_model_description
 
-from .conftest import compile_host
+from fixtures.c_host import compile_host
 
 PLATFORM = {2: "linux64", 3: "x86_64-linux"}
 KIND = "observer"  # its laws live in module-level caches (controller.laws.symbolic)

@@ -99,7 +99,7 @@ def test_the_fmus_state_carries_the_windows_samples(fmus, version):
     refilled, and every FMU run gives the in-process component's outputs."""
     import json
 
-    from .fmi_host import Host
+    from fixtures.fmi_host import Host
 
     ref = make(window=0.005)
     seq = [wrenches(ref, 6.0 + 0.3 * k, 2.0 + 0.1 * (k % 3), 0.004 * (k % 5 - 2))

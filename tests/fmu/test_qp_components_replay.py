@@ -8,44 +8,10 @@ import numpy as np
 import pytest
 
 from controller.spatial import quat_to_matrix
-from fmu.components import BUILTIN
+from fixtures.recorded import component, recorded, replay, stacked
 from fmu.components.geometry import ArmModels
 
 from ..controller.qp_fixture import VIOLATION, stationarity, violation
-
-DATA = dict(np.load("tests/controller/data/components_a.npz"))
-
-
-def recorded(kind: str) -> tuple[list[dict], dict]:
-    """The recorded inputs of each step and the outputs the component gave then."""
-    names = [k[len(kind) + 1:] for k in DATA if k.startswith(f"{kind}_")
-             and not k.startswith(f"{kind}_out_")]
-    n = len(DATA[f"{kind}_{names[0]}"])
-    outs = {k[len(kind) + 5:]: v for k, v in DATA.items() if k.startswith(f"{kind}_out_")}
-    return [{k: DATA[f"{kind}_{k}"][i] for k in names} for i in range(n)], outs
-
-
-def component(kind: str, params=None):
-    c = BUILTIN[kind]()
-    c.setup(params or {})
-    c.initialize()
-    return c
-
-
-def replay(c, inputs, start: int = 0, each=None) -> list[dict]:
-    """Step c through the inputs; the outputs of each step as get_outputs returned them."""
-    outs = []
-    for i, x in enumerate(inputs[start:], start):
-        c.set_inputs(x)
-        if each:
-            each(c)
-        c.do_step(0.1 * i, 0.1)
-        outs.append(c.get_outputs())
-    return outs
-
-
-def stacked(outs: list[dict], name: str) -> np.ndarray:
-    return np.array([o[name] for o in outs])
 
 
 @pytest.mark.parametrize("kind, names, tol", [

@@ -12,12 +12,12 @@ import copy
 import numpy as np
 import pytest
 
+from fixtures.fmi_host import Host
 from fmu.components import BUILTIN
 from fmu.export.build import KINDS
 from orchestrator.config import load
 from orchestrator.run import build_master
 
-from .fmi_host import Host
 from .test_export import ROOT
 
 PLANT_TOL = 1e-9

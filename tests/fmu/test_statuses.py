@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from .fmi_host import Host
+from fixtures.fmi_host import Host
 
 FATAL, ERROR = 4, 3
 

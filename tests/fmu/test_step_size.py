@@ -7,12 +7,12 @@ import pytest
 from fmpy.fmi1 import FMICallException
 
 from controller.observer import NESO, ESOParams
+from fixtures.fmi_host import Host
 from fmu.components import BUILTIN
 from fmu.components.observer import TOOL_MASS
 from orchestrator.config import ConfigError, load
 from orchestrator.run import build_master
 
-from .fmi_host import Host
 from .test_export import ROOT
 
 POSE = [0.3, 0.0, 0.3, 1.0, 0.0, 0.0, 0.0]

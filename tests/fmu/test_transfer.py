@@ -6,10 +6,9 @@ as they were given."""
 import numpy as np
 import pytest
 
+from fixtures.fmi_host import Host
 from fmu.components import BUILTIN
 from fmu.importer import FMUComponent
-
-from .fmi_host import Host
 
 
 def _inputs(comp, k: int) -> dict:

@@ -1,14 +1,12 @@
 """Native FMUs of the toy, the one-arm law and two QP laws (qrqp, daqp), FMI 2 and 3,
 built once per session, and the C host (host.c) compiled once per FMI version."""
 
-from pathlib import Path
 
 import pytest
 
+from fixtures.c_host import HOST_C, compile_host
+from fixtures.native_laws import arm_law, guarded_toy_law, qp_law, toy_law
 from fmu.native import build_native_fmu
-
-from ..conftest import compile_host
-from .laws import arm_law, guarded_toy_law, qp_law, toy_law
 
 
 @pytest.fixture(scope="session")
@@ -28,4 +26,4 @@ def native(tmp_path_factory, laws):
 @pytest.fixture(scope="session")
 def c_host(tmp_path_factory):
     """{FMI version: path of the compiled C host}."""
-    return compile_host(Path(__file__).with_name("host.c"), tmp_path_factory.mktemp("host"))
+    return compile_host(HOST_C, tmp_path_factory.mktemp("host"))

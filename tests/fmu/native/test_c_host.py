@@ -2,49 +2,15 @@
 casadi Function evaluated in Python (1e-12), a restored or deserialized state repeats the
 steps after the save, and refused calls give Error with the message through the logger."""
 
-import subprocess
-import zipfile
 
 import numpy as np
 import pytest
-from fmpy import read_model_description
 
-from . import reference
-from .laws import random_inputs
+from fixtures import native_reference as reference
+from fixtures.c_host import run_host
+from fixtures.native_laws import random_inputs
 
 ERROR = 3
-
-
-def run_host(host, fmu, law, tmp_path, inputs, h, bad_h, bench=0):
-    """The host's report: {"y": [outputs per step], other key: the rest of its line}."""
-    md = read_model_description(str(fmu))
-    with zipfile.ZipFile(fmu) as z:
-        z.extractall(tmp_path)
-    so = next(tmp_path.glob("binaries/*/*.so"))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    ins = [v for v in law.variables if v.causality == "input"]
-    in_vrs = [vr[s] for v in ins for s in _names(v)]
-    out_vrs = [s.valueReference for s in md.modelVariables if s.causality == "output"]
-    stdin = "".join(" ".join(repr(float(x)) for v in ins for x in u[v.name]) + "\n"
-                    for u in inputs)
-    cmd = [str(host), str(so), md.guid, ",".join(map(str, in_vrs)),
-           ",".join(map(str, out_vrs)), str(len(inputs)), repr(h), repr(bad_h)]
-    run = subprocess.run(cmd + ([str(bench)] if bench else []), input=stdin,
-                         capture_output=True, text=True, timeout=120)
-    assert run.returncode == 0, run.stderr
-    report = {"y": []}
-    for line in run.stdout.splitlines():
-        key, _, rest = line.partition(" ")
-        if key == "y":
-            report["y"].append(np.array([float(x) for x in rest.split()[1:]]))
-        else:
-            report[key] = rest
-    return report
-
-
-def _names(v):
-    from fmu.component import scalar_names
-    return scalar_names(v)
 
 
 @pytest.mark.parametrize("version", [2, 3])

@@ -14,13 +14,12 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
+from fixtures.fmi_host import Host
+from fixtures.recorded import recorded
 from fmu.components.chain import chain_class
 from fmu.importer.adapter import FMUComponent
 from fmu.native import build_native_fmu
 from fmu.native.chain import native_chain_law
-
-from ..fmi_host import Host
-from ..test_qp_components_replay import recorded
 
 KINDS = ("mpc", "contact_qp")
 FEED = [("mpc", "f_body", "contact_qp", "f_body")]

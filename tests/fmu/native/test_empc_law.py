@@ -12,13 +12,13 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
+from fixtures.c_host import run_host
+from fixtures.fmi_host import Host
+from fixtures.recorded import component, recorded, replay, stacked
 from fmu.native import build_native_fmu
 from fmu.native.empc_law import empc_law
 
-from ..fmi_host import Host
-from ..test_qp_components_replay import component, recorded, replay, stacked
 from . import test_qp_laws
-from .test_c_host import run_host
 
 ERROR = 3
 OUTS = ("f_body", "wrench_des_l", "wrench_des_r", "solved", "unsolved")

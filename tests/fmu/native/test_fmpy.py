@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from ..fmi_host import Host
-from . import reference
-from .laws import random_inputs
+from fixtures import native_reference as reference
+from fixtures.fmi_host import Host
+from fixtures.native_laws import random_inputs
 
 ERROR = 3
 Y = ["y[1]", "y[2]", "y[3]", "count"]
@@ -157,7 +157,7 @@ def test_the_parameter_check_refuses_with_the_law_s_message(native, version):
 @pytest.mark.parametrize("version", [2, 3])
 def test_an_input_guard_refuses_the_step_with_its_message_and_changes_nothing(native,
                                                                              version):
-    """The guarded toy (tests/fmu/native/laws.py): u of norm above 10 is refused with the
+    """The guarded toy (fixtures/native_laws.py): u of norm above 10 is refused with the
     guard's message and u's values; a guard that shows no input gives its message alone;
     the refused step changes nothing, and a good step after a restored state goes on."""
     host = Host(native["guarded", version])

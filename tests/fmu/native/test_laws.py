@@ -17,6 +17,8 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
+from fixtures.c_host import run_host
+from fixtures.fmi_host import Host
 from fmu.components.admittance import AdmittanceComponent
 from fmu.components.observer import ObserverComponent
 from fmu.components.reference import ReferenceComponent
@@ -24,9 +26,7 @@ from fmu.importer.adapter import FMUComponent
 from fmu.native.catalog import native_law
 from orchestrator.cli import main
 
-from ..fmi_host import Host
 from ..test_compiled_components import DATA, REF_PARAMS, inputs_of
-from .test_c_host import run_host
 
 KINDS = ("reference", "observer", "admittance")
 CLASSES = {"reference": ReferenceComponent, "observer": ObserverComponent,

@@ -11,10 +11,9 @@ from pathlib import Path
 import pytest
 from fmpy.fmi1 import FMICallException
 
+from fixtures.fmi_host import Host
 from fmu.components.contact_qp import ContactQPComponent
 from fmu.components.reference import ReferenceComponent
-
-from ..fmi_host import Host
 
 ROOT = Path(__file__).resolve().parents[3]
 ERROR = 3

@@ -14,17 +14,15 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
+from fixtures.c_host import run_host
+from fixtures.fmi_host import Host
+from fixtures.recorded import cases, component, replay, stacked
 from fmu.components.contact_qp import ContactQPComponent
 from fmu.native import build_native_fmu
 from fmu.native.qp_laws import contact_qp_law, mpc_law
 from fmu.native.spec import DEFAULT_STEP
 
-from ..fmi_host import Host
-from ..test_qp_components_replay import component, recorded, replay, stacked
-from .test_c_host import run_host
-
 ERROR = 3
-PUSH = np.array([0.0, 0.0, 0.0, 0.8, 0.0, 0.0])  # the replay test's push on the estimate
 OUTS = {"mpc": ("f_body", "solved", "unsolved"),
         "contact_qp": ("wrench_des_l", "wrench_des_r", "saturated", "unsolved")}
 
@@ -40,17 +38,6 @@ def qp_fmus(tmp_path_factory, qp_laws):
     root = tmp_path_factory.mktemp("native_qp")
     return {(k, v): build_native_fmu(law, v, root / f"fmi{v}")
             for k, law in qp_laws.items() for v in (2, 3)}
-
-
-def cases(kind: str) -> dict[str, list[dict]]:
-    """Recorded inputs, and the same with the constraints binding (MPC: 0.8 m/s more in the
-    estimate) or the demand out of reach (contact QP: 20 times the vertical force)."""
-    inputs, _ = recorded(kind)
-    if kind == "mpc":
-        return {"recorded": inputs,
-                "binding": [{**x, "x_est": x["x_est"] + PUSH} for x in inputs[::3]]}
-    return {"recorded": inputs,
-            "saturated": [{**x, "f_body": x["f_body"] * [1.0, 1.0, 20.0]} for x in inputs[::6]]}
 
 
 def expected(kind: str, inputs) -> np.ndarray:
@@ -323,7 +310,7 @@ def test_experiment_a_runs_the_same_with_the_native_fmus(qp_fmus, tmp_path, vers
 def test_every_mpc_choice_is_the_components(qp_laws, params):
     """The step Function (casadi's VM; the FMU runs it in C) with the other prediction model
     and input-weight form, constraints binding: the component's f_body (1e-6 N), flags."""
-    from . import reference
+    from fixtures import native_reference as reference
 
     inputs = cases("mpc")["binding"]
     outs = replay(component("mpc", params), inputs)

@@ -6,9 +6,8 @@ import dataclasses
 import casadi as ca
 import pytest
 
+from fixtures.native_laws import toy_law
 from fmu.component import Variable
-
-from .laws import toy_law
 
 
 def _without(d: dict, key: str) -> dict:
@@ -79,7 +78,7 @@ def test_a_sparse_output_is_refused():
     ((("one", "u"),), "step output 'refused' has 2 entries, guard 'guards' has 1"),
 ])
 def test_inconsistent_guards_are_refused(guards, says):
-    from .laws import guarded_toy_law
+    from fixtures.native_laws import guarded_toy_law
 
     law = guarded_toy_law()
     with pytest.raises(ValueError, match="native law") as e:

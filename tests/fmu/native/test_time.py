@@ -9,10 +9,9 @@ import casadi as ca
 import fmpy
 import pytest
 
+from fixtures.fmi_host import Host
 from fmu.component import Variable
 from fmu.native import NativeLaw, build_native_fmu
-
-from ..fmi_host import Host
 
 U = Variable("u", "input", 1, "1", "offset", start=0.5)
 Y = Variable("y", "output", 2, "1", "t and t^2 + u")
