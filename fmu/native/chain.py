@@ -9,14 +9,31 @@ symbolically (tests/fmu/test_three_steppers.py holds the three steppers against 
 
 * member m (period P_m = p_m h0) is due when n mod p_m = 0 (rule (D), ``is_due`` on the
   symbol n with casadi's ``fmod``); a due member steps once over
-  [n h0, (n + p_m) h0] (its time role reads (n + p_m) h0), a member not due keeps its state
-  and holds its outputs (casadi's short-circuit ``if_else``: its step is not evaluated);
+  [n h0, (n + p_m) h0] (its time role reads t_(n+p_m) = ((n + p_m) h0_ns) / 1e9, the
+  master's doubles: the master hands a member t = t_n and h = t_(n+p_m) - t_n, and
+  t_n + h = t_(n+p_m) exactly, for h is exact (Sterbenz: t_n >= t_(n+p_m) / 2 when n >= p_m,
+  as at every due tick but 0, where t_n = 0) and so is their sum); a member not due keeps
+  its state and holds its outputs (casadi's short-circuit ``if_else``: its step is not
+  evaluated);
 * a member input fed by a member earlier in the order reads that member's outputs of this
   tick, one fed by a later member its outputs before this tick (what Duet's master shows of
   a Gauss-Seidel member without latency, published at once: ``GS_NOW``);
   a connection from a member to itself is refused;
 * the chain's outputs after the step are every member's latest outputs, so the outside sees
   them from the next base tick on, as Duet's master shows a Gauss-Seidel member's outputs.
+
+Jacobi members (``jacobi``, kinds): a member stepped by Duet's master outside the
+``[simulation] order`` whose outputs are visible at the next tick (rule (V) with a = 1: a
+period of one tick, or ``visible = "next_tick"``; the caller judges that). Its new outputs
+are published after the tick (:data:`fmu.system.schedule.JACOBI`): every member reading it
+sees its outputs before this tick, wherever the two stand in the order. Placed before the
+Gauss-Seidel members, as the master steps them (the Jacobi slots first), such a member reads
+theirs before this tick too, so the chain computes what the master does.
+
+A member without a period and without states (a function of the time, its parameters and its
+inputs: the reference) shows, before its first step, its value at the chain's start (tick 0,
+time 0), as its own FMU does from exitInitializationMode on and Duet's component from
+``initialize`` on: a member reading it at tick 0 gets that value, not the declared starts.
 
 Variables are named as the Python chain FMU names them (``KIND.NAME``, same units, starts
 and descriptions), so an exported system connects to either the same way; the chain's own
@@ -39,7 +56,7 @@ import numpy as np
 
 from fmu.component import Variable
 from fmu.components.chain import chain_kind
-from fmu.system.schedule import GS_NOW, is_due, member_latency, publishing
+from fmu.system.schedule import GS_NOW, JACOBI, is_due, member_latency, publishing
 from fmu.system.ticks import ticks_of
 
 from .catalog import LAWS, native_law
@@ -139,13 +156,19 @@ def _arguments(b: _Builder, kind: str, law: NativeLaw, syms: dict, fed: dict,
         if role == "state":
             args[name] = syms[f"state:{target}"]
         elif role == "time":
-            args[name] = (b.n + p) * b.h0
+            args[name] = _time_at_end(b, p)
         elif role == "input" and target in fed:
             src, out = fed[target]  # this tick's outputs if src stepped before, else held
             args[name] = b.visible[src][out]
         else:
             args[name] = syms[target]
     return args
+
+
+def _time_at_end(b: _Builder, p: int) -> ca.MX:
+    """t_(n+p) = ((n + p) h0_ns) / 1e9: the end t + h of a step of p ticks from tick n, as
+    Duet's master computes it from integer nanoseconds (module docstring)."""
+    return ((b.n + p) * float(round(b.h0 * 1e9))) / 1e9
 
 
 def _targets(kind: str, law: NativeLaw) -> list[tuple[str, str]]:
@@ -160,8 +183,9 @@ def _guard_output(law: NativeLaw) -> str | None:
 
 
 def _member_step(b: _Builder, kind: str, law: NativeLaw, syms: dict, fed: dict,
-                 p: int) -> None:
-    """Compose member ``kind`` into the chain: due, it steps; not due, it holds."""
+                 p: int, published: int = GS_NOW) -> None:
+    """Compose member ``kind`` into the chain: due, it steps; not due, it holds; its new
+    outputs visible at once (GS_NOW) or after the tick (JACOBI)."""
     args = _arguments(b, kind, law, syms, fed, p)
     targets = _targets(kind, law)
     held = [syms[t] for _, t in targets]
@@ -179,11 +203,25 @@ def _member_step(b: _Builder, kind: str, law: NativeLaw, syms: dict, fed: dict,
     for (_, t), expr in zip(targets, new, strict=True):
         what, _, name = t.partition(":")
         if what == "out":
-            b.visible[kind][name] = expr
+            if published == GS_NOW:
+                b.visible[kind][name] = expr
             b.result(f"{kind}.out.{name}", expr, ("state", f"{kind}.out.{name}"))
             b.result(f"{kind}.{name}", expr, ("output", f"{kind}.{name}"))
         else:
             b.result(f"{kind}.x.{name}", expr, ("state", f"{kind}.x.{name}"))
+
+
+def _shown_at_start(b: _Builder, kind: str, law: NativeLaw, syms: dict, fed: dict) -> None:
+    """A member without a period and without states: at tick 0 its outputs seen before it
+    steps are its step at time 0 (the module docstring), evaluated only then."""
+    if law.period is not None or law.initial_state:
+        return
+    args = _arguments(b, kind, law, syms, fed, 0)  # its time t_n: 0 when it is used
+    targets = _targets(kind, law)
+    held = [syms[t] for _, t in targets]
+    start = _switch(f"{kind}_start", law, args, [n for n, _ in targets], held, b.n == 0)
+    for (_, t), expr in zip(targets, start, strict=True):
+        b.visible[kind][t.partition(":")[2]] = expr
 
 
 def _switch(kind: str, law: NativeLaw, args: dict, outs: list[str], held: list,
@@ -258,13 +296,18 @@ def _refuse_latencies(kinds, visible_after, h0: float) -> None:
 
 
 def native_chain_law(kinds, periods, base_step: float, connections=(),
-                     visible_after=None, laws=None) -> NativeLaw:
+                     visible_after=None, laws=None, jacobi=()) -> NativeLaw:
     """The native chain of member ``kinds`` (in order) with their ``periods`` (s), stepped at
     ``base_step``; ``connections`` (src kind, output, dst kind, input) feed members inside;
-    ``laws``: the members' NativeLaws, in order (default: the catalog's of each kind)."""
+    ``laws``: the members' NativeLaws, in order (default: the catalog's of each kind);
+    ``jacobi``: the member kinds published after the tick (module docstring)."""
     kinds, h0 = list(kinds), float(base_step)
     if len(set(kinds)) != len(kinds) or not kinds:
         raise ValueError(f"native chain: each member kind once, got {kinds}")
+    stray = [k for k in jacobi if k not in kinds]
+    if stray:
+        raise ValueError(f"native chain: Jacobi member {', '.join(stray)} is not a member "
+                         f"({', '.join(kinds)})")
     _refuse_latencies(kinds, visible_after, h0)
     laws = member_laws(kinds) if laws is None else list(laws)
     periods = [float(P) for P in periods]
@@ -274,8 +317,11 @@ def native_chain_law(kinds, periods, base_step: float, connections=(),
     fed = _feeds(kinds, laws, connections)
     b = _Builder(h0)
     syms = {kind: _declare(b, kind, law) for kind, law in zip(kinds, laws, strict=True)}
+    for kind, law in zip(kinds, laws, strict=True):
+        _shown_at_start(b, kind, law, syms[kind], fed[kind])
     for kind, law, p in zip(kinds, laws, ticks, strict=True):
-        _member_step(b, kind, law, syms[kind], fed[kind], p)
+        _member_step(b, kind, law, syms[kind], fed[kind], p,
+                     JACOBI if kind in jacobi else GS_NOW)
     if b.guards:
         b.results.append(ca.vertcat(*b.guard_flags))
         b.out_names.append("guards")
