@@ -106,13 +106,13 @@ def system_of(tables: dict, outside: str = OUTSIDE, source: str = "") -> System:
     where = source or "controller"
     sim = tables.get("simulation") or {}
     base = float(sim.get("base_step", BASE_STEP))
-    members = _members(tables, outside, base, where)
-    names = {m.name for m in members}
     order = tuple(sim.get("order") or ())
+    names = set(tables.get("components", {})) - {outside}
     stray = [n for n in order if n not in names]
     if stray:
         raise ValueError(f"{where}: [simulation] order names {', '.join(stray)}, not a member "
                          f"of the controller ({', '.join(sorted(names))})")
+    members = _members(tables, outside, base, where)
     return System(members, _connections(tables, names, where), order, base,
                   outside, where)
 

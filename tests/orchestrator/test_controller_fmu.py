@@ -16,11 +16,10 @@ import pyarrow.parquet as pq
 import pytest
 
 from fmu.native.catalog import build_native_fmus
-from fmu.native.controller import build_controller_fmus
 from orchestrator.config import load
 from orchestrator.run import run
 
-from ..conftest import locked, shared_folder
+from ..fmu.native.controller_fmus import controller_fmu as built
 from .controller_system import PLANT, write_system
 from .libcosim_run import run_osp
 
@@ -34,9 +33,7 @@ RELATIVE = 1e-9  # observed: 5.7e-11 (the cone margins), 12 s the same (README)
 @pytest.fixture(scope="session")
 def controller_fmu(tmp_path_factory):
     """controller.fmu (FMI 2), built once per session for all workers."""
-    root = shared_folder(tmp_path_factory, "controller_fmu")
-    with locked(root):
-        return build_controller_fmus(2, root / "fmi2", log=lambda *_: None)[0]
+    return built(tmp_path_factory, 2)
 
 
 def _signals(folder) -> tuple[list[str], np.ndarray]:
