@@ -49,7 +49,7 @@ from fmu.components.placement import placement_variables
 from .build import build_native_fmus_of
 from .catalog import DEFAULT_OUT, native_law
 from .chain import native_chain_law
-from .controller_system import System, mode_tables, stepping, system_of
+from .controller_system import MODE, System, mode_tables, stepping, system_of
 from .spec import NativeLaw
 
 NAME = "controller"
@@ -189,11 +189,14 @@ def _check(w: _Wiring) -> ca.Function | None:
                        [res[n] for n in g.name_out()], list(params), list(g.name_out()))
 
 
-def controller_law(tables: dict | None = None, name: str = NAME) -> NativeLaw:
-    """The native law of the controller of a mode's ``tables`` (default: mode mpc_neso_ac,
-    :data:`.controller_system.MODE`), named ``name`` (module docstring)."""
-    source = "configs/modes/mpc_neso_ac.toml" if tables is None else "controller"
-    system = system_of(mode_tables() if tables is None else tables, source=source)
+def controller_law(tables: dict | None = None, name: str = NAME,
+                   source: str = "") -> NativeLaw:
+    """The native law of the controller of a mode's (or run configuration's) ``tables``
+    (default: mode mpc_neso_ac, :data:`.controller_system.MODE`), named ``name``; ``source``
+    names the tables in messages (module docstring)."""
+    if tables is None:
+        tables, source = mode_tables(), source or f"mode {MODE.stem}"
+    system = system_of(tables, source=source or name)
     members = stepping(system)
     kinds = [m.kind for m in members]
     gs = set(system.order)

@@ -146,3 +146,19 @@ def _tables(**changes) -> dict:
 def test_what_the_native_controller_cannot_hold_is_refused(tables, says):
     with pytest.raises(ValueError, match=says):
         controller_law(tables)
+
+
+def test_a_bad_plant_signal_is_refused_in_the_member_s_words(fmu):
+    """A camera pose that is no unit quaternion: the first member reading it (the observer,
+    every tick) refuses the step, naming itself and showing the controller's input."""
+    from fmpy.fmi1 import FMICallException
+
+    host, _outs = _started(fmu)
+    host.step(0.0, 1e-3)
+    host.set({f"box_pose_cam[{i + 1}]": x for i, x in enumerate([0.3, 0, 0.3, 1.1, 0, 0, 0])})
+    host.log.clear()
+    with pytest.raises(FMICallException):
+        host.step(1e-3, 1e-3)
+    assert ("controller: observer: input box_pose must be a position and a unit quaternion "
+            "(w, x, y, z), got [0.3, 0, 0.3, 1.1, 0, 0, 0]") in host.messages()
+    host.free()
