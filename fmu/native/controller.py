@@ -224,19 +224,15 @@ def controller_law(tables: dict | None = None, name: str = NAME,
 
 def build_controller_fmus(versions=(2, 3), out: Path | None = None, force: bool = False,
                           log=print) -> list[Path]:
-    """Build (or keep, when up to date) ``controller.fmu`` for each FMI version in
-    ``versions`` into ``out`` (default: the native FMUs' folder of that version)."""
+    """``controller.fmu`` for each FMI version in ``versions``, into ``out`` (default: the
+    native FMUs' folder of that version); one already there with the same model description
+    is kept (``force``: rebuilt). ``log`` gets a line per FMU."""
     versions = [versions] if isinstance(versions, int) else list(versions)
     if out is not None and len(versions) > 1:
         raise ValueError("one output folder needs exactly one FMI version")
     law = controller_law()
-    items = [(law, v, Path(out or DEFAULT_OUT[v])) for v in versions]
-    before = [_stamp(d / f"{law.name}.fmu") for _l, _v, d in items]
-    paths = build_native_fmus_of(items, force=force)
-    for path, stamp in zip(paths, before, strict=True):
-        log(("kept " if stamp is not None and _stamp(path) == stamp else "built ") + str(path))
+    paths = build_native_fmus_of([(law, v, Path(out or DEFAULT_OUT[v])) for v in versions],
+                                 force=force)
+    for p in paths:
+        log(f"up to date: {p} (the whole controller, {law.description.split(':')[0]})")
     return paths
-
-
-def _stamp(path: Path) -> int | None:
-    return path.stat().st_mtime_ns if path.exists() else None

@@ -18,6 +18,7 @@ from __future__ import annotations
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 from fmu.system.schedule import shown_after
 from fmu.system.ticks import ticks_of
@@ -31,8 +32,7 @@ OUTSIDE = "plant"
 BASE_STEP = 1e-3
 
 
-@dataclass(frozen=True)
-class Member:
+class Member(NamedTuple):
     """A component of the controller: its name in the mode, kind and period (s)."""
 
     name: str

@@ -73,14 +73,21 @@ def test_its_variables_are_the_plant_s_signals_commands_and_member_parameters(fm
 
 
 def test_valid_and_free_of_python(fmu, tmp_path):
+    """fmpy validates it; its library needs libc and libm alone and calls nothing of
+    Python's."""
     assert validate_fmu(str(fmu)) == []
     with zipfile.ZipFile(fmu) as z:
-        z.extractall(tmp_path)
-    so = next(tmp_path.glob("binaries/*/controller.so"))
-    ldd = subprocess.run(["ldd", str(so)], capture_output=True, text=True, check=True).stdout
-    nm = subprocess.run(["nm", "-D", "--undefined-only", str(so)], capture_output=True,
-                        text=True, check=True).stdout
-    assert "python" not in ldd.lower() and "Py" not in nm
+        names = [n for n in z.namelist() if n.endswith("/controller.so")]
+        assert len(names) == 1
+        so = Path(z.extract(names[0], tmp_path))
+    dynamic = subprocess.run(["readelf", "--dynamic", "--wide", str(so)], capture_output=True,
+                             text=True, check=True).stdout
+    needed = {line.split("[")[1].rstrip("]") for line in dynamic.splitlines()
+              if "(NEEDED)" in line}
+    assert needed <= {"libc.so.6", "libm.so.6"}, needed
+    symbols = subprocess.run(["readelf", "--dyn-syms", "--wide", str(so)],
+                             capture_output=True, text=True, check=True).stdout
+    assert "Py" not in symbols and "python" not in symbols.lower()
 
 
 #: a plant standing still with the box between the pads: pose, and 1.4 N of squeeze per pad
