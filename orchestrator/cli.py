@@ -82,7 +82,9 @@ def _parser() -> argparse.ArgumentParser:
     q.add_argument("--kind", action="append", help="only this component kind")
     q.add_argument("--native", action="store_true",
                    help="native FMUs of the controller's laws (generated C, no Python inside; "
-                   "default folders build/fmus/native-fmi2 and native-fmi3)")
+                   "default folders build/fmus/native-fmi2 and native-fmi3), and "
+                   "controller.fmu, the whole controller of mode mpc_neso_ac (--kind "
+                   "controller: that one alone)")
     q.add_argument("--component", metavar="FILE.py",
                    help="the FMU of a component of one's own (a file duet describe --template "
                    "wrote and you filled), packaged as Duet's; named after the file")
@@ -184,20 +186,14 @@ def _sweep(args) -> int:
 
 def _build_fmus(args) -> int:
     from fmu.export.build import CHAINS, KINDS, build_fmus
-    from fmu.native.catalog import build_native_fmus
 
     versions = args.fmi or [2, 3]
     if args.out and len(versions) > 1:
         print("duet: build-fmus --out needs exactly one --fmi", file=sys.stderr)
         return 2
     try:
-        if args.native:  # both versions in one parallel build: law.c compiled once
-            paths = build_native_fmus(versions, args.out, kinds=args.kind, force=args.force)
-            n = len(paths) // len(versions)  # grouped by version, in the order asked
-            for i, v in enumerate(versions):
-                mine = paths[i * n:(i + 1) * n]
-                print(f"FMI {v}.0: {len(mine)} native FMUs up to date in {mine[0].parent}/")
-            return 0
+        if args.native:
+            return _build_native(args, versions)
         if args.component and (args.native or args.kind):
             print("duet: build-fmus --component builds that file's FMU alone (no --kind, no "
                   "--native)", file=sys.stderr)
@@ -434,6 +430,29 @@ def _realtime_line(r: dict) -> str:
             f"{lat['max']:.1f} us; {r['late_ticks']} of {r['ticks']} ticks more than a base "
             f"step late; real-time factor {f(r['rtf_total'])} total, {f(r['rtf_rolling'])} "
             f"over the last {r['rtf_window_s']:g} s")
+
+
+def _build_native(args, versions) -> int:
+    """``build-fmus --native``: the native FMUs of the laws asked (both versions in one
+    parallel build: each law's C compiled once) and controller.fmu."""
+    from fmu.native.catalog import build_native_fmus
+    from fmu.native.controller import NAME as CONTROLLER
+    from fmu.native.controller import build_controller_fmus
+
+    kinds = [k for k in args.kind or () if k != CONTROLLER]
+    mine = {v: [] for v in versions}
+    if kinds or not args.kind:
+        paths = build_native_fmus(versions, args.out, kinds=kinds or None, force=args.force)
+        n = len(paths) // len(versions)  # grouped by version, in the order asked
+        for i, v in enumerate(versions):
+            mine[v] += paths[i * n:(i + 1) * n]
+    if not args.kind or CONTROLLER in args.kind:  # the whole controller, one FMU
+        built = build_controller_fmus(versions, args.out, force=args.force)
+        for v, path in zip(versions, built, strict=True):
+            mine[v].append(path)
+    for v, paths in mine.items():
+        print(f"FMI {v}.0: {len(paths)} native FMUs up to date in {paths[0].parent}/")
+    return 0
 
 
 def _signal_number(name: str | None) -> int:

@@ -9,11 +9,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from fixtures.native_reference import run
 from fmu.component import Variable
 from fmu.native import NativeLaw
 from fmu.native.chain import native_chain_law
-
-from .reference import run
 
 H0_NS = 1_000_000  # the base step, 1 ms, in nanoseconds
 CLOCK_START, COPY_START = -1.0, -2.0  # declared starts, visible only if nothing replaced them

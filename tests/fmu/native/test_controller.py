@@ -14,11 +14,11 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
+from fixtures.fmi_host import Host
 from fmu.components.placement import NAMES as PLACEMENT
 from fmu.native.catalog import native_law
 from fmu.native.controller import controller_law
 
-from ..fmi_host import Host
 from .controller_fmus import controller_fmu
 
 MODE = Path(__file__).resolve().parents[3] / "configs" / "modes" / "mpc_neso_ac.toml"
@@ -169,3 +169,16 @@ def test_a_bad_plant_signal_is_refused_in_the_member_s_words(fmu):
     assert ("controller: observer: input box_pose must be a position and a unit quaternion "
             "(w, x, y, z), got [0.3, 0, 0.3, 1.1, 0, 0, 0]") in host.messages()
     host.free()
+
+
+def test_duet_build_fmus_native_kind_controller_builds_it_alone(tmp_path, capsys):
+    from fmpy import read_model_description
+
+    from orchestrator.cli import main
+
+    assert main(["build-fmus", "--native", "--kind", "controller", "--fmi", "2", "--out",
+                 str(tmp_path)]) == 0
+    assert [p.name for p in tmp_path.iterdir()] == ["controller.fmu"]
+    d = read_model_description(str(tmp_path / "controller.fmu")).defaultExperiment
+    assert (float(d.startTime), float(d.stopTime), float(d.stepSize)) == (0.0, 12.0, 0.001)
+    assert "1 native FMUs" in capsys.readouterr().out
