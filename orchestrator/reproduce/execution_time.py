@@ -121,7 +121,8 @@ def execution_table(rows: list[dict]):
                 ok = r.get("status") == "completed"
                 t = _timing(r, mode) if ok else {}
                 lat = t.get("latency_ms") or {}
-                paper = " (paper)" if v in PAPER[exp].values() else ""
+                paper = next((" (paper)" if m == mode else f" (paper's {MODE_NAMES[m]})"
+                              for m, t in PAPER[exp].items() if t == v), "")
                 body.append([exp, MODE_NAMES[mode], _label(r, v) + paper, _outcome(r),
                              _f(r.get("max_slip_mm") if ok else None),
                              _f(r.get("rms_tracking_error_mm") if ok else None),
