@@ -11,6 +11,12 @@ Gauss-Seidel group's, one model for the members of ``[simulation] order``) have:
   path relative to the working directory, as ``fmu`` and ``output``);
 * ``overrun``: ``"skip"`` (default), ``"queue"`` or ``"abort"``: what a job still running at
   a later release does (the rules are in :mod:`fmu.system.master`).
+* ``worker``: true or false, only under ``duet run --realtime`` (ignored without it): the
+  component computes in a process of its own, its outputs visible when its reply comes
+  (:mod:`fmu.system.worker`, the master's rule (W)); the default is true for a period of
+  10 ms or more (not the plant). A table with ``worker`` alone has no model (without
+  ``--realtime``: an execution time of 0, which changes nothing). In a worker the model
+  can only be ``"measured"`` (scale 1) and the policy skip or queue.
 
 Draws are seeded from ``[simulation] seed`` (:class:`fmu.system.execution.Timing`). Every
 failure is ``error`` (the configuration's ConfigError) naming the file, table and field.
@@ -24,7 +30,9 @@ from pathlib import Path
 from fmu.system import execution as ex
 from fmu.system.execution import OVERRUNS, Timing
 
-TIMING_KEYS = {"execution", "overrun", "scale"}
+TIMING_KEYS = {"execution", "overrun", "scale", "worker"}
+#: the shortest period (s) computed in a worker under --realtime when ``worker`` is not given
+WORKER_PERIOD_S = 0.010
 #: each distribution's fields, in the order its model takes them
 DISTRIBUTIONS = {"normal": (ex.Normal, ("mean", "std")), "uniform": (ex.Uniform, ("low", "high")),
                  "lognormal": (ex.LogNormal, ("median", "sigma"))}
@@ -42,16 +50,32 @@ def timing_of(where: str, table, seed: int, error: type[Exception] = ValueError)
     if unknown:
         raise error(f"{where}: unknown key {unknown[0]!r}; expected "
                     f"{', '.join(sorted(TIMING_KEYS))}")
-    if "execution" not in table:
+    if "worker" in table and not isinstance(table["worker"], bool):
+        raise error(f"{where} worker: expected true or false, got {table['worker']!r}")
+    if "execution" not in table and "worker" not in table:
         raise error(f"{where}: {' and '.join(sorted(table)) or 'an empty table'} without an "
                     "execution-time model (execution is missing)")
-    if "scale" in table and table["execution"] != "measured":
+    if "scale" in table and table.get("execution") != "measured":
         raise error(f"{where} scale: only with execution = \"measured\"")
     overrun = table.get("overrun", "skip")
     if overrun not in OVERRUNS:
         raise error(f"{where} overrun: {overrun!r} is not one of {', '.join(OVERRUNS)}")
+    if "execution" not in table:  # worker alone: no model (an execution time of 0)
+        return Timing(ex.Constant(0.0), overrun, seed)
     return Timing(_model(where, table["execution"], table.get("scale", 1.0), error), overrun,
                   seed)
+
+
+def in_worker(table: dict, period_s: float, is_plant: bool) -> bool:
+    """Whether a component computes in a worker under --realtime: its table's ``worker``,
+    else a period of at least WORKER_PERIOD_S without a simulated model (the plant never:
+    it is the physics)."""
+    if is_plant:
+        return False
+    if "worker" in table:
+        return table["worker"]
+    simulated = "scale" in table or table.get("execution", "measured") != "measured"
+    return not simulated and period_s >= WORKER_PERIOD_S - 1e-12
 
 
 def _made(where: str, make, error):

@@ -25,6 +25,7 @@ import tomli_w
 from fmu.system.master import ComponentError, Connection, Master, Slot
 
 from .config import RunConfig
+from .execution_config import in_worker
 from .judge import GEN3_TORQUE_LIMITS, Judge, can_judge, joint_torque_report  # noqa: F401
 from .observers import (
     Pacing,
@@ -44,15 +45,14 @@ from .run_notes import COMPLETED, FAILED, INTERRUPTED
 from .signals import Interrupted, noting, signal_name
 
 
-def build_master(plan: RunPlan | RunConfig, strict: bool = False) -> Master:
+def build_master(plan: RunPlan | RunConfig, strict: bool = False,
+                 realtime: bool = False) -> Master:
     """The plan's components (set up with their parameters) and connections, as a master
-    (``strict``: see Master); a configuration is resolved first."""
+    (``strict``: see Master; ``realtime``: the slow ones in workers, :func:`_slot`); a
+    configuration is resolved first."""
     if isinstance(plan, RunConfig):
         plan = resolve(plan)
-    slots = []
-    for c in plan.components.values():
-        slots.append(Slot(c.name, c.build(), c.period, c.visible, c.latency,
-                          timing=c.timing))
+    slots = [_slot(plan, c, realtime) for c in plan.components.values()]
     conns = [Connection(c.source, c.output, c.target, c.input, c.delay)
              for c in plan.connections]
     master = Master(plan.base_step, slots, conns, order=list(plan.order) or None,
@@ -60,6 +60,20 @@ def build_master(plan: RunPlan | RunConfig, strict: bool = False) -> Master:
     for f in plan.faults:
         master.inject_fault(f.component, f.tick, f.why)
     return master
+
+
+def _slot(plan: RunPlan, c, realtime: bool) -> Slot:
+    """The component's slot; under ``realtime`` in a worker process as
+    :func:`orchestrator.execution_config.in_worker` decides (a worker-only timing table is
+    then no model; without ``realtime`` it is an execution time of 0, which changes
+    nothing)."""
+    table = plan.config["components"][c.name].get("timing", {})
+    if c.name in plan.order and plan.order_timing is not None:  # the group's table decides
+        table = plan.config["simulation"]["order_timing"]
+    worker = realtime and in_worker(table, c.period_s, c.is_plant)
+    timing = None if worker and "execution" not in table else c.timing
+    return Slot(c.name, c.build(), c.period, c.visible, c.latency, timing=timing,
+                worker=worker, build=c.build if worker else None)
 
 
 _SIGNALLED: list[int] = []  # signals noted during the run (checked after each tick; only
@@ -89,7 +103,7 @@ def run(cfg: RunConfig | RunPlan, out_dir: str | Path, progress: bool = True,
     # are built (seconds); one that can is given up again if they cannot be
     with noting(_SIGNALLED), RunFolder(out_dir, overwrite) as folder:
         try:
-            master = build_master(plan)
+            master = build_master(plan, realtime=bool(realtime))
         except BaseException:
             folder.abandon()
             raise

@@ -10,7 +10,10 @@ and :meth:`Jobs.done` after it, and publishes what ``done`` hands back.
 from __future__ import annotations
 
 import math
+import os
+import sys
 from collections import Counter
+from dataclasses import dataclass
 
 from ..component import Component
 from .execution import Timing
@@ -18,6 +21,21 @@ from .ticks import first_tick_at
 
 #: the most jobs of a unit the per-job log keeps (the counts cover every job)
 LOG_MAX = 100_000
+
+
+@dataclass(frozen=True)
+class WorkerClock:
+    """The model of a unit computed in a worker process (rule (W) of the master): its job's
+    execution time is the wall time from release to the tick the reply is found, E = m - s."""
+
+    measured = True
+
+    def draw(self, rng, j: int, wall: float) -> float:
+        """e_j = the job's wall time in the worker (rule (W))."""
+        return wall
+
+    def describe(self) -> str:
+        return "worker (measured)"
 
 
 def can_restore(component: Component) -> bool:
@@ -39,6 +57,8 @@ class Jobs:
         self.name, self.timing, self.period, self.h0 = name, timing, period, h0
         self.model, self.policy = timing.model, timing.overrun
         self.group = len(members) > 1
+        self.remote = isinstance(self.model, WorkerClock)  # rule (W): computed in a worker
+        self.running = False  # a worker's job released and not yet arrived
         self._rng = timing.stream(name)
         self._slots = [s for s, _ in members]
         self._shown = max(a for _, a in members)
@@ -94,6 +114,8 @@ class Jobs:
         self._wall, self._outs = 0.0, []
         if not self.model.measured:
             self._execution(self.model.draw(self._rng, self.jobs, 0.0))
+        if self.remote:  # (W): busy until the reply is found
+            self._busy, self.running = sys.maxsize, True
         self._saved = None
         if self.policy == "abort" and (self.model.measured or self._ticks > self.period):
             self._saved = ([s.component.get_state() for s in self._slots],
@@ -126,6 +148,17 @@ class Jobs:
         self._note(n, n + max(self._shown, E), "done")
         return E, self._outs
 
+    def arrived(self, m: int, published: list, wall: float):
+        """Rule (W): the reply of the running job found at tick m: E = m - s, the job's
+        wall time in the worker; (E, [(entry, outputs), ...]) to publish by rule (P)."""
+        s = self._started
+        self._seconds, self._ticks = wall, m - s
+        self.running = False
+        self.overruns += self._ticks > self.period
+        self._busy = m
+        self._note(s, s + max(self._shown, self._ticks), "done")
+        return self._ticks, published
+
     def _abandon(self) -> None:
         """Rule (A): the job's outputs never appear and its members are as before it."""
         states, last = self._saved
@@ -156,6 +189,8 @@ class Jobs:
                               for q, f in (("p50", 0.5), ("p99", 0.99), ("max", 1.0))}}
         if self.policy == "abort":
             out["aborted"] = self.aborted
+        if self.remote:  # (W): the job still running at the end never appeared
+            out.update(unfinished=int(self.running), cores=os.cpu_count())
         return out
 
 

@@ -74,6 +74,18 @@ the unit's last job finishes (b = 0 before the first):
         states are restored to those before it (get_state / set_state; a component that
         cannot restore its state is refused).
 
+    (W) a unit computed in a worker (``Slot.worker``: its own process, as on another
+        computer; the Gauss-Seidel group shares one) has the model
+        :class:`~fmu.system.jobs.WorkerClock`: at a release s that starts a job (R, Q) the
+        master sends the members' inputs and goes on without waiting; at each tick m,
+        before publishing, it looks for the reply, and the one found at m gives
+        E_j = m - s (the job's real time, read on the tick grid), so (P) makes its outputs
+        visible at max(V(s), m), and the unit's members show them as stepped at m
+        (``last_step_tick``). The unit is busy (R) until m. A job still running when the
+        run ends never appears (counted as ``unfinished``); abort is refused (the worker
+        cannot give up a running computation); a worker that dies fails the run at the
+        job's release time.
+
 A job with E_j > p is an overrun; its latency is v - r (r = s but under (Q)). Why one
 period per job, even after skipped releases: a job is one execution of the component's
 code, as on the target computer, whose law runs once per activation with its configured
@@ -101,9 +113,10 @@ import numpy as np
 from ..component import Component
 from . import schedule
 from .execution import Timing
-from .jobs import Jobs, can_restore
+from .jobs import Jobs, WorkerClock, can_restore
 from .schedule import GS_LATE, GS_NOW
 from .step_times import StepTimes
+from .worker import Worker, WorkerDied
 
 _clock = time.perf_counter
 _MAX_CYCLE = schedule.MAX_CYCLE  # ticks: the longest cycle of due slots tabled
@@ -150,6 +163,9 @@ class Slot:
     last_step_tick: int = -1
     #: its execution-time model and overrun policy (module docstring), None: none
     timing: Timing | None = None
+    #: computed in a worker process (rule (W)), made there again by ``build`` (picklable)
+    worker: bool = False
+    build: object = None
 
     def delay_of_outputs(self) -> int:
         """Rule (V) of :mod:`fmu.system.schedule`: ticks from a step to its outputs shown."""
@@ -165,7 +181,7 @@ class _Due:
     without them (``base``) and after how many ticks (``shown``, a of rule (P))."""
 
     __slots__ = ("slot", "name", "component", "period", "plain", "delayed", "after", "kind",
-                 "add_time", "inputs", "job", "base", "shown")
+                 "add_time", "inputs", "job", "base", "shown", "remote")
 
     def __init__(self, slot: Slot, connections: list[Connection], kind: int):
         self.slot, self.name, self.component = slot, slot.name, slot.component
@@ -178,6 +194,20 @@ class _Due:
         self.add_time = slot.step_times.sink()
         self.inputs: dict = {}
         self.job: Jobs | None = None
+        self.remote: _Remote | None = None
+
+
+class _Remote:
+    """A unit computed in a worker (rule (W)): the worker, the unit's jobs, its members'
+    records in order, the sample being gathered at a release and that release's tick."""
+
+    __slots__ = ("worker", "job", "entries", "sample", "started", "last")
+
+    def __init__(self, worker: Worker, job: Jobs, entries: list):
+        self.worker, self.job, self.entries = worker, job, entries
+        self.sample: dict = {}
+        self.started = -1
+        self.last = entries[-1].name
 
 
 class Master:
@@ -228,6 +258,7 @@ class Master:
         self.tick = 0
         self.faults: dict[str, tuple[int, str]] = {}  # scenario-injected component faults
         self.jobs: dict[str, Jobs] = {}  # the timed units' jobs, made at initialize
+        self._remotes: list[_Remote] = []  # the units computed in workers (rule (W))
 
     def _check(self, c: Connection) -> None:
         """A connection joins an output and an input of one size (checked once, so that the
@@ -251,10 +282,16 @@ class Master:
     def _units(self) -> list[tuple[str, Timing, list[Slot]]]:
         """The timed units: each slot with a model of its own (named as it), then the
         Gauss-Seidel group with ``order_timing`` (named by its members joined with '+')."""
-        units = [(s.name, s.timing, [s]) for s in self.slots.values() if s.timing is not None]
-        if self.order_timing is not None and self.order:
-            units.append(("+".join(self.order), self.order_timing,
-                          [self.slots[n] for n in self.order]))
+        gs = set(self.order or ())
+        group = [self.slots[n] for n in self.order or ()]
+        remote = bool(group) and any(m.worker for m in group)
+        units = [(s.name, _worker_timing(s.timing) if s.worker else s.timing, [s])
+                 for s in self.slots.values()
+                 if (s.timing is not None or s.worker) and not (remote and s.name in gs)]
+        if remote:
+            units.append(("+".join(self.order), _worker_timing(self.order_timing), group))
+        elif self.order_timing is not None and self.order:
+            units.append(("+".join(self.order), self.order_timing, group))
         return units
 
     def _check_timing(self) -> None:
@@ -263,6 +300,13 @@ class Master:
         restore their state for abort."""
         if self.order_timing is not None and not self.order:
             raise ValueError("order_timing: a model for the Gauss-Seidel group needs an order")
+        group = self.order_timing if any(self.slots[n].worker for n in self.order or ()) \
+            else None
+        for name, timing in [(s.name, s.timing) for s in self.slots.values() if s.worker] + [
+                ("order_timing", group)]:
+            if timing is not None and not _real(timing.model):
+                raise ValueError(f"{name}: in a worker the execution time is the real one; a "
+                                 "model other than \"measured\" (scale 1) is refused")
         for name, timing, members in self._units():
             if not isinstance(timing, Timing):
                 raise ValueError(f"{name}: timing must be an fmu.system.execution.Timing, got "
@@ -270,6 +314,9 @@ class Master:
             if len({m.period for m in members}) > 1:
                 raise ValueError(f"order_timing: the members of the order ({name}) must share "
                                  f"one period, got {[m.period for m in members]} ticks")
+            if isinstance(timing.model, WorkerClock):
+                self._check_worker(name, timing, members)
+                continue
             own = [m.name for m in members if len(members) > 1 and m.timing is not None]
             if own:
                 raise ValueError(f"order_timing: {', '.join(own)} has a model of its own; the "
@@ -281,6 +328,23 @@ class Master:
                     raise ValueError(f"component {m.name}: overrun = 'abort' restores an "
                                      "abandoned job's state (get_state / set_state), which "
                                      f"{type(m.component).__name__} cannot")
+
+    def _check_worker(self, name: str, timing: Timing, members: list[Slot]) -> None:
+        """What rule (W) needs: every member of the unit in the worker, each with a way to
+        be built there and no model of its own, a policy that is not abort."""
+        for m in members:
+            if not m.worker:
+                raise ValueError(f"{name}: a Gauss-Seidel group runs in one worker, all of "
+                                 f"its members or none ({m.name} is not in it)")
+            if m.build is None:
+                raise ValueError(f"component {m.name}: a worker builds it again, which needs "
+                                 "Slot.build")
+            if len(members) > 1 and m.timing is not None:
+                raise ValueError(f"component {m.name}: in the group's worker, its time is "
+                                 "the group's; it takes no model of its own")
+        if timing.overrun == "abort":
+            raise ValueError(f"{name}: overrun = 'abort' is refused in a worker (the worker "
+                             "cannot give up a running computation); use skip or queue")
 
     def _make_jobs(self, every: list[_Due]) -> dict[str, Jobs]:
         """One :class:`Jobs` per timed unit, its members' records marked as timed (their
@@ -296,6 +360,14 @@ class Master:
             for m in members:
                 by_name[m.name].job, by_name[m.name].kind = job, _TIMED
             jobs[name] = job
+            if job.remote:
+                entries = [by_name[m.name] for m in members]
+                links = [(c.source, c.output, c.target, c.input) for m in members
+                         for c in self._inputs_of[m.name] if c.source in inside]
+                worker = Worker(name, [(m.name, m.build) for m in members], links)
+                self._remotes.append(_Remote(worker, job, entries))
+                for e in entries:
+                    e.remote = self._remotes[-1]
         return jobs
 
     def _table_due_slots(self) -> None:
@@ -336,6 +408,11 @@ class Master:
         self._schedule: dict[int, list] = {}  # visible tick -> [(slot name, outputs)]
         self._next: list = []  # (slot name, outputs) visible at the next tick
         self._table_due_slots()
+        for r in self._remotes:
+            try:
+                r.worker.start()
+            except WorkerDied as exc:
+                raise ComponentError(r.worker.names[0], "initialize", 0.0, exc) from exc
         self.tick = 0
 
     def _published(self, s: Slot, outs: dict) -> dict:
@@ -384,6 +461,8 @@ class Master:
         vis = self._visible
         nxt = self._next
         pending = self._schedule
+        if self._remotes:
+            self._poll(n)
         if nxt or pending:
             self._publish_due()
         if self._history_len > 1:
@@ -427,6 +506,9 @@ class Master:
                         if inputs is None:
                             continue
                     self._check_fault(s, n, t)
+                    if e.remote is not None:  # (W): sent to its worker, not stepped here
+                        self._send(e, n, t, h, inputs)
+                        continue
                 comp = e.component
                 try:
                     if clock is not None:
@@ -500,6 +582,42 @@ class Master:
             self._schedule.setdefault(n + v, []).append((d.name, o))
         return fresh
 
+    def _send(self, e: _Due, n: int, t: float, h: float, inputs: dict) -> None:
+        """Rule (W): gather the member's sample; after the unit's last, send the job."""
+        r = e.remote
+        r.sample[e.name] = dict(inputs)
+        if e.name != r.last:
+            return
+        r.started = n
+        try:
+            r.worker.send(r.job.jobs - 1, t, h, r.sample)
+        except WorkerDied as exc:
+            raise ComponentError(e.name, "step", t, exc) from exc
+        r.sample = {}
+
+    def _poll(self, m: int) -> None:
+        """Rule (W) at tick m, before publishing: each reply found now is published by (P)
+        from its release s at max(V(s), m); its members show it as stepped at m."""
+        for r in self._remotes:
+            t = self.time_of(r.started)
+            try:
+                reply = r.worker.poll()
+            except WorkerDied as exc:
+                raise ComponentError(r.worker.names[0], "step", t, exc) from exc
+            if reply is None:
+                continue
+            if reply[0] == "error":
+                raise ComponentError(reply[2], "step", t, RuntimeError(reply[3]))
+            _, _, outs, w0, w1 = reply
+            E, published = r.job.arrived(m, [(e, outs[e.name]) for e in r.entries], w1 - w0)
+            for d, o in published:
+                if self.strict:
+                    self._published(d.slot, o)
+                d.slot.calls += 1
+                d.slot.last_outputs, d.slot.last_step_tick = o, m
+                d.add_time(w1 - w0)
+                self._schedule.setdefault(r.started + max(d.shown, E), []).append((d.name, o))
+
     def inject_fault(self, name: str, tick: int, why: str) -> None:
         """Make component ``name`` fail at its first step at or after ``tick``."""
         self.faults[name] = (tick, why)
@@ -557,5 +675,22 @@ class Master:
         return done
 
     def terminate(self) -> None:
+        for r in self._remotes:
+            r.worker.stop()
         for s in self.slots.values():
             s.component.terminate()
+
+
+def _worker_timing(timing: Timing | None) -> Timing:
+    """A worker's unit: the model of rule (W), with the configured policy (default skip)."""
+    if timing is None:
+        return Timing(WorkerClock())
+    return Timing(WorkerClock(), timing.overrun, timing.seed)
+
+
+def _real(model) -> bool:
+    """Whether a model may stand for a worker's real time (rule (W)): measured at scale 1,
+    or an execution time of 0 (a table with ``worker`` alone)."""
+    if model.measured:
+        return getattr(model, "scale", 1.0) == 1.0
+    return getattr(model, "seconds", None) == 0.0
