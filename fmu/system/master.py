@@ -222,7 +222,8 @@ class Master:
 
     def __init__(self, base_step: float, slots: list[Slot], connections: list[Connection],
                  order: list[str] | None = None, time_steps: bool = True,
-                 strict: bool = False, order_timing: Timing | None = None):
+                 strict: bool = False, order_timing: Timing | None = None,
+                 make_worker=Worker):
         if not base_step > 0:
             raise ValueError(f"base step must be positive, got {base_step}")
         self.h0 = float(base_step)
@@ -235,6 +236,7 @@ class Master:
         self.time_steps = time_steps
         self.strict = strict
         self.order_timing = order_timing
+        self.make_worker = make_worker  # makes a unit's worker (rule (W)); a test scripts one
         for s in slots:
             if int(s.period) != s.period or s.period < 1:
                 raise ValueError(f"component {s.name}: period must be a whole number >= 1 of "
@@ -364,7 +366,7 @@ class Master:
                 entries = [by_name[m.name] for m in members]
                 links = [(c.source, c.output, c.target, c.input) for m in members
                          for c in self._inputs_of[m.name] if c.source in inside]
-                worker = Worker(name, [(m.name, m.build) for m in members], links)
+                worker = self.make_worker(name, [(m.name, m.build) for m in members], links)
                 self._remotes.append(_Remote(worker, job, entries))
                 for e in entries:
                     e.remote = self._remotes[-1]
