@@ -66,16 +66,21 @@ def timing_of(where: str, table, seed: int, error: type[Exception] = ValueError)
                   seed)
 
 
-def in_worker(table: dict, period_s: float, is_plant: bool) -> bool:
+def in_worker(where: str, table: dict, period_s: float, is_plant: bool,
+              error: type[Exception] = ValueError) -> bool:
     """Whether a component computes in a worker under --realtime: its table's ``worker``,
     else a period of at least WORKER_PERIOD_S without a simulated model (the plant never:
-    it is the physics)."""
-    if is_plant:
-        return False
-    if "worker" in table:
-        return table["worker"]
+    it is the physics); a worker asked for with a simulated model or abort is ``error``."""
     simulated = "scale" in table or table.get("execution", "measured") != "measured"
-    return not simulated and period_s >= WORKER_PERIOD_S - 1e-12
+    if not table.get("worker", True) or is_plant:
+        return False
+    if "worker" in table and simulated:
+        raise error(f"{where} worker: in a worker the execution time is the real one; "
+                    "execution can only be \"measured\" (scale 1) or left out")
+    if "worker" in table and table.get("overrun") == "abort":
+        raise error(f"{where} worker: overrun = \"abort\" cannot give up a worker's running "
+                    "computation; use skip or queue")
+    return "worker" in table or (not simulated and period_s >= WORKER_PERIOD_S - 1e-12)
 
 
 def _made(where: str, make, error):

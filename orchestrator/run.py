@@ -24,7 +24,7 @@ import tomli_w
 
 from fmu.system.master import ComponentError, Connection, Master, Slot
 
-from .config import RunConfig
+from .config import ConfigError, RunConfig
 from .execution_config import in_worker
 from .judge import GEN3_TORQUE_LIMITS, Judge, can_judge, joint_torque_report  # noqa: F401
 from .observers import (
@@ -63,17 +63,32 @@ def build_master(plan: RunPlan | RunConfig, strict: bool = False,
 
 
 def _slot(plan: RunPlan, c, realtime: bool) -> Slot:
-    """The component's slot; under ``realtime`` in a worker process as
-    :func:`orchestrator.execution_config.in_worker` decides (a worker-only timing table is
-    then no model; without ``realtime`` it is an execution time of 0, which changes
-    nothing)."""
-    table = plan.config["components"][c.name].get("timing", {})
-    if c.name in plan.order and plan.order_timing is not None:  # the group's table decides
-        table = plan.config["simulation"]["order_timing"]
-    worker = realtime and in_worker(table, c.period_s, c.is_plant)
+    """The component's slot; under ``realtime`` in a worker process if :func:`_in_worker`
+    (a worker-only timing table is then no model; without ``realtime`` it is an execution
+    time of 0, which changes nothing)."""
+    group = plan.order if c.name in plan.order else (c.name,)
+    worker = realtime and all(_in_worker(plan, plan.components[n]) for n in group)
+    table = _timing_table(plan, c.name)[1]
     timing = None if worker and "execution" not in table else c.timing
     return Slot(c.name, c.build(), c.period, c.visible, c.latency, timing=timing,
                 worker=worker, build=c.build if worker else None)
+
+
+def _in_worker(plan: RunPlan, c) -> bool:
+    """Whether ``c`` asks for a worker (:func:`orchestrator.execution_config.in_worker`);
+    a Gauss-Seidel group computes in one when all its members do."""
+    where, table = _timing_table(plan, c.name)
+    return in_worker(where, table, c.period_s, c.is_plant, ConfigError)
+
+
+def _timing_table(plan: RunPlan, name: str) -> tuple[str, dict]:
+    """Where the timing of ``name`` is configured and its table: the group's for a member
+    of the order with ``[simulation.order_timing]``, else the component's own."""
+    if name in plan.order and plan.order_timing is not None:
+        return (f"{plan.source}: [simulation.order_timing]",
+                plan.config["simulation"]["order_timing"])
+    return (f"{plan.source}: [components.{name}.timing]",
+            plan.config["components"][name].get("timing", {}))
 
 
 _SIGNALLED: list[int] = []  # signals noted during the run (checked after each tick; only
