@@ -24,6 +24,7 @@ import multiprocessing as mp
 import signal
 import time
 
+
 class WorkerDied(RuntimeError):
     """The worker's process ended (the message says how)."""
 
