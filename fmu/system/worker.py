@@ -138,8 +138,15 @@ class Worker:
             self._conn.close()
             self._conn = None
         if self._proc is not None:
-            self._proc.join(10)
-            if self._proc.is_alive():
-                self._proc.kill()
-                self._proc.join()
+            _end(self._proc)
             self._proc = None
+
+
+def _end(proc) -> None:
+    """Wait for the child to end: 10 s (a job finishing), then SIGTERM, then SIGKILL."""
+    for wait, hurry in ((10.0, proc.terminate), (5.0, proc.kill)):
+        proc.join(wait)
+        if proc.exitcode is not None:
+            return
+        hurry()
+    proc.join()

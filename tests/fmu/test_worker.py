@@ -16,6 +16,8 @@ from fmu.component import Component, Variable
 from fmu.system.execution import Constant, Measured, Timing
 from fmu.system.master import ComponentError, Connection, Master, Slot
 
+from .test_execution_timing import Probe
+
 H0 = 1e-3
 
 
@@ -49,21 +51,6 @@ class Echo(Component):
 
     def get_outputs(self):
         return self._out
-
-
-class Probe(Component):
-    """Records, at every tick, the value of its input visible then."""
-
-    variables = (Variable("x", "input", 2), Variable("z", "output"))
-
-    def initialize(self):
-        self.seen = []
-
-    def do_step(self, t, h):
-        self.seen.append(tuple(self.inputs["x"]))
-
-    def get_outputs(self):
-        return {"z": np.zeros(1)}
 
 
 class Scripted:
@@ -135,7 +122,7 @@ def test_a_reply_found_at_m_is_visible_at_the_later_of_its_rule_and_m(p, vis, la
     visible = "next_tick" if vis == "next_tick" else "period"
     a = latency or (1 if visible == "next_tick" else p)
     Scripted.delays = delays
-    probe = Probe()
+    probe = Probe(2)
     m = Master(H0, [Slot("clock", Clock(), 1),
                     Slot("echo", Echo(), p, visible, latency, worker=True, build=Echo,
                          timing=Timing(Measured(), policy)),
@@ -157,7 +144,7 @@ def test_a_reply_found_at_m_is_visible_at_the_later_of_its_rule_and_m(p, vis, la
 def test_a_gauss_seidel_group_shares_one_worker_and_appears_together():
     Scripted.delays = [3, 1, 7]
     e1, e2 = Echo(), Echo2()
-    p1, p2 = Probe(), Probe3()
+    p1, p2 = Probe(2), Probe(3)
     m = Master(H0, [Slot("clock", Clock(), 1), Slot("e1", e1, 4, worker=True, build=Echo),
                     Slot("e2", e2, 4, worker=True, build=Echo2), Slot("p1", p1, 1),
                     Slot("p2", p2, 1)],
@@ -191,10 +178,6 @@ class Echo2(Echo):
     def do_step(self, t, h):
         self.calls += 1
         self._out = {"y": np.append(self.inputs["x2"], float(self.calls))}
-
-
-class Probe3(Probe):
-    variables = (Variable("x", "input", 3), Variable("z", "output"))
 
 
 class Fails(Echo):
@@ -231,7 +214,7 @@ class Slowly:
 @pytest.mark.parametrize("kind, why", [(Fails, "solver diverged"), (Dies, "exit code 7")])
 def test_a_worker_that_fails_or_dies_fails_the_run_naming_the_component(kind, why):
     m = Master(H0, [Slot("clock", Clock(), 1), Slot("mpc", kind(), 10, worker=True, build=kind),
-                    Slot("probe", Probe(), 1)],
+                    Slot("probe", Probe(2), 1)],
                [Connection("clock", "k", "mpc", "x"), Connection("mpc", "y", "probe", "x")])
     m.initialize()
     try:
