@@ -24,7 +24,8 @@ import tomli_w
 
 from fmu.system.master import ComponentError, Connection, Master, Slot
 
-from .config import RunConfig
+from .config import ConfigError, RunConfig
+from .execution_config import in_worker
 from .judge import GEN3_TORQUE_LIMITS, Judge, can_judge, joint_torque_report  # noqa: F401
 from .observers import (
     Pacing,
@@ -44,15 +45,14 @@ from .run_notes import COMPLETED, FAILED, INTERRUPTED
 from .signals import Interrupted, noting, signal_name
 
 
-def build_master(plan: RunPlan | RunConfig, strict: bool = False) -> Master:
+def build_master(plan: RunPlan | RunConfig, strict: bool = False,
+                 realtime: bool = False) -> Master:
     """The plan's components (set up with their parameters) and connections, as a master
-    (``strict``: see Master); a configuration is resolved first."""
+    (``strict``: see Master; ``realtime``: the slow ones in workers, :func:`_slot`); a
+    configuration is resolved first."""
     if isinstance(plan, RunConfig):
         plan = resolve(plan)
-    slots = []
-    for c in plan.components.values():
-        slots.append(Slot(c.name, c.build(), c.period, c.visible, c.latency,
-                          timing=c.timing))
+    slots = [_slot(plan, c, realtime) for c in plan.components.values()]
     conns = [Connection(c.source, c.output, c.target, c.input, c.delay)
              for c in plan.connections]
     master = Master(plan.base_step, slots, conns, order=list(plan.order) or None,
@@ -60,6 +60,35 @@ def build_master(plan: RunPlan | RunConfig, strict: bool = False) -> Master:
     for f in plan.faults:
         master.inject_fault(f.component, f.tick, f.why)
     return master
+
+
+def _slot(plan: RunPlan, c, realtime: bool) -> Slot:
+    """The component's slot; under ``realtime`` in a worker process if :func:`_in_worker`
+    (a worker-only timing table is then no model; without ``realtime`` it is an execution
+    time of 0, which changes nothing)."""
+    group = plan.order if c.name in plan.order else (c.name,)
+    worker = realtime and all(_in_worker(plan, plan.components[n]) for n in group)
+    table = _timing_table(plan, c.name)[1]
+    timing = None if worker and "execution" not in table else c.timing
+    return Slot(c.name, c.build(), c.period, c.visible, c.latency, timing=timing,
+                worker=worker, build=c.build if worker else None)
+
+
+def _in_worker(plan: RunPlan, c) -> bool:
+    """Whether ``c`` asks for a worker (:func:`orchestrator.execution_config.in_worker`);
+    a Gauss-Seidel group computes in one when all its members do."""
+    where, table = _timing_table(plan, c.name)
+    return in_worker(where, table, c.period_s, c.is_plant, ConfigError)
+
+
+def _timing_table(plan: RunPlan, name: str) -> tuple[str, dict]:
+    """Where the timing of ``name`` is configured and its table: the group's for a member
+    of the order with ``[simulation.order_timing]``, else the component's own."""
+    if name in plan.order and plan.order_timing is not None:
+        return (f"{plan.source}: [simulation.order_timing]",
+                plan.config["simulation"]["order_timing"])
+    return (f"{plan.source}: [components.{name}.timing]",
+            plan.config["components"][name].get("timing", {}))
 
 
 _SIGNALLED: list[int] = []  # signals noted during the run (checked after each tick; only
@@ -89,7 +118,7 @@ def run(cfg: RunConfig | RunPlan, out_dir: str | Path, progress: bool = True,
     # are built (seconds); one that can is given up again if they cannot be
     with noting(_SIGNALLED), RunFolder(out_dir, overwrite) as folder:
         try:
-            master = build_master(plan)
+            master = build_master(plan, realtime=bool(realtime))
         except BaseException:
             folder.abandon()
             raise
