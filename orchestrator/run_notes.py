@@ -73,7 +73,9 @@ SUMMARY = {
                          "overrun policy, jobs, overruns (jobs longer than the period), "
                          "skipped releases, aborted jobs (abort), latency_ms p50/p99/max "
                          "(visible time - release time) and bit_identical (false for a "
-                         "measured model: reruns differ)"),
+                         "measured model: reruns differ); under --realtime a component in a "
+                         "worker process also has unfinished (jobs still computing at the "
+                         "end, never shown) and cores (this machine's)"),
 }
 
 #: summary.json's ``realtime`` (a ``--realtime`` run only: orchestrator.observers.Pacing):
