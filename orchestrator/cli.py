@@ -83,8 +83,8 @@ def _parser() -> argparse.ArgumentParser:
     q.add_argument("--native", action="store_true",
                    help="native FMUs of the controller's laws (generated C, no Python inside; "
                    "default folders build/fmus/native-fmi2 and native-fmi3), and "
-                   "controller.fmu, the whole controller of mode mpc_neso_ac (--kind "
-                   "controller: that one alone)")
+                   "controller.fmu and controller_empc.fmu, the whole controller of mode "
+                   "mpc_neso_ac and of empc_neso_ac (--kind controller: that one alone)")
     q.add_argument("--component", metavar="FILE.py",
                    help="the FMU of a component of one's own (a file duet describe --template "
                    "wrote and you filled), packaged as Duet's; named after the file")
@@ -436,20 +436,21 @@ def _build_native(args, versions) -> int:
     """``build-fmus --native``: the native FMUs of the laws asked (both versions in one
     parallel build: each law's C compiled once) and controller.fmu."""
     from fmu.native.catalog import build_native_fmus
-    from fmu.native.controller import NAME as CONTROLLER
+    from fmu.native.controller import MODES as CONTROLLERS
     from fmu.native.controller import build_controller_fmus
 
-    kinds = [k for k in args.kind or () if k != CONTROLLER]
+    kinds = [k for k in args.kind or () if k not in CONTROLLERS]
+    whole = [k for k in CONTROLLERS if not args.kind or k in args.kind]
     mine = {v: [] for v in versions}
     if kinds or not args.kind:
         paths = build_native_fmus(versions, args.out, kinds=kinds or None, force=args.force)
         n = len(paths) // len(versions)  # grouped by version, in the order asked
         for i, v in enumerate(versions):
             mine[v] += paths[i * n:(i + 1) * n]
-    if not args.kind or CONTROLLER in args.kind:  # the whole controller, one FMU
-        built = build_controller_fmus(versions, args.out, force=args.force)
-        for v, path in zip(versions, built, strict=True):
-            mine[v].append(path)
+    if whole:  # the whole controller of a mode, one FMU each
+        built = build_controller_fmus(versions, args.out, force=args.force, names=whole)
+        for i, v in enumerate(versions):
+            mine[v] += built[i * len(whole):(i + 1) * len(whole)]
     for v, paths in mine.items():
         print(f"FMI {v}.0: {len(paths)} native FMUs up to date in {paths[0].parent}/")
     return 0

@@ -53,6 +53,8 @@ from .controller_system import MODE, System, mode_tables, stepping, system_of
 from .spec import NativeLaw
 
 NAME = "controller"
+#: each whole-controller FMU and the mode whose controller it holds
+MODES = {NAME: "mpc_neso_ac", "controller_empc": "empc_neso_ac"}
 
 
 def _c(text: str) -> str:
@@ -195,7 +197,8 @@ def controller_law(tables: dict | None = None, name: str = NAME,
     (default: mode mpc_neso_ac, :data:`.controller_system.MODE`), named ``name``; ``source``
     names the tables in messages (module docstring)."""
     if tables is None:
-        tables, source = mode_tables(), source or f"mode {MODE.stem}"
+        mode = MODE.with_name(f"{MODES.get(name, MODE.stem)}.toml")
+        tables, source = mode_tables(mode), source or f"mode {mode.stem}"
     system = system_of(tables, source=source or name)
     members = stepping(system)
     kinds = [m.kind for m in members]
@@ -212,27 +215,29 @@ def controller_law(tables: dict | None = None, name: str = NAME,
     guards = tuple((message, w.outer(chain.variable(shown)) if shown else "")
                    for message, shown in chain.guards)
     jac = ", ".join(m.kind for m in members if m.name not in gs)
+    gauss = (f" and {', '.join(system.order)} (Gauss-Seidel, in this order)" if system.order
+             else "")
     return NativeLaw(
         name=name, step=step, roles=roles, outputs=outputs, period=system.base_step,
         initial_state=chain.initial_state, variables=variables, choices=chain.choices,
-        description=(f"Duet's controller ({system.source}): {jac} (Jacobi) and "
-                     f"{', '.join(system.order)} (Gauss-Seidel, in this order) at their own "
-                     f"periods, stepped at {system.base_step!r} s; inputs: the "
+        description=(f"Duet's controller ({system.source}): {jac} (Jacobi){gauss} at their "
+                     f"own periods, stepped at {system.base_step!r} s; inputs: the "
                      f"{system.outside}'s outputs, outputs: its commands"),
         check=_check(w), check_messages=chain.check_messages, guards=guards)
 
 
 def build_controller_fmus(versions=(2, 3), out: Path | None = None, force: bool = False,
-                          log=print) -> list[Path]:
-    """``controller.fmu`` for each FMI version in ``versions``, into ``out`` (default: the
-    native FMUs' folder of that version); one already there with the same model description
-    is kept (``force``: rebuilt). ``log`` gets a line per FMU."""
+                          log=print, names=(NAME,)) -> list[Path]:
+    """The whole-controller FMUs ``names`` (of :data:`MODES`: controller.fmu,
+    controller_empc.fmu) for each FMI version in ``versions``, into ``out`` (default: the
+    native FMUs' folder of that version), by version then name; one already there with the
+    same model description is kept (``force``: rebuilt). ``log`` gets a line per FMU."""
     versions = [versions] if isinstance(versions, int) else list(versions)
     if out is not None and len(versions) > 1:
         raise ValueError("one output folder needs exactly one FMI version")
-    law = controller_law()
-    paths = build_native_fmus_of([(law, v, Path(out or DEFAULT_OUT[v])) for v in versions],
-                                 force=force)
-    for p in paths:
+    laws = [controller_law(name=n) for n in names]
+    todo = [(law, v, Path(out or DEFAULT_OUT[v])) for v in versions for law in laws]
+    paths = build_native_fmus_of(todo, force=force)
+    for (law, _, _), p in zip(todo, paths, strict=True):
         log(f"up to date: {p} (the whole controller, {law.description.split(':')[0]})")
     return paths
