@@ -136,6 +136,9 @@ def _parser() -> argparse.ArgumentParser:
     q.add_argument("--native", action="store_true",
                    help="native FMUs (C, no Python) of the controller components and chains "
                    "that have a native law; the plant stays a Python FMU")
+    q.add_argument("--whole-controller", action="store_true",
+                   help="with --native: two simulators, the plant and the whole controller as "
+                   "one native FMU (controller.fmu, controller_empc.fmu)")
     return p
 
 
@@ -321,7 +324,7 @@ def main(argv=None) -> int:
         try:
             written = export(cfg, args.format, args.out, allow_lossy=args.allow_lossy,
                              warn=lambda text: print(text, file=sys.stderr),
-                             native=args.native,
+                             native=args.native, whole_controller=args.whole_controller,
                              progress=lambda text: print(text, file=sys.stderr, flush=True))
         except (ConfigError, FMUError, RuntimeError) as exc:  # RuntimeError: no C compiler
             print(f"duet: export: {exc}", file=sys.stderr)

@@ -423,7 +423,8 @@ def _text(v) -> str:
 
 
 def export(cfg: RunConfig, fmt: str, out: str | Path, warn=print, allow_lossy: bool = False,
-           build_dir: str | Path | None = None, native: bool = False, progress=None) -> Path:
+           build_dir: str | Path | None = None, native: bool = False, progress=None,
+           whole_controller: bool = False) -> Path:
     """Write the system in ``fmt`` ("osp" or "ssp") into ``out``; returns the main file.
 
     What the system cannot say (see :func:`plan_chains`) is a ConfigError naming it, unless
@@ -436,10 +437,20 @@ def export(cfg: RunConfig, fmt: str, out: str | Path, warn=print, allow_lossy: b
     export without ``build_dir`` writes nothing but ``out`` (and the compile cache
     build/cache): its FMUs are built in a temporary folder, starting from copies of the
     default folders' FMUs (kept when up to date). ``progress``: gets a line before and
-    after each FMU built, and every 15 s while one takes long.
+    after each FMU built, and every 15 s while one takes long. ``whole_controller`` (with
+    ``native``): the plant and the whole controller as one native FMU
+    (:mod:`orchestrator.export_whole`).
     """
     if fmt not in ("osp", "ssp"):
         raise ConfigError(f"--format must be osp or ssp, got {fmt!r}")
+    if whole_controller:
+        if not native:
+            raise ConfigError(f"{cfg.source}: --whole-controller is a native FMU: give "
+                              "--native too")
+        from .export_whole import export_whole_controller
+
+        return _with_builds(build_dir, True, progress, lambda builds: export_whole_controller(
+            cfg, fmt, out, builds, warn, allow_lossy))
     chains, notes = plan_chains(cfg)
     if notes and not allow_lossy:
         raise ConfigError(f"{cfg.source}: the {fmt} system would not compute what Duet does; "
@@ -448,16 +459,23 @@ def export(cfg: RunConfig, fmt: str, out: str | Path, warn=print, allow_lossy: b
     for note in notes:
         warn(f"duet export: not expressible in {fmt}, dropped: {note}")
     natives = native_chains(cfg, chains, warn, allow_lossy) if native else set()
+    return _with_builds(build_dir, native, progress, lambda builds: _export(
+        cfg, fmt, Path(out), chains, natives, builds))
+
+
+def _with_builds(build_dir, native: bool, progress, fn):
+    """``fn(builds)`` with the export's build folders: ``build_dir`` (default
+    build/fmus/fmi2, native ones in its ``native``), or for a native export without one a
+    temporary folder seeded from the default folders' FMUs (export's docstring)."""
     if not native or build_dir is not None:
         build_dir = Path(build_dir or DEFAULT_OUT[2])
-        builds = Builds(build_dir, build_dir / "native" if native else None, note=progress)
-        return _export(cfg, fmt, Path(out), chains, natives, builds)
+        return fn(Builds(build_dir, build_dir / "native" if native else None, note=progress))
     import tempfile
 
     with tempfile.TemporaryDirectory(prefix="duet_export_") as tmp:
         builds = Builds(Path(tmp) / "fmi2", Path(tmp) / "native", note=progress)
         builds.seeds = {builds.python: DEFAULT_OUT[2], builds.native: NATIVE_OUT[2]}
-        return _export(cfg, fmt, Path(out), chains, natives, builds)
+        return fn(builds)
 
 
 def _export(cfg: RunConfig, fmt: str, out: Path, chains: list[Chain], natives: set,

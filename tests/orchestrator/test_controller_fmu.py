@@ -119,3 +119,33 @@ def test_it_steps_its_members_as_duets_master_steps_their_native_fmus(fmus, cont
     assert len(watched) > 150
     for n in watched:
         np.testing.assert_array_equal(libcosim[n], values[rows, names.index(n)], err_msg=n)
+
+
+def test_duet_export_whole_controller_gives_the_same_system(fmus, libcosim, tmp_path, capsys):
+    """``duet export --native --whole-controller``: two simulators, plant and controller,
+    that libcosim runs to the signals of the system the test assembles itself (bit for bit:
+    the same FMUs, parameters and connections); without --native it is refused in a line."""
+    import shutil
+    import xml.etree.ElementTree as ET
+
+    from orchestrator.cli import main
+
+    build = tmp_path / "build"
+    build.mkdir()
+    shutil.copy2(fmus[2] / "plant.fmu", build / "plant.fmu")  # (kept: up to date)
+    out = tmp_path / "osp"
+    cfg = load(EXPERIMENT_A, overrides=[f"simulation.stop_time={STOP}"])
+    from orchestrator.export import export
+
+    export(cfg, "osp", out, native=True, whole_controller=True, build_dir=build,
+           warn=lambda *_: None)
+    root = ET.parse(out / "OspSystemStructure.xml").getroot()
+    names = sorted(s.get("name") for s in root.iter() if s.tag.endswith("Simulator"))
+    assert names == ["controller", PLANT]
+    watched = [n for n in libcosim if n.startswith(f"{PLANT}.")]
+    got = run_osp(out, None, 0.001, watched, record_every=10)
+    for n in watched:
+        np.testing.assert_array_equal(got[n], libcosim[n], err_msg=n)
+    assert main(["export", str(EXPERIMENT_A), "--format", "osp", "--whole-controller",
+                 "--out", str(tmp_path / "refused")]) == 2
+    assert "--whole-controller is a native FMU: give --native too" in capsys.readouterr().err
