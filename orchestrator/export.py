@@ -452,15 +452,21 @@ def export(cfg: RunConfig, fmt: str, out: str | Path, warn=print, allow_lossy: b
         return _with_builds(build_dir, True, progress, lambda builds: export_whole_controller(
             cfg, fmt, out, builds, warn, allow_lossy))
     chains, notes = plan_chains(cfg)
+    refuse_or_warn(cfg, fmt, notes, warn, allow_lossy)
+    natives = native_chains(cfg, chains, warn, allow_lossy) if native else set()
+    return _with_builds(build_dir, native, progress, lambda builds: _export(
+        cfg, fmt, Path(out), chains, natives, builds))
+
+
+def refuse_or_warn(cfg: RunConfig, fmt: str, notes: list[str], warn, allow_lossy: bool):
+    """What the system cannot say: a ConfigError naming it all, or with ``allow_lossy`` a
+    warning each."""
     if notes and not allow_lossy:
         raise ConfigError(f"{cfg.source}: the {fmt} system would not compute what Duet does; "
                           f"it cannot say: {'; '.join(notes)} (--allow-lossy exports it "
                           "without them)")
     for note in notes:
         warn(f"duet export: not expressible in {fmt}, dropped: {note}")
-    natives = native_chains(cfg, chains, warn, allow_lossy) if native else set()
-    return _with_builds(build_dir, native, progress, lambda builds: _export(
-        cfg, fmt, Path(out), chains, natives, builds))
 
 
 def _with_builds(build_dir, native: bool, progress, fn):
@@ -521,7 +527,13 @@ def _export(cfg: RunConfig, fmt: str, out: Path, chains: list[Chain], natives: s
         vo, vi = variables_of(tables[ss])[ps + o], variables_of(tables[ts])[pt + i]
         conns += [(ss, a, ts, b)
                   for a, b in zip(scalar_names(vo), scalar_names(vi), strict=True)]
-    if fmt == "ssp":  # the archive carries the FMUs; nothing loose beside it
+    return write_system(cfg, fmt, out, sims, conns)
+
+
+def write_system(cfg: RunConfig, fmt: str, out: Path, sims: list[Simulator], conns) -> Path:
+    """The system file of ``fmt``: an SSP archive carrying the FMUs (nothing loose beside
+    it), or OspSystemStructure.xml with the FMUs copied next to it."""
+    if fmt == "ssp":
         return write_ssp(cfg, out, sims, conns)
     for sim in sims:
         target = out / f"{sim.name}.fmu"

@@ -14,14 +14,13 @@ them (``KIND.NAME``, the arm placement once), and the plant's.
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 from fmu.component import scalar_names
 from fmu.native import build_native_fmu
 
 from .config import ConfigError, RunConfig, component_parameters, is_plant, variables_of
-from .export import Builds, Simulator, _fmu_of, plan_chains, write_osp, write_ssp
+from .export import Builds, Simulator, _fmu_of, plan_chains, refuse_or_warn, write_system
 
 
 def controller_parameters(cfg: RunConfig, plant: str) -> dict:
@@ -70,13 +69,7 @@ def export_whole_controller(cfg: RunConfig, fmt: str, out: str | Path, builds: B
                             warn=print, allow_lossy: bool = False) -> Path:
     """Write the two-simulator system in ``fmt`` into ``out`` (module docstring); the FMUs
     are built into ``builds``' folders."""
-    notes = plan_chains(cfg)[1]
-    if notes and not allow_lossy:
-        raise ConfigError(f"{cfg.source}: the {fmt} system would not compute what Duet does; "
-                          f"it cannot say: {'; '.join(notes)} (--allow-lossy exports it "
-                          "without them)")
-    for note in notes:
-        warn(f"duet export: not expressible in {fmt}, dropped: {note}")
+    refuse_or_warn(cfg, fmt, plan_chains(cfg)[1], warn, allow_lossy)
     comps = cfg.data["components"]
     plant = next(n for n, c in comps.items() if is_plant(c))
     law = _law(cfg)
@@ -90,13 +83,4 @@ def export_whole_controller(cfg: RunConfig, fmt: str, out: str | Path, builds: B
     sims = [Simulator(plant, Path(plant_table["fmu"]), float(comps[plant]["period"]),
                       plant_table),
             Simulator("controller", ctrl_fmu, float(cfg.sim["base_step"]), ctrl_table)]
-    conns = connections(cfg, plant, plant_table, ctrl_table)
-    if fmt == "ssp":
-        return write_ssp(cfg, out, sims, conns)
-    for sim in sims:
-        target = out / f"{sim.name}.fmu"
-        if sim.fmu.resolve() != target.resolve():
-            shutil.copy2(sim.fmu, target)
-        sim.fmu = target
-        sim.table = {**sim.table, "fmu": str(target)}
-    return write_osp(cfg, out, sims, conns)
+    return write_system(cfg, fmt, out, sims, connections(cfg, plant, plant_table, ctrl_table))

@@ -16,7 +16,7 @@ rows.
 from __future__ import annotations
 
 from ..config import toml_value
-from .tables import phase
+from .tables import short_outcome as _outcome
 from .transport import Job
 
 EXEC_MODES = ("mpc_neso_ac", "empc_neso_ac")
@@ -84,16 +84,6 @@ def _timing(r, mode) -> dict:
     """The execution-time figures of the component that carries the model."""
     t = r.get("execution_timing") or {}
     return t.get(UNIT[mode]) or {}
-
-
-def _outcome(r) -> str:
-    if r is None:
-        return "-"
-    if r.get("status") != "completed":
-        return "failed"
-    if r["held"]:
-        return "held"
-    return f"dropped at {r['dropped_at']:.2f} s, {phase(r['dropped_at'], r['events'])}"
 
 
 def _f(v, fmt="{:.1f}"):

@@ -21,6 +21,18 @@ PAPER_LOOP_MS = {"A": (76.4, 857.0), "B": (77.1, 901.0)}  # MPC + QP, EMPC
 LIFT_END = 1.0  # s: the box is squeezed and lifted before the transport starts
 
 
+def short_outcome(r) -> str:
+    """A run's row as its outcome: held, dropped at t (and in which part of the scenario),
+    failed, or - without a row."""
+    if r is None:
+        return "-"
+    if r.get("status") != "completed":
+        return "failed"
+    if r["held"]:
+        return "held"
+    return f"dropped at {r['dropped_at']:.2f} s, {phase(r['dropped_at'], r['events'])}"
+
+
 def phase(t: float | None, events: list) -> str:
     """Which part of the scenario a drop at ``t`` falls in."""
     if t is None:

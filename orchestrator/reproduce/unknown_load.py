@@ -9,7 +9,7 @@ from controller.contact_qp import ContactQPParams
 from controller.mpc import MPCParams
 
 from ..config import toml_value
-from .tables import phase
+from .tables import short_outcome as _outcome
 from .transport import Job
 
 LOAD_MODES = ("mpc_neso_ac", "mpc_neso_ac_grip")
@@ -50,16 +50,6 @@ def _row(rows, label, mode):
 
 def _f(v, fmt="{:.1f}"):
     return "-" if v is None else fmt.format(v)
-
-
-def _outcome(r) -> str:
-    if r is None:
-        return "-"
-    if r.get("status") != "completed":
-        return "failed"
-    if r["held"]:
-        return "held"
-    return f"dropped at {r['dropped_at']:.2f} s, {phase(r['dropped_at'], r['events'])}"
 
 
 def _torque(r) -> str:

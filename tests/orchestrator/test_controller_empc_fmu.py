@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from fmu.native.controller import build_controller_fmus
@@ -18,7 +17,7 @@ from orchestrator.run import run
 from ..conftest import locked, shared_folder
 from .controller_system import PLANT, write_system
 from .libcosim_run import run_osp
-from .test_controller_fmu import _rows, _signals
+from .test_controller_fmu import _signals, worst_relative
 
 EXPERIMENT_A = Path(__file__).resolve().parents[2] / "configs" / "experiment_a.toml"
 STOP = 2.0
@@ -47,17 +46,6 @@ def both(fmus, tmp_path_factory):
 def test_the_plant_under_libcosim_follows_duets_in_process_empc_run(both):
     names, values, got = both
     assert got["time"][-1] == STOP
-    rows = _rows(values, got["time"])
-    plant = [n for n in names if n.startswith(f"{PLANT}.")]
-    scale: dict[str, float] = {}
-    for n in plant:
-        vec = n.split("[")[0]
-        scale[vec] = max(scale.get(vec, 0.0), float(np.max(np.abs(values[rows, names.index(n)]))))
-    worst, where = 0.0, None
-    for n in plant:
-        d = float(np.max(np.abs(values[rows, names.index(n)] - got[n])))
-        s = scale[n.split("[")[0]]
-        if s and d / s > worst:
-            worst, where = d / s, n
-    assert worst <= RELATIVE, (where, worst)
+    worst, where, n = worst_relative(names, values, got)
+    assert n >= 70 and worst <= RELATIVE, (where, worst)
     assert got["plant.dropped"][-1] == 0 and got["plant.box_pos[3]"][-1] > 0.31

@@ -80,24 +80,31 @@ def _rows(values: np.ndarray, times: np.ndarray) -> np.ndarray:
     return rows
 
 
-def test_the_plant_under_libcosim_follows_duets_in_process_run(duet, libcosim):
-    """Every plant signal within 1e-9 of the largest magnitude of its vector over the run
-    (a scalar's own peak would make a signal near zero, a pad's tilt, judge 1e-13 N); the
-    box held and lifted as in Duet's run."""
-    names, values = duet
-    rows = _rows(values, libcosim["time"])
+def worst_relative(names, values, got) -> tuple[float, str | None, int]:
+    """The largest difference of a plant signal between Duet's run (names, values) and
+    another master's (``got``: name -> values at got["time"]), over the largest magnitude
+    its vector reaches (a scalar's own peak would make a signal near zero, a pad's tilt,
+    judge 1e-13 N); and which signal, and how many were compared."""
+    rows = _rows(values, got["time"])
     plant = [n for n in names if n.startswith(f"{PLANT}.")]
     scale: dict[str, float] = {}
     for n in plant:
         vec = n.split("[")[0]
         scale[vec] = max(scale.get(vec, 0.0), float(np.max(np.abs(values[rows, names.index(n)]))))
-    worst = 0.0
+    worst, where = 0.0, None
     for n in plant:
-        d = float(np.max(np.abs(values[rows, names.index(n)] - libcosim[n])))
+        d = float(np.max(np.abs(values[rows, names.index(n)] - got[n])))
         s = scale[n.split("[")[0]]
-        assert d <= RELATIVE * s, (n, d, s)
-        worst = max(worst, d / s if s else 0.0)
-    assert len(plant) >= 70 and 0 < worst <= RELATIVE
+        if s and d / s > worst:
+            worst, where = d / s, n
+    return worst, where, len(plant)
+
+
+def test_the_plant_under_libcosim_follows_duets_in_process_run(duet, libcosim):
+    """Every plant signal within 1e-9 of the largest magnitude of its vector over the run;
+    the box held and lifted as in Duet's run."""
+    worst, where, n = worst_relative(*duet, libcosim)
+    assert n >= 70 and 0 < worst <= RELATIVE, (where, worst)
     assert libcosim["plant.dropped"][-1] == 0 and libcosim["plant.box_pos[3]"][-1] > 0.31
 
 
