@@ -123,9 +123,18 @@ def describe_config(cfg) -> dict:
             value = given.get(table, {}).get(sub) if sub else given.get(row["name"])
             row["value"] = _plain(value) if value is not None else row["default"]
             row["given"] = value is not None
-        d.update(kind=kind, fmu=comp.get("fmu"), period=comp["period"])
+        d.update(kind=kind, fmu=comp.get("fmu"), period=comp["period"],
+                 timing=comp.get("timing"))
         out[name] = d
-    return {"config": cfg.source, "mode": cfg.sim.get("mode"), "components": out}
+    return {"config": cfg.source, "mode": cfg.sim.get("mode"), "components": out,
+            "order": cfg.sim.get("order", []), "order_timing": cfg.sim.get("order_timing")}
+
+
+def _timing(t: dict) -> str:
+    """An execution-time table as TOML writes it (``[components.NAME.timing]``)."""
+    from .config import toml_value
+
+    return ", ".join(f"{k} = {toml_value(v)}" for k, v in t.items())
 
 
 # -- the terminal ---------------------------------------------------------------------------
@@ -212,7 +221,12 @@ def config_lines(d: dict) -> list[str]:
     for name, c in d["components"].items():
         what = c["kind"] or f"FMU {c['fmu']}"
         lines += ["", f"[components.{name}] {what}, period {_period(c['period'])}"]
+        if c.get("timing"):
+            lines += [f"  execution time: {_timing(c['timing'])}"]
         lines += kind_lines(c["kind"] or name, c, value_column=True)[2:]
+    if d.get("order_timing"):
+        lines += ["", f"[simulation.order_timing] of {', '.join(d['order'])}: "
+                      f"{_timing(d['order_timing'])}"]
     return lines
 
 

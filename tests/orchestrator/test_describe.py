@@ -7,6 +7,7 @@ import os
 import subprocess
 import sys
 import tomllib
+from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
@@ -158,3 +159,21 @@ def test_a_component_from_the_template_runs_in_place_of_the_builtin(tmp_path):
     b = pq.read_table(tmp_path / "builtin" / "signals.parquet")
     plant = [c for c in b.column_names if c.startswith(("plant.", "desired.", "time"))]
     assert len(plant) > 50 and a.select(plant).equals(b.select(plant))  # bit for bit
+
+
+def test_a_configurations_execution_time_models_are_shown_as_given():
+    from orchestrator import describe
+    from orchestrator.config import load
+
+    root = Path(__file__).resolve().parents[2]
+    cfg = load(root / "configs" / "experiment_a.toml", "empc_neso_ac",
+               ['components.empc.timing.execution={distribution = "uniform", low = 0.05, '
+                'high = 0.1}', 'components.empc.timing.overrun="queue"'])
+    lines = describe.config_lines(describe.describe_config(cfg))
+    i = lines.index(next(x for x in lines if x.startswith("[components.empc]")))
+    assert lines[i + 1] == ('  execution time: execution = {distribution = "uniform", '
+                            'low = 0.05, high = 0.1}, overrun = "queue"')
+    cfg = load(root / "configs" / "experiment_a.toml", None,
+               ["simulation.order_timing.execution=0.0764"])
+    lines = describe.config_lines(describe.describe_config(cfg))
+    assert "[simulation.order_timing] of mpc, contact_qp: execution = 0.0764" in lines
