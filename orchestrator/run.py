@@ -26,7 +26,7 @@ from fmu.system.master import ComponentError, Connection, Master, Slot
 
 from .config import ConfigError, RunConfig
 from .execution_config import in_worker
-from .judge import GEN3_TORQUE_LIMITS, Judge, can_judge, joint_torque_report  # noqa: F401
+from .judge import Judge, can_judge
 from .observers import (
     Pacing,
     ProgressBar,
